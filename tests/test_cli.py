@@ -1,0 +1,28 @@
+"""The command line: the main job runs and every command explains itself."""
+
+import subprocess
+import sys
+
+import pytest
+
+from warp_vortex import cli
+
+
+def test_main_job_runs_the_default_scene(capsys):
+    assert cli.main(["run", "--t-end", "20", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "N=3  R/a=10  K=10  mobility=rpy" in out
+    assert "Omega_N/Omega_1 of the regular cluster: 0.978" in out
+    assert out.count("status OK") == 4
+
+
+def test_bad_scene_is_a_clear_error(capsys):
+    assert cli.main(["run", "--n", "0", "--quiet"]) == 2
+    assert "Scene.n = 0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args", [["--help"], ["run", "--help"]])
+def test_help(args):
+    res = subprocess.run([sys.executable, "-m", "warp_vortex", *args], capture_output=True, text=True)
+    assert res.returncode == 0
+    assert "usage: warp-vortex" in res.stdout

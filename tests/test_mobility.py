@@ -1,0 +1,64 @@
+"""Mobility blocks and velocities against an independent NumPy transcription."""
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+import warp_vortex as wv
+
+from . import reference as ref
+
+seeds = st.integers(0, 2**32 - 1)
+
+
+@pytest.mark.parametrize("model", ["oseen", "rpy", "none"])
+@given(seed=seeds)
+def test_mobility_matrix_equals_numpy_transcription(model, seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(2, 9))
+    pos = rng.uniform(-6, 6, size=(n, 3))  # overlaps allowed: exercises the RPY r < 2a branch
+    got = wv.mobility_matrix(pos, model)
+    want = ref.mobility_matrix(pos, model)
+    np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-13)
+
+
+def test_rpy_overlap_branch_is_continuous_at_contact():
+    pos = np.array([[0, 0, 0], [2 - 1e-12, 0, 0], [0, 2 + 1e-12, 0]], dtype=float)
+    m = wv.mobility_matrix(pos, "rpy")
+    np.testing.assert_allclose(m[:3, 3:6], m[:3, 6:9][[1, 0, 2]][:, [1, 0, 2]], atol=1e-11)
+
+
+@given(seed=seeds, log_gap=st.floats(-6, 0))
+def test_rpy_is_symmetric_positive_definite(seed, log_gap):
+    rng = np.random.default_rng(seed)
+    pos = ref.random_spheres(rng, int(rng.integers(2, 13)), 10.0**log_gap)
+    m = wv.mobility_matrix(pos, "rpy")
+    np.testing.assert_allclose(m, m.T, atol=1e-15)
+    assert np.linalg.eigvalsh(m).min() > 0
+
+
+@pytest.mark.parametrize("model", ["none", "oseen", "rpy"])
+@given(seed=seeds)
+def test_velocities_equal_direct_sum(model, seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 7))
+    radius = float(rng.uniform(3, 20))
+    scene = wv.Scene(n, radius, float(rng.uniform(0, 50)), mobility=model, repulsion_strength=1e-3)
+    pos = np.stack([ref.random_spheres(rng, n, 0.05, planar=True) for _ in range(3)])
+    pos[..., :2] += radius  # off the origin, so r > 0 for every sphere
+    got = wv.velocities(scene, pos)
+    want = np.stack([ref.velocities(p, radius, scene.stiffness, 1e-3, model) for p in pos])
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-13 * np.abs(want).max())
+    assert np.all(got[..., 2] == 0)
+
+
+@pytest.mark.parametrize("model", ["none", "oseen", "rpy"])
+def test_numpy_peer_of_the_benchmark_matches_the_kernels(model):
+    from warp_vortex import bench, peers
+
+    scene = wv.Scene(4, 8.0, 10.0, mobility=model, repulsion_strength=1e-3)
+    q = wv.perturbed_clusters(scene, 3, 0.05, seed=5)
+    got = peers.velocities(q[..., :2], 8.0, scene.trap_constant, 1e-3, 12, model)
+    np.testing.assert_allclose(got, wv.velocities(scene, q)[..., :2], rtol=1e-12, atol=1e-14)
+    assert bench.check_against_numpy(scene) <= 1e-10

@@ -1,0 +1,121 @@
+"""The RK4 ensemble driver against reference integrations and the regular cluster."""
+
+import numpy as np
+import pytest
+
+import warp_vortex as wv
+
+from . import reference as ref
+
+
+def polar(pos):
+    return np.hypot(pos[..., 0], pos[..., 1]), np.unwrap(np.arctan2(pos[..., 1], pos[..., 0]), axis=0)
+
+
+@pytest.mark.parametrize("model", ["none", "oseen", "rpy"])
+@pytest.mark.parametrize("n", [2, 3, 7])
+def test_regular_cluster_keeps_its_radius_and_rotates_at_omega_n(model, n):
+    scene = wv.Scene(n, 10.0, 10.0, mobility=model)
+    # RK4's own truncation error on the circular orbit is ~5e-10 at dt = 0.005, falling as dt^4
+    traj = wv.simulate(scene, wv.regular_cluster(scene), t_end=30.0, dt=0.0025, record_every=500)
+    r, phi = polar(traj.positions[:, 0])
+    omega_n = wv.regular_frequency(scene)
+    assert np.abs(r / scene.radius - 1).max() < 1e-10
+    assert np.abs(phi - phi[0] - omega_n * traj.t[:, None]).max() < 1e-10
+
+
+def test_rk4_matches_an_independent_numpy_rk4():
+    scene = wv.Scene(4, 6.0, 5.0, mobility="rpy", repulsion_strength=1e-4)
+    x0 = wv.perturbed_clusters(scene, 2, 0.1, seed=11)
+    traj = wv.simulate(scene, x0, t_end=1.0, dt=0.05, record_every=20)
+    for e in range(2):
+        want = ref.rk4(x0[e], 6.0, 5.0, 1e-4, "rpy", 0.05, 20)
+        np.testing.assert_allclose(traj.positions[-1, e], want, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("model", ["oseen", "rpy"])
+def test_rk4_error_falls_sixteenfold_when_dt_halves(model):
+    scene = wv.Scene(3, 10.0, 10.0, mobility=model)
+    x0 = wv.perturbed_clusters(scene, 2, 0.05, seed=1)
+    t_end = 4.0
+    exact = wv.simulate(scene, x0, t_end, dt=t_end / 3200).positions[-1]
+    errors = np.array([np.abs(wv.simulate(scene, x0, t_end, dt=t_end / steps).positions[-1] - exact).max()
+                       for steps in (100, 200, 400)])
+    ratios = errors[:-1] / errors[1:]
+    assert np.all((ratios > 14.5) & (ratios < 18.5)), ratios
+
+
+def test_batched_run_equals_separate_runs():
+    scene = wv.Scene(5, 10.0, 3.0)
+    x0 = wv.perturbed_clusters(scene, 5, 0.05, seed=4)
+    batch = wv.simulate(scene, x0, t_end=5.0, record_every=7, threads=2)
+    for e in range(5):
+        alone = wv.simulate(scene, x0[e], t_end=5.0, record_every=7, threads=1)
+        np.testing.assert_array_equal(batch.positions[:, e], alone.positions[:, 0])
+        assert batch.min_distance[e] == alone.min_distance[0]
+
+
+def test_float32_agrees_with_float64_to_its_precision():
+    scene = wv.Scene(3, 10.0, 10.0)
+    x0 = wv.perturbed_clusters(scene, 3, 0.05, seed=2)
+    p64 = wv.simulate(scene, x0, t_end=10.0, record_every=100).positions
+    p32 = wv.simulate(scene.replace(precision="float32"), x0, t_end=10.0, record_every=100).positions
+    err = np.abs(p32 - p64).max() / scene.radius
+    assert 1e-9 < err < 1e-5  # float32 rounding is visible but small
+
+
+def test_frames_sit_on_the_documented_time_grid():
+    scene = wv.Scene(2, 10.0, 10.0)
+    traj = wv.simulate(scene, wv.regular_cluster(scene), t_end=1.0, dt=0.03, record_every=4)
+    # 1.0 / (0.03 * 4) = 8.33 -> 9 records of 4 steps, dt shortened to 1/36
+    assert traj.dt == pytest.approx(1.0 / 36.0)
+    np.testing.assert_allclose(traj.t, np.arange(10) / 9.0, atol=1e-15)
+    assert traj.positions.shape == (10, 1, 2, 3)
+    assert np.all(traj.positions[..., 2] == 0.0)
+
+
+def test_overlap_is_flagged_frozen_and_leaves_the_others_running():
+    """Sphere 0 on an inner track (r = 8.5) overtakes sphere 1 (r = 10) without repulsion."""
+    scene = wv.Scene(2, 10.0, 0.0, mobility="none", repulsion_strength=0.0)
+    safe = wv.regular_cluster(scene)
+    collide = np.array([[8.5 * np.cos(-0.3), 8.5 * np.sin(-0.3), 0.0], [10.0, 0.0, 0.0]])
+    x0 = np.stack([safe, collide, safe])
+    with pytest.warns(wv.EnsembleFailureWarning, match="1 of 3 ensembles failed.*1 OVERLAP"):
+        traj = wv.simulate(scene, x0, t_end=40.0, record_every=10)
+    np.testing.assert_array_equal(traj.status, [wv.Status.OK, wv.Status.OVERLAP, wv.Status.OK])
+    last = traj.positions[-1, 1]
+    assert np.linalg.norm(last[0] - last[1]) >= 2.0  # frozen at the last valid state
+    # the overtaking (angular speed difference 1/8.5 - 1/10 per unit t = 10 tau)
+    # closes the gap of 0.3 rad minus the contact angle within tau ~ 1 .. 2
+    assert 0.5 < traj.fail_time[1] < 2.5
+    assert np.isnan(traj.fail_time[[0, 2]]).all()
+    np.testing.assert_array_equal(traj.positions[:, 0], traj.positions[:, 2])
+    assert traj.failures() == {"OVERLAP": 1}
+
+
+def test_runaway_is_flagged_nonfinite_not_returned_as_nan():
+    scene = wv.Scene(1, 10.0, 1e6, mobility="none")  # dtau * K = 1.7e4: far beyond RK4's limit
+    with pytest.warns(wv.EnsembleFailureWarning, match="NONFINITE"):
+        traj = wv.simulate(scene, [[10.5, 0.0, 0.0]], t_end=5.0)
+    assert traj.status[0] == wv.Status.NONFINITE
+    assert np.isfinite(traj.positions).all()
+
+
+def test_initial_overlap_is_reported_at_time_zero():
+    scene = wv.Scene(2, 10.0, 1.0)
+    x0 = np.array([[10.0, 0.0, 0.0], [10.0, 1.0, 0.0]])
+    with pytest.warns(wv.EnsembleFailureWarning):
+        traj = wv.simulate(scene, x0, t_end=1.0)
+    assert traj.status[0] == wv.Status.OVERLAP and traj.fail_time[0] == 0.0
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"t_end": -1.0}, "t_end"), ({"dt": 0.0}, "dt"), ({"record_every": 0}, "record_every"),
+    ({"integrator": "leapfrog"}, "integrator"), ({"initial": np.zeros((2, 3, 3))}, "shape"),
+    ({"device": "cuda:7"}, "device"),
+])
+def test_bad_run_arguments_are_refused(kwargs, match):
+    scene = wv.Scene(2, 10.0, 1.0)
+    args = {"initial": wv.regular_cluster(scene), "t_end": 1.0, **kwargs}
+    with pytest.raises(ValueError, match=match):
+        wv.simulate(scene, **args)

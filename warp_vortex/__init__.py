@@ -1,0 +1,22 @@
+"""warp_vortex: colloidal spheres circling in an optical vortex, coupled by Stokes flow.
+
+Reproduces and extends Reichert & Stark, J. Phys.: Condens. Matter 16, S4085
+(2004), with batched Warp kernels for many independent ring ensembles.
+Units: sphere radius ``a = 1``, Stokes mobility ``mu_t = 1``, drive
+``F_phi = 1``; reduced time ``tau = Omega_1 t = t / R``.
+"""
+
+__version__ = "0.1.0"
+
+from . import _warp  # noqa: F401  (configures Warp before any kernel is defined)
+from .evaluate import mobility_matrix, regular_frequency, velocities
+from .integrators import TABLEAUS, Tableau
+from .physics import mobility_models
+from .scene import Scene, default_repulsion_strength, perturbed_clusters, regular_cluster
+from .simulate import DEFAULT_DT, EnsembleFailureWarning, Status, Trajectory, simulate
+
+__all__ = [
+    "DEFAULT_DT", "EnsembleFailureWarning", "Scene", "Status", "TABLEAUS", "Tableau", "Trajectory",
+    "default_repulsion_strength", "mobility_matrix", "mobility_models", "perturbed_clusters",
+    "regular_cluster", "regular_frequency", "simulate", "velocities",
+]

@@ -1,0 +1,54 @@
+"""Warp initialisation, device choice and precision mapping (one place for all)."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import warp as wp
+
+_SCALARS = {"float32": wp.float32, "float64": wp.float64}
+_NUMPY = {"float32": np.float32, "float64": np.float64}
+_initialised = False
+
+if not os.environ.get("WARP_VORTEX_VERBOSE"):
+    wp.config.quiet = True
+    wp.config.log_level = 40  # errors only: no banner, no module-load lines
+if os.environ.get("WARP_VORTEX_KERNEL_CACHE"):
+    wp.config.kernel_cache_dir = os.environ["WARP_VORTEX_KERNEL_CACHE"]
+
+
+def init() -> None:
+    """Initialise Warp once, quietly unless ``WARP_VORTEX_VERBOSE`` is set.
+
+    ``WARP_VORTEX_KERNEL_CACHE`` selects the kernel cache directory.
+    """
+    global _initialised
+    if _initialised:
+        return
+    wp.init()
+    _initialised = True
+
+
+def device(name: str | None = None):
+    """The Warp device named ``name`` (``None``: ``"cpu"``), with a clear error if absent."""
+    init()
+    name = "cpu" if name is None else str(name)
+    try:
+        return wp.get_device(name)
+    except (RuntimeError, ValueError) as err:
+        available = ", ".join(str(d) for d in wp.get_devices())
+        raise ValueError(f"device = {name!r} is not available here; available devices: {available}") from err
+
+
+def preload(kernel, dev) -> None:
+    """Compile or load ``kernel``'s module on ``dev`` now, before threads launch it."""
+    wp.load_module(kernel.module, device=dev)
+
+
+def scalar_type(precision: str):
+    return _SCALARS[precision]
+
+
+def numpy_dtype(precision: str):
+    return _NUMPY[precision]

@@ -1,0 +1,169 @@
+"""Throughput benchmark: ensemble-steps per second of the RK4 step and of one velocity evaluation.
+
+Every configuration is warmed up (compiled and run once), timed with device
+synchronisation over ``repeats`` launches, and reported as the median with
+the min-max spread.  The NumPy peer (:mod:`warp_vortex.peers`) runs the
+same RK4 step on the same machine, after a check that both agree to 1e-10
+in float64.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import datetime
+import json
+import os
+import platform
+import time
+
+import numpy as np
+import warp as wp
+
+from . import _warp, peers
+from .evaluate import scene_arguments, scene_kernels
+from .integrators import tableau
+from .scene import Scene, perturbed_clusters
+from .simulate import DEFAULT_DT, _Workspace
+
+
+def bench_scene(n: int, model: str, precision: str) -> Scene:
+    """The benchmark scene: R/a = max(10, 0.4 N) so that N spheres fit, K = 10."""
+    return Scene(n, max(10.0, 0.4 * n), 10.0, mobility=model, precision=precision)
+
+
+def _median_spread(times):
+    t = np.asarray(times)
+    return float(np.median(t)), float(t.min()), float(t.max())
+
+
+class _Runner:
+    """Device state of E ensembles split into ``threads`` slices (CPU) or one (GPU)."""
+
+    def __init__(self, scene: Scene, e: int, dev, threads: int):
+        self.k = scene_kernels(scene)
+        self.dev = dev
+        self.method = tableau("rk4")
+        np_dtype = _warp.numpy_dtype(scene.precision)
+        xy = perturbed_clusters(scene, e, 0.01, seed=0)[..., :2]
+        self.xy = xy
+        bounds = np.linspace(0, e, threads + 1).astype(int)
+        self.spaces = [_Workspace(self.k, xy[a:b], 4, 1, dev, np_dtype)
+                       for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+        self.a = wp.array(self.method.a.astype(np_dtype), dtype=self.k.scalar, device=dev)
+        self.b = wp.array(self.method.b.astype(np_dtype), dtype=self.k.scalar, device=dev)
+        self.args = scene_arguments(scene, self.k)
+        self.dt = self.k.scalar(DEFAULT_DT * scene.radius)
+        self.pool = concurrent.futures.ThreadPoolExecutor(max_workers=len(self.spaces))
+        for kernel in (self.k.explicit_rk, self.k.velocity):
+            _warp.preload(kernel, dev)
+
+    def _each(self, fn):
+        list(self.pool.map(fn, self.spaces))
+        wp.synchronize_device(self.dev)
+
+    def rk4(self, steps: int):
+        def go(ws):
+            wp.launch(self.k.explicit_rk, dim=ws.q.shape[0], device=self.dev, inputs=[
+                ws.q, ws.stage_q, ws.force, ws.k, self.a, self.b, self.dt, steps, 0,
+                ws.frames, ws.status, ws.fail_step, ws.min_distance, *self.args])
+        self._each(go)
+
+    def velocity(self):
+        def go(ws):
+            wp.launch(self.k.velocity, dim=ws.q.shape[0], device=self.dev,
+                      inputs=[ws.q, ws.force, ws.k, *self.args])
+        self._each(go)
+
+    def state(self):
+        return np.concatenate([ws.q.numpy() for ws in self.spaces]).astype(np.float64)
+
+
+def _time(fn, repeats: int, target: float = 0.05):
+    """Calibrate a repetition count ``m`` so one sample lasts ~target seconds; return (m, times)."""
+    start = time.perf_counter()
+    fn(1)
+    once = max(time.perf_counter() - start, 1e-7)
+    m = max(1, int(target / once))
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn(m)
+        times.append(time.perf_counter() - start)
+    return m, times
+
+
+def check_against_numpy(scene: Scene, steps: int = 5, device=None) -> float:
+    """Largest |Warp - NumPy| after ``steps`` RK4 steps of 8 ensembles (positions, units a)."""
+    dev = _warp.device(device)
+    run = _Runner(scene, 8, dev, 1)
+    run.rk4(steps)
+    want = peers.rk4(run.xy, DEFAULT_DT * scene.radius, steps, scene.radius, scene.trap_constant,
+                     scene.repulsion_strength, scene.repulsion_exponent, scene.mobility)
+    return float(np.abs(run.state() - want).max())
+
+
+def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",), device=None,
+              threads=None, repeats=5, numpy_peer=True, progress=print) -> dict:
+    """Measure every (N, E, precision, model) and return a JSON-ready record.
+
+    ``threads``: CPU host threads splitting the ensembles (default: all cores).
+    Rows carry ``rk4_steps_per_s`` and ``velocity_evals_per_s`` (ensemble-steps
+    per second, median over ``repeats``) with their min/max, and the NumPy
+    peer's RK4 rate where measured.
+    """
+    dev = _warp.device(device)
+    threads = (threads or os.cpu_count() or 1) if dev.is_cpu else 1
+    rows = []
+    for precision in precisions:
+        for model in models:
+            for n in ns:
+                scene = bench_scene(n, model, precision)
+                if precision == "float64" and numpy_peer:
+                    err = check_against_numpy(scene, device=device)
+                    if not err <= 1e-10:  # NaN fails too
+                        raise RuntimeError(f"Warp and NumPy RK4 disagree by {err:.3g} for {scene}")
+                for e in es:
+                    run = _Runner(scene, e, dev, min(threads, e))
+                    run.rk4(1)
+                    m, t_rk = _time(run.rk4, repeats)
+                    v, t_v = _time(lambda count: [run.velocity() for _ in range(count)], repeats)
+                    med, lo, hi = _median_spread(t_rk)
+                    vmed, vlo, vhi = _median_spread(t_v)
+                    row = {
+                        "n": n, "ensembles": e, "precision": precision, "model": model,
+                        "threads": len(run.spaces),
+                        "rk4_steps_per_s": e * m / med, "rk4_min": e * m / hi, "rk4_max": e * m / lo,
+                        "velocity_evals_per_s": e * v / vmed, "velocity_min": e * v / vhi,
+                        "velocity_max": e * v / vlo,
+                    }
+                    if numpy_peer:
+                        q = run.xy.astype(np.float64)
+                        args = (DEFAULT_DT * scene.radius, scene.radius, scene.trap_constant,
+                                scene.repulsion_strength, scene.repulsion_exponent, model)
+                        pm, t_np = _time(lambda count: peers.rk4(q, args[0], count, *args[1:]), repeats)
+                        row["numpy_rk4_steps_per_s"] = e * pm / _median_spread(t_np)[0]
+                        row["speedup_vs_numpy"] = row["rk4_steps_per_s"] / row["numpy_rk4_steps_per_s"]
+                    rows.append(row)
+                    if progress:
+                        progress(format_row(row))
+    return {
+        "device": str(dev), "device_name": dev.name, "platform": platform.platform(),
+        "processor": platform.processor() or platform.machine(), "cpu_count": os.cpu_count(),
+        "warp_version": wp.__version__, "numpy_version": np.__version__,
+        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "repeats": repeats, "rows": rows,
+    }
+
+
+def format_row(row: dict) -> str:
+    text = (f"N={row['n']:3d} E={row['ensembles']:8d} {row['precision']} {row['model']:5s} "
+            f"threads={row['threads']}: RK4 {row['rk4_steps_per_s']:.3g} ens-steps/s "
+            f"[{row['rk4_min']:.3g}, {row['rk4_max']:.3g}], velocity {row['velocity_evals_per_s']:.3g}/s")
+    if "numpy_rk4_steps_per_s" in row:
+        text += f", NumPy RK4 {row['numpy_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_numpy']:.1f})"
+    return text
+
+
+def write_record(record: dict, path: str) -> None:
+    with open(path, "w") as fh:
+        json.dump(record, fh, indent=1)

@@ -1,0 +1,131 @@
+"""The ``warp-vortex`` command line."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+
+def _add_scene_arguments(p: argparse.ArgumentParser, n=3, radius=10.0, stiffness=10.0):
+    from .physics import MODELS
+    from .scene import PRECISIONS
+
+    g = p.add_argument_group("scene")
+    g.add_argument("--n", type=int, default=n, help=f"number of spheres N (default {n})")
+    g.add_argument("--radius", type=float, default=radius, help=f"ring radius R/a (default {radius:g})")
+    g.add_argument("--stiffness", type=float, default=stiffness,
+                   help=f"reduced trap stiffness K = K_r R / F_phi (default {stiffness:g})")
+    g.add_argument("--mobility", choices=list(MODELS), default="rpy", help="hydrodynamic model (default rpy)")
+    g.add_argument("--repulsion-strength", type=float, default=None,
+                   help="repulsion prefactor W in F_phi a (default: gap ~1e-4 a at contact force F_phi)")
+    g.add_argument("--precision", choices=PRECISIONS, default="float64", help="kernel precision (default float64)")
+
+
+def _scene(args):
+    from .scene import Scene
+
+    return Scene(args.n, args.radius, args.stiffness, mobility=args.mobility,
+                 repulsion_strength=args.repulsion_strength, precision=args.precision)
+
+
+def _run(args) -> int:
+    import warp_vortex as wv
+
+    scene = _scene(args)
+    initial = wv.perturbed_clusters(scene, args.ensembles, args.amplitude, args.seed)
+    print(f"scene: N={scene.n}  R/a={scene.radius:g}  K={scene.stiffness:g}  mobility={scene.mobility}  "
+          f"W={scene.repulsion_strength:.4g}  precision={scene.precision}")
+    print(f"ensembles: {args.ensembles} regular clusters perturbed by {args.amplitude:g} (seed {args.seed})")
+    start = time.perf_counter()
+    traj = wv.simulate(scene, initial, args.t_end, dt=args.dt, integrator=args.integrator,
+                       record_every=args.record_every, device=args.device, progress=not args.quiet)
+    wall = time.perf_counter() - start
+    steps = traj.provenance["steps"]
+    omega_n = wv.regular_frequency(scene, device=args.device)
+    phi = np.unwrap(np.arctan2(traj.positions[..., 1], traj.positions[..., 0]), axis=0).mean(axis=-1)
+    half = len(traj.t) // 2
+    omega = (phi[-1] - phi[half]) / (traj.t[-1] - traj.t[half])
+    print(f"run: {steps} {traj.integrator} steps of dtau={traj.dt:.6g} to tau={traj.t[-1]:g} "
+          f"on {traj.provenance['device']} in {wall:.2f} s wall "
+          f"({steps * len(initial) / wall:.3g} ensemble-steps/s incl. compile)")
+    print(f"Omega_N/Omega_1 of the regular cluster: {omega_n:.9f}")
+    for e, (w, s, d) in enumerate(zip(omega, traj.status, traj.min_distance)):
+        print(f"  ensemble {e}: mean angular velocity over the second half {w:.6f} Omega_1, "
+              f"smallest gap {d - 2:.3e} a, status {wv.Status(s).name}")
+    return 0 if traj.ok.all() else 1
+
+
+def _ints(text):
+    return [int(float(x)) for x in text.split(",")]
+
+
+def _bench(args) -> int:
+    from .bench import run_bench, write_record
+
+    record = run_bench(ns=_ints(args.n), es=_ints(args.ensembles), precisions=args.precision.split(","),
+                       models=args.mobility.split(","), device=args.device, threads=args.threads,
+                       repeats=args.repeats, numpy_peer=not args.no_numpy)
+    if args.output:
+        write_record(record, args.output)
+        print(f"wrote {args.output}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="warp-vortex",
+        description="Spheres circling in an optical vortex, coupled by hydrodynamics (Reichert & Stark 2004).",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    run = sub.add_parser("run", help="simulate perturbed regular clusters (default: a small embedded scene)",
+                         description="Simulate ensembles of perturbed regular clusters and print a summary. "
+                                     "With no options: N=3, R/a=10, K=10, RPY, 4 ensembles, tau up to 500, CPU.")
+    _add_scene_arguments(run)
+    g = run.add_argument_group("run")
+    g.add_argument("--ensembles", type=int, default=4, help="number of independent ensembles E (default 4)")
+    g.add_argument("--amplitude", type=float, default=0.01,
+                   help="relative size of the random initial displacements (default 0.01)")
+    g.add_argument("--seed", type=int, default=0, help="random seed of the perturbations (default 0)")
+    g.add_argument("--t-end", type=float, default=500.0, help="reduced end time tau = Omega_1 t (default 500)")
+    g.add_argument("--dt", type=float, default=None, help="reduced step (default pi/180: one degree of orbit)")
+    g.add_argument("--integrator", default="rk4", help="integration method (default rk4)")
+    g.add_argument("--record-every", type=int, default=10, help="steps between recorded frames (default 10)")
+    g.add_argument("--device", default="cpu", help="Warp device, e.g. cpu or cuda:0 (default cpu)")
+    g.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(func=_run)
+
+    bench = sub.add_parser("bench", help="measure ensemble-steps per second of the RK4 step and velocity kernel",
+                           description="Throughput of the fused RK4 step and of one velocity evaluation, "
+                                       "median of repeated synchronised launches, with the NumPy peer.")
+    bench.add_argument("--n", default="3,8,32", help="comma-separated sphere counts (default 3,8,32)")
+    bench.add_argument("--ensembles", default="1024", help="comma-separated ensemble counts (default 1024)")
+    bench.add_argument("--precision", default="float64", help="float64, float32 or both, comma-separated")
+    bench.add_argument("--mobility", default="rpy", help="comma-separated models (default rpy)")
+    bench.add_argument("--device", default="cpu", help="Warp device (default cpu)")
+    bench.add_argument("--threads", type=int, default=None, help="CPU host threads (default: all cores)")
+    bench.add_argument("--repeats", type=int, default=5, help="timed repetitions per row (default 5)")
+    bench.add_argument("--no-numpy", action="store_true", help="skip the NumPy peer")
+    bench.add_argument("-o", "--output", default=None, help="write the JSON record here")
+    bench.set_defaults(func=_bench)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return args.func(args)
+    except ValueError as err:
+        print(f"warp-vortex: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,86 @@
+"""One-shot evaluations through the device kernels: velocities, mobility matrices, Omega_N."""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from . import _warp
+from .kernels import kernels
+from .physics import MODELS
+from .scene import Scene, regular_cluster
+
+
+def planar(positions, n: int | None = None) -> np.ndarray:
+    """Validate positions (..., N, 3) in the plane z = 0 and return their (x, y) part."""
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim < 2 or p.shape[-1] != 3 or (n is not None and p.shape[-2] != n):
+        want = f"(E, {n}, 3)" if n is not None else "(..., N, 3)"
+        raise ValueError(f"positions have shape {p.shape}; expected {want}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("positions contain non-finite values")
+    if np.any(p[..., 2] != 0.0):
+        raise ValueError("positions must lie in the ring plane z = 0 (found z != 0)")
+    return p[..., :2]
+
+
+def scene_arguments(scene: Scene, k) -> list:
+    """Kernel arguments (R, K_r, W, m) of a scene in the kernel's scalar type."""
+    return [k.scalar(scene.radius), k.scalar(scene.trap_constant),
+            k.scalar(scene.repulsion_strength), int(scene.repulsion_exponent)]
+
+
+def scene_kernels(scene: Scene):
+    return kernels(scene.precision, scene.mobility, scene.repulsion_strength > 0.0)
+
+
+def velocities(scene: Scene, positions, device=None) -> np.ndarray:
+    """Velocities ``dr_i/dt`` of E ensembles, (E, N, 3), for positions (E, N, 3).
+
+    Units: ``mu_t F_phi`` (a lone sphere on the ring moves at speed 1);
+    divide the tangential part by ``R`` for angular velocity in ``Omega_1``.
+    A single configuration (N, 3) is accepted and gives (N, 3).
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    single = p.ndim == 2
+    xy = planar(p[None] if single else p, scene.n)
+    dev = _warp.device(device)
+    k = scene_kernels(scene)
+    e, n = xy.shape[:2]
+    q = wp.array(xy.astype(_warp.numpy_dtype(scene.precision)), dtype=k.vec2, device=dev)
+    force = wp.empty((e, n), dtype=k.vec2, device=dev)
+    out = wp.empty((1, e, n), dtype=k.vec2, device=dev)
+    wp.launch(k.velocity, dim=e, inputs=[q, force, out, *scene_arguments(scene, k)], device=dev)
+    v = np.zeros((e, n, 3))
+    v[..., :2] = out.numpy()[0]
+    return v[0] if single else v
+
+
+def mobility_matrix(positions, model: str, precision: str = "float64", device=None) -> np.ndarray:
+    """The (3N, 3N) translational mobility matrix of N spheres at positions (N, 3).
+
+    Block ``(i, j)`` is ``mu_ij`` in units of ``mu_t``; any 3D configuration
+    is accepted.  ``model`` is one of :func:`warp_vortex.mobility_models`.
+    """
+    if model not in MODELS:
+        raise ValueError(f"model = {model!r} is unknown; allowed: {', '.join(MODELS)}")
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3 or not np.all(np.isfinite(p)):
+        raise ValueError(f"positions must be a finite (N, 3) array, got shape {p.shape}")
+    n = p.shape[0]
+    dev = _warp.device(device)
+    k = kernels(precision, model, False)
+    pw = wp.array(p.astype(_warp.numpy_dtype(precision)), dtype=k.vec3, device=dev)
+    out = wp.empty((n, n), dtype=k.mat33, device=dev)
+    wp.launch(k.mobility_blocks, dim=(n, n), inputs=[pw, out], device=dev)
+    return out.numpy().transpose(0, 2, 1, 3).reshape(3 * n, 3 * n).astype(np.float64)
+
+
+def regular_frequency(scene: Scene, device=None) -> float:
+    """``Omega_N / Omega_1`` of the regular cluster, from one velocity evaluation.
+
+    The tangential speed of sphere 0 of the regular cluster, in units of the
+    lone-sphere speed ``mu_t F_phi``, is exactly ``Omega_N / Omega_1``.
+    """
+    v = velocities(scene, regular_cluster(scene), device=device)
+    return float(v[0, 1])  # sphere 0 sits at phi = 0, where e_phi = +y

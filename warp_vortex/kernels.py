@@ -1,0 +1,205 @@
+"""Cached factories for the device kernels of one (precision, model, repulsion) choice.
+
+The state of E ensembles of N spheres lives in ``wp.array2d(dtype=vec2)`` of
+shape (E, N): the motion stays in the plane z = 0, so only (x, y) is stored
+and computed.  One thread integrates one ensemble.  N is a run-time value,
+so one compiled kernel serves every N.
+
+Kernels compute *physical* velocities ``dr/dt = sum_j mu_ij F_j`` in units
+``mu_t F_phi``; the integrators receive the step in physical time
+``dt = R * dtau``.
+"""
+
+
+import functools
+
+import warp as wp
+
+from . import physics
+from ._warp import scalar_type
+
+STATUS_OK = 0
+STATUS_OVERLAP = 1
+STATUS_NONFINITE = 2
+
+
+@functools.cache
+def kernels(precision: str, model: str, repulsion: bool):
+    """Kernels for one choice of precision, mobility model and repulsion on/off.
+
+    Returns a namespace with ``velocity`` (one evaluation for E ensembles),
+    ``explicit_rk`` (fused explicit Runge-Kutta steps driven by a Butcher
+    tableau, recording frames) and ``mobility_blocks`` (3x3 blocks of the
+    mobility matrix of one configuration in 3D), plus the types
+    ``scalar``, ``vec2``, ``vec3``, ``mat33``.
+    """
+    scalar = scalar_type(precision)
+    vec2 = wp.types.vector(2, dtype=scalar)
+    vec3 = wp.types.vector(3, dtype=scalar)
+    mat33 = wp.types.matrix((3, 3), dtype=scalar)
+    pair = physics.MODELS[model].pair
+    hydro = pair is not None
+
+    @wp.func
+    def pair_mobility(r: scalar):
+        if wp.static(hydro):
+            return wp.static(pair)(r)
+        return scalar(0.0), scalar(0.0)
+
+    @wp.func
+    def velocity_into(
+        q: wp.array2d(dtype=vec2),
+        force: wp.array2d(dtype=vec2),
+        out: wp.array3d(dtype=vec2),
+        stage: int,
+        e: int,
+        ring_radius: scalar,
+        trap_constant: scalar,
+        strength: scalar,
+        exponent: int,
+    ):
+        """out[stage, e, :] = velocities of ensemble e at positions q[e, :]."""
+        n = q.shape[1]
+        for i in range(n):
+            force[e, i] = physics.trap_force(q[e, i], ring_radius, trap_constant)
+        if wp.static(repulsion):
+            for i in range(n):
+                for j in range(i + 1, n):
+                    d = q[e, i] - q[e, j]
+                    r = wp.length(d)
+                    fr = physics.repulsion_magnitude(r, strength, exponent) / r * d
+                    force[e, i] = force[e, i] + fr
+                    force[e, j] = force[e, j] - fr
+        for i in range(n):
+            out[stage, e, i] = force[e, i]
+        if wp.static(hydro):
+            for i in range(n):
+                for j in range(i + 1, n):
+                    d = q[e, i] - q[e, j]
+                    r = wp.length(d)
+                    u = d / r
+                    A, B = pair_mobility(r)
+                    fi = force[e, i]
+                    fj = force[e, j]
+                    out[stage, e, i] = out[stage, e, i] + A * fj + (B * wp.dot(u, fj)) * u
+                    out[stage, e, j] = out[stage, e, j] + A * fi + (B * wp.dot(u, fi)) * u
+
+    @wp.func
+    def check_state(q: wp.array2d(dtype=vec2), e: int):
+        """(status code, smallest centre distance) of ensemble e."""
+        n = q.shape[1]
+        for i in range(n):
+            p = q[e, i]
+            if not (wp.isfinite(p[0]) and wp.isfinite(p[1])):
+                return STATUS_NONFINITE, scalar(0.0)
+        r_min = scalar(1.0e30)
+        for i in range(n):
+            for j in range(i + 1, n):
+                r_min = wp.min(r_min, wp.length(q[e, i] - q[e, j]))
+        if r_min < scalar(2.0):
+            return STATUS_OVERLAP, r_min
+        return STATUS_OK, r_min
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def velocity(
+        q: wp.array2d(dtype=vec2),
+        force: wp.array2d(dtype=vec2),
+        out: wp.array3d(dtype=vec2),
+        ring_radius: scalar,
+        trap_constant: scalar,
+        strength: scalar,
+        exponent: int,
+    ):
+        e = wp.tid()
+        velocity_into(q, force, out, 0, e, ring_radius, trap_constant, strength, exponent)
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def explicit_rk(
+        q: wp.array2d(dtype=vec2),
+        stage_q: wp.array2d(dtype=vec2),
+        force: wp.array2d(dtype=vec2),
+        k: wp.array3d(dtype=vec2),
+        a: wp.array2d(dtype=scalar),
+        b: wp.array(dtype=scalar),
+        dt: scalar,
+        steps_per_frame: int,
+        first_step: int,
+        frames: wp.array3d(dtype=vec2),
+        status: wp.array(dtype=wp.int32),
+        fail_step: wp.array(dtype=wp.int32),
+        min_distance: wp.array(dtype=scalar),
+        ring_radius: scalar,
+        trap_constant: scalar,
+        strength: scalar,
+        exponent: int,
+    ):
+        """Advance ensemble e by frames.shape[0] * steps_per_frame steps of size dt.
+
+        Writes the state after each ``steps_per_frame`` steps to ``frames``.
+        A step whose result overlaps or is not finite is not taken: the
+        ensemble keeps its last valid state, its status and failing step
+        index are set, and it stays frozen.
+        """
+        e = wp.tid()
+        n = q.shape[1]
+        stages = b.shape[0]
+        for frame in range(frames.shape[0]):
+            if status[e] == STATUS_OK:
+                for s in range(steps_per_frame):
+                    for st in range(stages):
+                        for i in range(n):
+                            x = q[e, i]
+                            for l in range(st):
+                                x = x + (dt * a[st, l]) * k[l, e, i]
+                            stage_q[e, i] = x
+                        velocity_into(stage_q, force, k, st, e, ring_radius, trap_constant, strength, exponent)
+                    for i in range(n):
+                        x = q[e, i]
+                        for l in range(stages):
+                            x = x + (dt * b[l]) * k[l, e, i]
+                        stage_q[e, i] = x
+                    code, r_min = check_state(stage_q, e)
+                    if code != STATUS_OK:
+                        status[e] = code
+                        fail_step[e] = first_step + frame * steps_per_frame + s
+                        break
+                    min_distance[e] = wp.min(min_distance[e], r_min)
+                    for i in range(n):
+                        q[e, i] = stage_q[e, i]
+            for i in range(n):
+                frames[frame, e, i] = q[e, i]
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def initial_check(
+        q: wp.array2d(dtype=vec2),
+        status: wp.array(dtype=wp.int32),
+        fail_step: wp.array(dtype=wp.int32),
+        min_distance: wp.array(dtype=scalar),
+    ):
+        e = wp.tid()
+        code, r_min = check_state(q, e)
+        status[e] = code
+        min_distance[e] = r_min
+        if code != STATUS_OK:
+            fail_step[e] = 0
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def mobility_blocks(p: wp.array(dtype=vec3), out: wp.array2d(dtype=mat33)):
+        i, j = wp.tid()
+        if i == j:
+            out[i, j] = wp.identity(n=3, dtype=scalar)
+        else:
+            d = p[i] - p[j]
+            r = wp.length(d)
+            u = d / r
+            A, B = pair_mobility(r)
+            out[i, j] = A * wp.identity(n=3, dtype=scalar) + B * wp.outer(u, u)
+
+    class Kernels:
+        pass
+
+    ns = Kernels()
+    ns.scalar, ns.vec2, ns.vec3, ns.mat33 = scalar, vec2, vec3, mat33
+    ns.velocity, ns.explicit_rk, ns.initial_check, ns.mobility_blocks = (
+        velocity, explicit_rk, initial_check, mobility_blocks)
+    return ns

@@ -1,0 +1,99 @@
+"""Device building blocks: forces and pair mobility blocks as ``@wp.func``.
+
+Every pair mobility model has the same signature::
+
+    pair(r) -> (A, B)
+
+for the centre distance ``r`` (units ``a``), with the pair block
+``mu_ij = A(r) 1 + B(r) rhat rhat`` in units of the Stokes mobility
+``mu_t``.  The self block of these models is ``mu_ii = 1``.  A model is a
+choice of function, never a fork of the kernels; ``"none"`` (free draining)
+has no pair function and its kernels skip the pair loop at compile time.
+
+All functions are generic over ``float32``/``float64``: literals go through
+``type(r)(...)`` and only binary-exact literals are written, so no float32
+constant leaks into a float64 kernel.
+"""
+
+
+import dataclasses
+from typing import Any, Callable
+
+import warp as wp
+
+
+@wp.func
+def oseen_pair(r: Any):
+    """Oseen tensor ``(3 / 4r) (1 + rhat rhat)``: A = B = 3/(4r)."""
+    c = type(r)(0.75) / r
+    return c, c
+
+
+@wp.func
+def rpy_pair(r: Any):
+    """Rotne-Prager-Yamakawa block, with the overlap form for ``r < 2a``.
+
+    ``r >= 2``: A = 3/(4r) (1 + 2/(3 r^2)), B = 3/(4r) (1 - 2/r^2);
+    ``r < 2``:  A = 1 - 9r/32,             B = 3r/32.
+    """
+    one = type(r)(1.0)
+    if r >= type(r)(2.0):
+        c = type(r)(0.75) / r
+        inv_r2 = one / (r * r)
+        return c * (one + type(r)(2.0) / type(r)(3.0) * inv_r2), c * (one - type(r)(2.0) * inv_r2)
+    return one - type(r)(0.28125) * r, type(r)(0.09375) * r
+
+
+@wp.func
+def trap_force(p: Any, ring_radius: Any, trap_constant: Any):
+    """Drive plus harmonic radial trap on a sphere at in-plane position ``p``.
+
+    ``F = e_phi - K_r (|p| - R) e_r`` in units of ``F_phi``.
+    """
+    r = wp.length(p)
+    e_r = p / r
+    e_phi = type(p)(-e_r[1], e_r[0])
+    return e_phi - trap_constant * (r - ring_radius) * e_r
+
+
+@wp.func
+def repulsion_magnitude(r: Any, strength: Any, exponent: int):
+    """``-dV/dr`` of ``V = W [(r/2)^m - 1]^-1`` (positive: repulsive), units ``F_phi``."""
+    x = r * type(r)(0.5)
+    x_m1 = type(r)(1.0)
+    for _ in range(exponent - 1):
+        x_m1 = x_m1 * x
+    den = x_m1 * x - type(r)(1.0)
+    return strength * type(r)(exponent) * x_m1 / (type(r)(2.0) * den * den)
+
+
+@dataclasses.dataclass(frozen=True)
+class MobilityModel:
+    """One hydrodynamic model: its pair function and what a user should know of it."""
+
+    name: str
+    description: str
+    cost: str
+    validity: str
+    pair: Callable | None
+
+
+MODELS = {
+    "none": MobilityModel(
+        "none", "free draining: no hydrodynamic coupling, mu_ij = 0", "O(N) per ensemble",
+        "spheres far apart compared to a, or as a baseline", None),
+    "oseen": MobilityModel(
+        "oseen", "Oseen tensor (point forces), first order in a/r", "O(N^2) per ensemble",
+        "r_ij >> a; not positive definite at r < 1.5a", oseen_pair),
+    "rpy": MobilityModel(
+        "rpy", "Rotne-Prager-Yamakawa, to (a/r)^3, regularised overlap form", "O(N^2) per ensemble",
+        "r_ij > ~4a for 1 % accuracy; positive definite everywhere; misses lubrication", rpy_pair),
+}
+
+
+def mobility_models() -> list[dict]:
+    """Every mobility model with a one-line description, its cost and range of validity."""
+    return [
+        {"name": m.name, "description": m.description, "cost": m.cost, "validity": m.validity}
+        for m in MODELS.values()
+    ]
