@@ -26,3 +26,18 @@ def test_help(args):
     res = subprocess.run([sys.executable, "-m", "warp_vortex", *args], capture_output=True, text=True)
     assert res.returncode == 0
     assert "usage: warp-vortex" in res.stdout
+
+
+def test_stability_command_prints_eigenvalues_and_counts(capsys):
+    assert cli.main(["stability", "--n", "4", "--radius", "10", "--stiffness", "10"]) == 0
+    out = capsys.readouterr().out
+    assert "counts: (i) 1  (ii) 2  (iii) 1  (iv) 2  (v) 2" in out
+    assert cli.main(["stability", "--scan", "--scan-n", "2", "5", "--scan-k", "10"]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert len([line for line in table if line.endswith("ok")]) == 4
+
+
+@pytest.mark.parametrize("command", ["stability", "bench"])
+def test_subcommand_help(command):
+    res = subprocess.run([sys.executable, "-m", "warp_vortex", command, "--help"], capture_output=True, text=True)
+    assert res.returncode == 0 and f"usage: warp-vortex {command}" in res.stdout

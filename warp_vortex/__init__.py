@@ -13,10 +13,12 @@ from .evaluate import mobility_matrix, regular_frequency, velocities
 from .integrators import TABLEAUS, Tableau
 from .physics import mobility_models
 from .scene import Scene, default_repulsion_strength, perturbed_clusters, regular_cluster
+from .linear import Stability, mode_perturbation, stability, stability_many
 from .simulate import DEFAULT_DT, EnsembleFailureWarning, Status, Trajectory, simulate
 
 __all__ = [
     "DEFAULT_DT", "EnsembleFailureWarning", "Scene", "Status", "TABLEAUS", "Tableau", "Trajectory",
     "default_repulsion_strength", "mobility_matrix", "mobility_models", "perturbed_clusters",
     "regular_cluster", "regular_frequency", "simulate", "velocities",
+    "Stability", "mode_perturbation", "stability", "stability_many",
 ]

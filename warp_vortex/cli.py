@@ -58,6 +58,36 @@ def _run(args) -> int:
     return 0 if traj.ok.all() else 1
 
 
+def _stability(args) -> int:
+    from .linear import METHODS, TYPES, stability_many
+    from .scene import Scene
+
+    if args.method not in METHODS:
+        raise ValueError(f"method = {args.method!r} is unknown; allowed: {', '.join(METHODS)}")
+    if not args.scan:
+        result = stability_many([_scene(args)], args.method, args.device)[0]
+        print(f"N={args.n}  R/a={args.radius:g}  K={args.stiffness:g}  mobility={args.mobility}  "
+              f"method={args.method}  (rates in Omega_1, tolerance {result.tolerance:.2e})")
+        for k, (lam, kind) in enumerate(zip(result.eigenvalues, result.types)):
+            print(f"  {k:3d}  {lam.real:+.10e} {lam.imag:+.10e}i   type {kind}")
+        print("counts: " + "  ".join(f"({t}) {c}" for t, c in result.counts.items()))
+        return 0
+    ns = range(args.scan_n[0], args.scan_n[1] + 1)
+    ks = [float(k) for k in args.scan_k.split(",")]
+    scenes = [Scene(n, args.radius, k, mobility=args.mobility, repulsion_strength=args.repulsion_strength)
+              for n in ns for k in ks]
+    results = stability_many(scenes, args.method, args.device)
+    print(f"mode table  R/a={args.radius:g}  mobility={args.mobility}  method={args.method}")
+    print(f"{'N':>3} {'K':>7} " + " ".join(f"{'(' + t + ')':>5}" for t in TYPES) + "   paper")
+    for scene, res in zip(scenes, results):
+        n = scene.n
+        paper = (1, 1, 0, n - 1, n - 1) if n % 2 else (1, 2, 1, n - 2, n - 2)
+        counts = tuple(res.counts.values())
+        mark = "ok" if counts == paper else f"differs from {paper}"
+        print(f"{n:3d} {scene.stiffness:7g} " + " ".join(f"{c:5d}" for c in counts) + f"   {mark}")
+    return 0
+
+
 def _ints(text):
     return [int(float(x)) for x in text.split(",")]
 
@@ -97,6 +127,18 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--device", default="cpu", help="Warp device, e.g. cpu or cuda:0 (default cpu)")
     g.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_run)
+
+    stab = sub.add_parser("stability", help="eigenvalues and mode types of a regular cluster",
+                          description="Linear stability of the regular N-sphere cluster: eigenvalues "
+                                      "(units Omega_1) and the counts of mode types (i)-(v).")
+    _add_scene_arguments(stab, n=4)
+    stab.add_argument("--method", default="numeric", help="numeric (default) or oseen-analytic")
+    stab.add_argument("--scan", action="store_true", help="print the mode table over N and K instead")
+    stab.add_argument("--scan-n", type=int, nargs=2, default=(2, 12), metavar=("FROM", "TO"),
+                      help="range of N for --scan (default 2 12)")
+    stab.add_argument("--scan-k", default="1,10,100", help="comma-separated K for --scan (default 1,10,100)")
+    stab.add_argument("--device", default="cpu", help="Warp device (default cpu)")
+    stab.set_defaults(func=_stability)
 
     bench = sub.add_parser("bench", help="measure ensemble-steps per second of the RK4 step and velocity kernel",
                            description="Throughput of the fused RK4 step and of one velocity evaluation, "

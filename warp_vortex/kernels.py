@@ -28,6 +28,7 @@ def kernels(precision: str, model: str, repulsion: bool):
     """Kernels for one choice of precision, mobility model and repulsion on/off.
 
     Returns a namespace with ``velocity`` (one evaluation for E ensembles),
+    ``velocity_varying`` (the same with scene parameters per ensemble),
     ``explicit_rk`` (fused explicit Runge-Kutta steps driven by a Butcher
     tableau, recording frames) and ``mobility_blocks`` (3x3 blocks of the
     mobility matrix of one configuration in 3D), plus the types
@@ -112,6 +113,19 @@ def kernels(precision: str, model: str, repulsion: bool):
     ):
         e = wp.tid()
         velocity_into(q, force, out, 0, e, ring_radius, trap_constant, strength, exponent)
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def velocity_varying(
+        q: wp.array2d(dtype=vec2),
+        force: wp.array2d(dtype=vec2),
+        out: wp.array3d(dtype=vec2),
+        params: wp.array(dtype=vec3),
+        exponent: int,
+    ):
+        """Like ``velocity``, with (R, K_r, W) of each ensemble in ``params[e]``."""
+        e = wp.tid()
+        p = params[e]
+        velocity_into(q, force, out, 0, e, p[0], p[1], p[2], exponent)
 
     @wp.kernel(enable_backward=False, module="unique")
     def explicit_rk(
@@ -200,6 +214,6 @@ def kernels(precision: str, model: str, repulsion: bool):
 
     ns = Kernels()
     ns.scalar, ns.vec2, ns.vec3, ns.mat33 = scalar, vec2, vec3, mat33
-    ns.velocity, ns.explicit_rk, ns.initial_check, ns.mobility_blocks = (
-        velocity, explicit_rk, initial_check, mobility_blocks)
+    ns.velocity, ns.velocity_varying, ns.explicit_rk, ns.initial_check, ns.mobility_blocks = (
+        velocity, velocity_varying, explicit_rk, initial_check, mobility_blocks)
     return ns
