@@ -47,7 +47,7 @@ class _Runner:
         xy = perturbed_clusters(scene, e, 0.01, seed=0)[..., :2]
         self.xy = xy
         bounds = np.linspace(0, e, threads + 1).astype(int)
-        self.spaces = [_Workspace(self.k, xy[a:b], 4, 1, dev, np_dtype)
+        self.spaces = [_Workspace(self.k, xy[a:b], self.method, 1, dev, np_dtype)
                        for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
         self.a = wp.array(self.method.a.astype(np_dtype), dtype=self.k.scalar, device=dev)
         self.b = wp.array(self.method.b.astype(np_dtype), dtype=self.k.scalar, device=dev)
@@ -64,8 +64,8 @@ class _Runner:
     def rk4(self, steps: int):
         def go(ws):
             wp.launch(self.k.explicit_rk, dim=ws.q.shape[0], device=self.dev, inputs=[
-                ws.q, ws.stage_q, ws.force, ws.k, self.a, self.b, self.dt, steps, 0,
-                ws.frames, ws.status, ws.fail_step, ws.min_distance, *self.args])
+                ws.q, ws.stage_q, ws.force, ws.k, self.a, self.b, self.dt, steps, self.k.scalar(0.0),
+                ws.frames, ws.status, ws.fail_time, ws.min_distance, *self.args])
         self._each(go)
 
     def velocity(self):

@@ -1,7 +1,9 @@
-"""Explicit Runge-Kutta methods as data (Butcher tableaus), as in scipy's ``_ivp/rk.py``.
+"""Integration methods as data (Butcher tableaus), as in scipy's ``_ivp/rk.py``.
 
-One device kernel (:func:`warp_vortex.kernels.kernels`, ``explicit_rk``)
-turns any tableau into a fused step, so a method is a table, not code.
+One device kernel per family turns any tableau into a fused step: fixed-step
+explicit methods (:mod:`warp_vortex.kernels`, ``explicit_rk``), adaptive
+embedded pairs (:mod:`warp_vortex.adaptive`, ``explicit``) and the
+linearly implicit Rosenbrock method ``ros2`` (:mod:`warp_vortex.adaptive`).
 """
 
 from __future__ import annotations
@@ -13,9 +15,12 @@ import numpy as np
 
 @dataclasses.dataclass(frozen=True)
 class Tableau:
-    """Butcher tableau ``(a, b, c)`` of an explicit method of the given order.
+    """Butcher tableau ``(a, b, c)`` of a method of the given order.
 
     ``a`` is (S, S) strictly lower triangular, ``b`` and ``c`` are (S,).
+    Adaptive pairs also carry ``b_err`` (S,), the weights of the local error
+    estimate ``h sum_l b_err_l k_l``, and ``error_order``, the order of that
+    estimate.  ``family`` is "explicit" or "rosenbrock".
     """
 
     name: str
@@ -23,29 +28,66 @@ class Tableau:
     a: np.ndarray
     b: np.ndarray
     c: np.ndarray
+    b_err: np.ndarray | None = None
+    error_order: int | None = None
+    family: str = "explicit"
+    description: str = ""
 
     @property
     def stages(self) -> int:
         return len(self.b)
 
+    @property
+    def adaptive(self) -> bool:
+        return self.error_order is not None
 
-def _tableau(name, order, a, b):
+
+def _tableau(name, order, a, b, b_err=None, error_order=None, family="explicit", description=""):
     a = np.array(a, dtype=np.float64)
-    return Tableau(name, order, a, np.array(b, dtype=np.float64), a.sum(axis=1))
+    return Tableau(name, order, a, np.array(b, dtype=np.float64), a.sum(axis=1),
+                   None if b_err is None else np.array(b_err, dtype=np.float64), error_order, family, description)
 
+
+_DP_A = [
+    [0, 0, 0, 0, 0, 0, 0],
+    [1 / 5, 0, 0, 0, 0, 0, 0],
+    [3 / 40, 9 / 40, 0, 0, 0, 0, 0],
+    [44 / 45, -56 / 15, 32 / 9, 0, 0, 0, 0],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0, 0, 0],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656, 0, 0],
+    [35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0],
+]
+_DP_B = [35 / 384, 0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0]
+_DP_E = [-71 / 57600, 0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40]
 
 TABLEAUS = {
-    "euler": _tableau("euler", 1, [[0.0]], [1.0]),
+    "euler": _tableau("euler", 1, [[0.0]], [1.0], description="explicit Euler, fixed step"),
     "rk4": _tableau(
         "rk4", 4,
         [[0, 0, 0, 0], [0.5, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0]],
         [1 / 6, 1 / 3, 1 / 3, 1 / 6],
+        description="classical Runge-Kutta, fixed step (the paper's method)",
+    ),
+    "rk23": _tableau(
+        "rk23", 3,
+        [[0, 0, 0, 0], [1 / 2, 0, 0, 0], [0, 3 / 4, 0, 0], [2 / 9, 1 / 3, 4 / 9, 0]],
+        [2 / 9, 1 / 3, 4 / 9, 0],
+        b_err=[5 / 72, -1 / 12, -1 / 9, 1 / 8], error_order=2,
+        description="Bogacki-Shampine 3(2), adaptive step per ensemble",
+    ),
+    "rk45": _tableau(
+        "rk45", 5, _DP_A, _DP_B, b_err=_DP_E, error_order=4,
+        description="Dormand-Prince 5(4), adaptive step per ensemble",
+    ),
+    "ros2": _tableau(
+        "ros2", 2, [[0.0, 0.0], [1.0, 0.0]], [1.5, 0.5], b_err=[0.5, 0.5], error_order=1, family="rosenbrock",
+        description="Rosenbrock W-method ROS2, repulsion implicit, adaptive step per ensemble",
     ),
 }
 
 
 def tableau(name: str) -> Tableau:
-    """The tableau called ``name``; ``ValueError`` listing the known ones otherwise."""
+    """The method called ``name``; ``ValueError`` listing the known ones otherwise."""
     try:
         return TABLEAUS[name]
     except KeyError:

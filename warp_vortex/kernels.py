@@ -21,6 +21,8 @@ from ._warp import scalar_type
 STATUS_OK = 0
 STATUS_OVERLAP = 1
 STATUS_NONFINITE = 2
+STATUS_STEP_TOO_SMALL = 3
+STATUS_MAX_STEPS = 4
 
 
 @functools.cache
@@ -137,10 +139,10 @@ def kernels(precision: str, model: str, repulsion: bool):
         b: wp.array(dtype=scalar),
         dt: scalar,
         steps_per_frame: int,
-        first_step: int,
+        start_time: scalar,
         frames: wp.array3d(dtype=vec2),
         status: wp.array(dtype=wp.int32),
-        fail_step: wp.array(dtype=wp.int32),
+        fail_time: wp.array(dtype=scalar),
         min_distance: wp.array(dtype=scalar),
         ring_radius: scalar,
         trap_constant: scalar,
@@ -151,8 +153,8 @@ def kernels(precision: str, model: str, repulsion: bool):
 
         Writes the state after each ``steps_per_frame`` steps to ``frames``.
         A step whose result overlaps or is not finite is not taken: the
-        ensemble keeps its last valid state, its status and failing step
-        index are set, and it stays frozen.
+        ensemble keeps its last valid state, its status and the (physical)
+        time of the failing step are set, and it stays frozen.
         """
         e = wp.tid()
         n = q.shape[1]
@@ -175,7 +177,7 @@ def kernels(precision: str, model: str, repulsion: bool):
                     code, r_min = check_state(stage_q, e)
                     if code != STATUS_OK:
                         status[e] = code
-                        fail_step[e] = first_step + frame * steps_per_frame + s
+                        fail_time[e] = start_time + scalar(frame * steps_per_frame + s) * dt
                         break
                     min_distance[e] = wp.min(min_distance[e], r_min)
                     for i in range(n):
@@ -187,7 +189,7 @@ def kernels(precision: str, model: str, repulsion: bool):
     def initial_check(
         q: wp.array2d(dtype=vec2),
         status: wp.array(dtype=wp.int32),
-        fail_step: wp.array(dtype=wp.int32),
+        fail_time: wp.array(dtype=scalar),
         min_distance: wp.array(dtype=scalar),
     ):
         e = wp.tid()
@@ -195,7 +197,7 @@ def kernels(precision: str, model: str, repulsion: bool):
         status[e] = code
         min_distance[e] = r_min
         if code != STATUS_OK:
-            fail_step[e] = 0
+            fail_time[e] = scalar(0.0)
 
     @wp.kernel(enable_backward=False, module="unique")
     def mobility_blocks(p: wp.array(dtype=vec3), out: wp.array2d(dtype=mat33)):
@@ -214,6 +216,8 @@ def kernels(precision: str, model: str, repulsion: bool):
 
     ns = Kernels()
     ns.scalar, ns.vec2, ns.vec3, ns.mat33 = scalar, vec2, vec3, mat33
+    ns.velocity_into, ns.check_state, ns.pair_mobility = velocity_into, check_state, pair_mobility
+    ns.hydro = hydro
     ns.velocity, ns.velocity_varying, ns.explicit_rk, ns.initial_check, ns.mobility_blocks = (
         velocity, velocity_varying, explicit_rk, initial_check, mobility_blocks)
     return ns

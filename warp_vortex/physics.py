@@ -67,6 +67,22 @@ def repulsion_magnitude(r: Any, strength: Any, exponent: int):
     return strength * type(r)(exponent) * x_m1 / (type(r)(2.0) * den * den)
 
 
+@wp.func
+def repulsion_slope(r: Any, strength: Any, exponent: int):
+    """d/dr of :func:`repulsion_magnitude` (negative), units ``F_phi / a``.
+
+    With x = r/2: ``-(W m / 4) x^(m-2) [(m+1) x^m + (m-1)] / (x^m - 1)^3``.
+    """
+    x = r * type(r)(0.5)
+    x_m2 = type(r)(1.0)
+    for _ in range(exponent - 2):
+        x_m2 = x_m2 * x
+    x_m = x_m2 * x * x
+    den = x_m - type(r)(1.0)
+    m = type(r)(exponent)
+    return -strength * m * type(r)(0.25) * x_m2 * ((m + type(r)(1.0)) * x_m + m - type(r)(1.0)) / (den * den * den)
+
+
 @dataclasses.dataclass(frozen=True)
 class MobilityModel:
     """One hydrodynamic model: its pair function and what a user should know of it."""

@@ -31,6 +31,8 @@ class Status(enum.IntEnum):
     OK = kmod.STATUS_OK
     OVERLAP = kmod.STATUS_OVERLAP
     NONFINITE = kmod.STATUS_NONFINITE
+    STEP_TOO_SMALL = kmod.STATUS_STEP_TOO_SMALL
+    MAX_STEPS = kmod.STATUS_MAX_STEPS
 
 
 class EnsembleFailureWarning(RuntimeWarning):
@@ -51,9 +53,11 @@ class Trajectory:
         A failed ensemble keeps its last valid state in all later frames.
     min_distance : (E,) smallest centre distance reached (units ``a``);
         ``min_distance - 2`` is the smallest gap.
-    dt : the reduced step used.
+    dt : the reduced step used (adaptive methods: the first trial step).
     integrator : name of the method.
-    provenance : versions, device, date, wall time.
+    provenance : versions, device, date, wall time, total steps.
+    steps : (E,) steps taken (accepted steps for adaptive methods).
+    rejected : (E,) rejected trial steps (0 for fixed-step methods).
     """
 
     scene: Scene
@@ -65,6 +69,8 @@ class Trajectory:
     dt: float
     integrator: str
     provenance: dict
+    steps: np.ndarray | None = None
+    rejected: np.ndarray | None = None
 
     @property
     def ok(self) -> np.ndarray:
@@ -117,16 +123,24 @@ class _Progress:
 class _Workspace:
     """Device arrays for one slice of ensembles, allocated once per run."""
 
-    def __init__(self, k, xy: np.ndarray, stages: int, frames_per_launch: int, dev, np_dtype):
+    def __init__(self, k, xy: np.ndarray, method, frames_per_launch: int, dev, np_dtype, first_step=0.0):
         e, n = xy.shape[:2]
         self.q = wp.array(xy.astype(np_dtype), dtype=k.vec2, device=dev)
         self.stage_q = wp.empty((e, n), dtype=k.vec2, device=dev)
         self.force = wp.empty((e, n), dtype=k.vec2, device=dev)
-        self.k = wp.empty((stages, e, n), dtype=k.vec2, device=dev)
+        self.k = wp.empty((method.stages, e, n), dtype=k.vec2, device=dev)
         self.frames = wp.empty((frames_per_launch, e, n), dtype=k.vec2, device=dev)
         self.status = wp.zeros(e, dtype=wp.int32, device=dev)
-        self.fail_step = wp.full(e, -1, dtype=wp.int32, device=dev)
+        self.fail_time = wp.zeros(e, dtype=k.scalar, device=dev)
         self.min_distance = wp.zeros(e, dtype=k.scalar, device=dev)
+        if method.adaptive:
+            implicit = method.family == "rosenbrock"
+            self.work = wp.empty((e, n), dtype=k.vec2, device=dev)
+            self.mat = wp.empty((e, 2 * n, 2 * n) if implicit else (1, 1, 1), dtype=k.scalar, device=dev)
+            self.piv = wp.empty((e, 2 * n) if implicit else (1, 1), dtype=wp.int32, device=dev)
+            self.step = wp.full(e, first_step, dtype=k.scalar, device=dev)
+            self.accepted = wp.zeros(e, dtype=wp.int32, device=dev)
+            self.rejected = wp.zeros(e, dtype=wp.int32, device=dev)
 
 
 def simulate(
@@ -139,6 +153,10 @@ def simulate(
     device=None,
     threads: int | None = None,
     progress: bool | None = None,
+    rtol: float = 1e-6,
+    atol: float = 1e-9,
+    h_min: float | None = None,
+    max_steps: int = 2**31 - 1,
 ) -> Trajectory:
     """Integrate E independent ensembles of ``scene`` from ``initial`` to ``t_end``.
 
@@ -149,29 +167,41 @@ def simulate(
     t_end : reduced end time ``tau = Omega_1 t``.
     dt : reduced step; default :data:`DEFAULT_DT` (one degree of orbit).
         It is shortened slightly where needed so that a whole number of
-        records of ``record_every`` steps ends exactly at ``t_end``.
-    integrator : a fixed-step method of :mod:`warp_vortex.integrators`.
+        records of ``record_every`` steps ends exactly at ``t_end``.  For
+        adaptive methods ``dt`` is the first trial step and frames are
+        recorded every ``record_every * dt``.
+    integrator : a method of :mod:`warp_vortex.integrators`: fixed-step
+        ``"euler"``, ``"rk4"``; adaptive ``"rk23"``, ``"rk45"``, ``"ros2"``.
     record_every : steps between recorded frames; frame 0 is ``initial``.
     device : Warp device name, ``"cpu"`` (default) or ``"cuda:0"``.
     threads : on the CPU, ensembles are split over this many host threads
         (default: the number of cores); ignored on CUDA devices.
     progress : show a progress bar on stderr (default: when stderr is a tty).
+    rtol, atol : adaptive methods only: relative and absolute (units ``a``)
+        tolerances of the local error.
+    h_min : adaptive only: smallest reduced step before the ensemble fails
+        with ``STEP_TOO_SMALL`` (default ``1e-10 * dt``).
+    max_steps : adaptive only: attempted steps per ensemble before ``MAX_STEPS``.
 
     Returns
     -------
     Trajectory
-        Ensembles that overlap or go non-finite are frozen at their last
-        valid state with a :class:`Status` code; an
-        :class:`EnsembleFailureWarning` gives the counts.
+        Ensembles that overlap, go non-finite or (adaptive) exhaust their
+        step budget are frozen at their last valid state with a
+        :class:`Status` code; an :class:`EnsembleFailureWarning` gives the counts.
     """
     method = tableau(integrator)
     p = np.asarray(initial, dtype=np.float64)
     xy = planar(p[None] if p.ndim == 2 else p, scene.n)
     frames, dtau = _step_plan(t_end, dt, record_every)
+    for name, value in (("rtol", rtol), ("atol", atol)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} = {value!r} is invalid: must be a finite number > 0")
     dev = _warp.device(device)
     k = scene_kernels(scene)
     np_dtype = _warp.numpy_dtype(scene.precision)
     e_total, n = xy.shape[:2]
+    time_scale = scene.radius  # physical time per unit tau
 
     if dev.is_cpu:
         threads = max(1, min(threads or os.cpu_count() or 1, e_total))
@@ -181,29 +211,52 @@ def simulate(
     pair_steps = max(1, n * n) * record_every * max(1, e_total // threads)
     frames_per_launch = int(min(frames, max(1, 2.0e6 // pair_steps), max(1, math.ceil(frames / 100))))
     slices = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
-    spaces = [_Workspace(k, xy[s], method.stages, frames_per_launch, dev, np_dtype) for s in slices]
+    spaces = [_Workspace(k, xy[s], method, frames_per_launch, dev, np_dtype, dtau * time_scale)
+              for s in slices]
     a = wp.array(method.a.astype(np_dtype), dtype=k.scalar, device=dev)
     b = wp.array(method.b.astype(np_dtype), dtype=k.scalar, device=dev)
     args = scene_arguments(scene, k)
     for ws in spaces:
         wp.launch(k.initial_check, dim=ws.q.shape[0],
-                  inputs=[ws.q, ws.status, ws.fail_step, ws.min_distance], device=dev)
+                  inputs=[ws.q, ws.status, ws.fail_time, ws.min_distance], device=dev)
+
+    dt_phys = k.scalar(dtau * time_scale)
+    if method.adaptive:
+        from .adaptive import adaptive_kernels
+
+        family = adaptive_kernels(scene.precision, scene.mobility, scene.repulsion_strength > 0.0)
+        kernel = family.ros2 if method.family == "rosenbrock" else family.explicit
+        b_err = wp.array(method.b_err.astype(np_dtype), dtype=k.scalar, device=dev)
+        h_min_phys = k.scalar((1e-10 * dtau if h_min is None else h_min) * time_scale)
+        frame_time = k.scalar(dtau * record_every * time_scale)
+        control = [k.scalar(rtol), k.scalar(atol), h_min_phys, int(min(max_steps, 2**31 - 1))]
+
+        def launch(ws, view, first_step):
+            wp.launch(kernel, dim=ws.q.shape[0], device=dev, inputs=[
+                ws.q, ws.stage_q, ws.force, ws.k, ws.work, ws.mat, ws.piv, a, b, b_err,
+                k.scalar(-1.0 / (method.error_order + 1)), frame_time, k.scalar(first_step * dtau * time_scale),
+                ws.step, view, ws.status, ws.fail_time, ws.min_distance, ws.accepted, ws.rejected,
+                *control, *args])
+    else:
+        kernel = k.explicit_rk
+
+        def launch(ws, view, first_step):
+            wp.launch(kernel, dim=ws.q.shape[0], device=dev, inputs=[
+                ws.q, ws.stage_q, ws.force, ws.k, a, b, dt_phys, record_every,
+                k.scalar(first_step * dtau * time_scale), view, ws.status, ws.fail_time, ws.min_distance, *args])
 
     out = np.empty((frames + 1, e_total, n, 3))
     out[0, ..., :2] = xy
     out[..., 2] = 0.0
     bar = _Progress(frames, sys.stderr.isatty() if progress is None else progress)
-    dt_phys = k.scalar(dtau * scene.radius)
     start = time.perf_counter()
 
     def advance(ws: _Workspace, count: int, first_step: int) -> np.ndarray:
         view = ws.frames[:count]
-        wp.launch(k.explicit_rk, dim=ws.q.shape[0], device=dev, inputs=[
-            ws.q, ws.stage_q, ws.force, ws.k, a, b, dt_phys, record_every, first_step,
-            view, ws.status, ws.fail_step, ws.min_distance, *args])
+        launch(ws, view, first_step)
         return view.numpy()
 
-    _warp.preload(k.explicit_rk, dev)
+    _warp.preload(kernel, dev)
     done = 0
     with concurrent.futures.ThreadPoolExecutor(max_workers=len(spaces)) as pool:
         while done < frames:
@@ -215,20 +268,31 @@ def simulate(
             bar.update(done)
     wall = time.perf_counter() - start
 
-    status = np.concatenate([ws.status.numpy() for ws in spaces])
-    fail_step = np.concatenate([ws.fail_step.numpy() for ws in spaces])
-    min_distance = np.concatenate([ws.min_distance.numpy() for ws in spaces]).astype(np.float64)
-    fail_time = np.where(status != Status.OK, fail_step * dtau, np.nan)
+    def gather(name, dtype=None):
+        arr = np.concatenate([getattr(ws, name).numpy() for ws in spaces])
+        return arr if dtype is None else arr.astype(dtype)
+
+    status = gather("status")
+    fail_time = np.where(status != Status.OK, gather("fail_time", np.float64) / time_scale, np.nan)
+    if method.adaptive:
+        steps, rejected = gather("accepted", np.int64), gather("rejected", np.int64)
+    else:
+        steps = np.where(status == Status.OK, frames * record_every,
+                         np.nan_to_num(np.round(fail_time / dtau), nan=0)).astype(np.int64)
+        rejected = np.zeros(e_total, dtype=np.int64)
     traj = Trajectory(
         scene=scene,
         t=np.arange(frames + 1) * (dtau * record_every),
         positions=out,
         status=status,
         fail_time=fail_time,
-        min_distance=min_distance,
+        min_distance=gather("min_distance", np.float64),
         dt=dtau,
         integrator=method.name,
-        provenance=provenance(dev, wall_time=wall, steps=frames * record_every, threads=len(spaces)),
+        provenance=provenance(dev, wall_time=wall, steps=int(steps.sum()), threads=len(spaces),
+                              rtol=rtol if method.adaptive else None, atol=atol if method.adaptive else None),
+        steps=steps,
+        rejected=rejected,
     )
     failed = traj.failures()
     if failed:

@@ -1,0 +1,170 @@
+"""Integrators as data: order conditions, measured orders, step control and named failures."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+import warp_vortex as wv
+from warp_vortex.integrators import TABLEAUS
+
+
+def rooted_trees(order):
+    """Rooted trees with ``order`` nodes, as sorted tuples of child trees."""
+    if order == 1:
+        return [()]
+    trees = set()
+
+    def partitions(n, smallest=1):
+        if n == 0:
+            yield []
+            return
+        for first in range(smallest, n + 1):
+            for rest in partitions(n - first, first):
+                yield [first] + rest
+
+    for sizes in partitions(order - 1):
+        for combo in itertools.product(*[rooted_trees(s) for s in sizes]):
+            trees.add(tuple(sorted(combo)))
+    return sorted(trees)
+
+
+def size(tree):
+    return 1 + sum(size(c) for c in tree)
+
+
+def density(tree):
+    return size(tree) * np.prod([density(c) for c in tree])
+
+
+def weights(tree, a):
+    phi = np.ones(len(a))
+    for child in tree:
+        phi = phi * (a @ weights(child, a))
+    return phi
+
+
+def satisfied_order(a, b, max_order=6):
+    for p in range(1, max_order + 1):
+        if any(abs(b @ weights(t, a) - 1.0 / density(t)) > 1e-12 for t in rooted_trees(p)):
+            return p - 1
+    return max_order
+
+
+def test_tree_counts():
+    assert [len(rooted_trees(p)) for p in range(1, 6)] == [1, 1, 2, 4, 9]
+
+
+@pytest.mark.parametrize("name", [n for n, t in TABLEAUS.items() if t.family == "explicit"])
+def test_explicit_tableaus_satisfy_their_order_conditions(name):
+    t = TABLEAUS[name]
+    assert np.allclose(t.c, t.a.sum(axis=1))
+    assert np.all(np.triu(t.a) == 0)
+    assert satisfied_order(t.a, t.b) == t.order
+    if t.adaptive:
+        assert satisfied_order(t.a, t.b - t.b_err) == t.error_order
+
+
+def _fixed_step(scene, x0, t_end, steps, integrator):
+    """Adaptive kernels forced to fixed steps: tolerances never bind and every step ends on a frame."""
+    return wv.simulate(scene, x0, t_end, dt=t_end / steps, record_every=1, integrator=integrator,
+                       rtol=1e10, atol=1e10).positions[-1]
+
+
+@pytest.mark.parametrize("name, scene", [
+    ("euler", wv.Scene(3, 10.0, 10.0)),
+    ("rk4", wv.Scene(3, 10.0, 10.0)),
+    ("rk23", wv.Scene(3, 10.0, 10.0)),
+    ("rk45", wv.Scene(3, 10.0, 10.0)),
+    # close spheres and a strong repulsion, so that the W-method's matrix matters
+    ("ros2", wv.Scene(3, 2.0, 3.0, repulsion_strength=0.05)),
+])
+def test_measured_convergence_order_matches_the_tableau(name, scene):
+    x0 = wv.perturbed_clusters(scene, 1, 0.05, seed=7)
+    t_end = 2.0
+    exact = wv.simulate(scene, x0, t_end, dt=t_end / 4000, integrator="rk45", rtol=1e-13, atol=1e-13,
+                        record_every=4000).positions[-1]
+    base = {"euler": 200, "rk4": 50, "rk23": 50, "rk45": 60, "ros2": 100}[name]
+    if name in ("euler", "rk4"):
+        run = lambda m: wv.simulate(scene, x0, t_end, dt=t_end / m, integrator=name).positions[-1]  # noqa: E731
+    else:
+        run = lambda m: _fixed_step(scene, x0, t_end, m, name)  # noqa: E731
+    errors = np.array([np.abs(run(base * 2**j) - exact).max() for j in range(3)])
+    orders = np.log2(errors[:-1] / errors[1:])
+    assert np.all(np.abs(orders - TABLEAUS[name].order) < 0.35), orders
+
+
+@pytest.mark.parametrize("name", ["rk23", "rk45", "ros2"])
+def test_adaptive_runs_meet_their_tolerance(name):
+    scene = wv.Scene(3, 10.0, 10.0)
+    x0 = wv.perturbed_clusters(scene, 2, 0.05, seed=1)
+    exact = wv.simulate(scene, x0, 5.0, dt=5.0 / 4000).positions[-1]
+    errors = []
+    for rtol in (1e-5, 1e-7):
+        got = wv.simulate(scene, x0, 5.0, integrator=name, rtol=rtol, atol=1e-12, record_every=50)
+        errors.append(np.abs(got.positions[-1] - exact).max())
+        # local control: the global error over ~100-1000 steps stays within 20 local tolerances
+        assert errors[-1] < 20 * rtol * scene.radius, (rtol, errors[-1])
+    assert errors[0] > 10 * errors[1]  # and it follows the tolerance
+
+
+def test_ensembles_take_their_own_steps_and_match_running_alone():
+    scene = wv.Scene(3, 10.0, 10.0)
+    calm = wv.regular_cluster(scene)
+    rough = wv.perturbed_clusters(scene, 1, 0.2, seed=3)[0]
+    x0 = np.stack([calm, rough, calm])
+    batch = wv.simulate(scene, x0, 5.0, integrator="rk45", rtol=1e-9, record_every=20, threads=1)
+    assert batch.steps[1] != batch.steps[0] and batch.steps[0] == batch.steps[2]
+    for e in range(3):
+        alone = wv.simulate(scene, x0[e], 5.0, integrator="rk45", rtol=1e-9, record_every=20)
+        np.testing.assert_array_equal(batch.positions[:, e], alone.positions[:, 0])
+        assert batch.steps[e] == alone.steps[0]
+
+
+def test_adaptive_frames_sit_on_the_record_grid():
+    scene = wv.Scene(2, 10.0, 10.0, mobility="oseen")
+    x0 = wv.perturbed_clusters(scene, 1, 0.1, seed=2)
+    fine = wv.simulate(scene, x0, 3.0, dt=0.001, record_every=100)  # frames every 0.1
+    adaptive = wv.simulate(scene, x0, 3.0, dt=0.02, record_every=5, integrator="rk45", rtol=1e-10)
+    np.testing.assert_allclose(adaptive.t, fine.t, atol=1e-14)
+    assert len(np.unique(adaptive.t)) == len(adaptive.t) == 31
+    assert np.abs(adaptive.positions - fine.positions).max() < 1e-7
+    assert np.abs(np.diff(adaptive.positions[:, 0, 0, 1])).min() > 0  # no frame repeated
+
+
+def _touching_pair():
+    """Two spheres stacked radially across the ring, gap 1e-4: the trap presses them together
+    with about F_phi, which the default repulsion balances at that gap (RPY relative rate ~1.5e5)."""
+    scene = wv.Scene(2, 10.0, 10.0, mobility="rpy")
+    return scene, np.array([[10 - 1.00005, 0.0, 0.0], [10 + 1.00005, 0.0, 0.0]])
+
+
+def test_rk4_beyond_its_limit_on_a_touching_pair_reports_a_named_status():
+    scene, x0 = _touching_pair()
+    with pytest.warns(wv.EnsembleFailureWarning):
+        traj = wv.simulate(scene, x0, 1.0)
+    assert traj.status[0] in (wv.Status.OVERLAP, wv.Status.NONFINITE)
+    assert np.isfinite(traj.positions).all()
+
+
+def test_ros2_runs_the_touching_pair_at_the_papers_step():
+    scene, x0 = _touching_pair()
+    traj = wv.simulate(scene, x0, 5.0, integrator="ros2", rtol=1e-6, atol=1e-8)
+    assert traj.ok.all()
+    reference = wv.simulate(scene, x0, 5.0, dt=wv.DEFAULT_DT / 4096, record_every=4096)
+    assert reference.ok.all()
+    assert np.abs(traj.positions[-1] - reference.positions[-1]).max() < 1e-4
+    assert abs(traj.min_distance[0] - reference.min_distance[0]) < 1e-5
+    assert traj.steps[0] < reference.steps[0] / 10
+
+
+def test_step_budget_failures_are_named():
+    scene = wv.Scene(3, 10.0, 10.0)
+    x0 = wv.perturbed_clusters(scene, 2, 0.05, seed=1)
+    with pytest.warns(wv.EnsembleFailureWarning, match="MAX_STEPS"):
+        traj = wv.simulate(scene, x0, 5.0, integrator="rk45", rtol=1e-10, max_steps=20)
+    assert np.all(traj.status == wv.Status.MAX_STEPS)
+    assert np.all((traj.fail_time > 0) & (traj.fail_time < 5))
+    with pytest.warns(wv.EnsembleFailureWarning, match="STEP_TOO_SMALL"):
+        traj = wv.simulate(scene, x0, 5.0, integrator="rk23", rtol=1e-12, atol=1e-14, h_min=0.01)
+    assert np.all(traj.status == wv.Status.STEP_TOO_SMALL)
