@@ -62,3 +62,18 @@ def test_numpy_peer_of_the_benchmark_matches_the_kernels(model):
     got = peers.velocities(q[..., :2], 8.0, scene.trap_constant, 1e-3, 12, model)
     np.testing.assert_allclose(got, wv.velocities(scene, q)[..., :2], rtol=1e-12, atol=1e-14)
     assert bench.check_against_numpy(scene) <= 1e-10
+
+
+@given(gap=st.floats(1e-5, 2.0), exponent=st.integers(2, 24))
+def test_repulsion_slope_is_the_derivative_of_the_repulsion(gap, exponent):
+    from warp_vortex import physics
+
+    r, w, h = 2.0 + gap, 1e-3, 1e-3 * gap
+
+    def magnitude(s):  # -dV/dr of V = w / ((s/2)^m - 1), written out independently
+        x = s / 2
+        return w * exponent * x ** (exponent - 1) / (2 * (x**exponent - 1) ** 2)
+
+    fd = (8 * (magnitude(r + h) - magnitude(r - h)) - (magnitude(r + 2 * h) - magnitude(r - 2 * h))) / (12 * h)
+    assert physics.repulsion_slope(r, w, exponent) == pytest.approx(fd, rel=1e-6)
+    assert physics.repulsion_magnitude(r, w, exponent) == pytest.approx(magnitude(r), rel=1e-10)
