@@ -66,9 +66,8 @@ def test_explicit_tableaus_satisfy_their_order_conditions(name):
 
 
 def _fixed_step(scene, x0, t_end, steps, integrator):
-    """Adaptive kernels forced to fixed steps: tolerances never bind and every step ends on a frame."""
-    return wv.simulate(scene, x0, t_end, dt=t_end / steps, record_every=1, integrator=integrator,
-                       rtol=1e10, atol=1e10).positions[-1]
+    return wv.simulate(scene, x0, t_end, dt=t_end / steps, record_every=steps, integrator=integrator,
+                       adaptive=False).positions[-1]
 
 
 @pytest.mark.parametrize("name, scene", [
@@ -156,6 +155,19 @@ def test_ros2_runs_the_touching_pair_at_the_papers_step():
     assert np.abs(traj.positions[-1] - reference.positions[-1]).max() < 1e-4
     assert abs(traj.min_distance[0] - reference.min_distance[0]) < 1e-5
     assert traj.steps[0] < reference.steps[0] / 10
+
+
+def test_fixed_step_ros2_is_stable_where_rk4_is_not():
+    """Measured: fixed-step ros2 holds the pressed pair at dt = 1/4 degree (fails at 1 degree);
+    RK4 needs dt < 1/2048 degree."""
+    scene, x0 = _touching_pair()
+    dt = wv.DEFAULT_DT / 4
+    traj = wv.simulate(scene, x0, 5.0, integrator="ros2", adaptive=False, dt=dt, record_every=4)
+    assert traj.ok.all() and traj.integrator == "ros2 (fixed step)"
+    assert traj.steps[0] == 4 * (len(traj.t) - 1)
+    assert abs(traj.min_distance[0] - 2.0 - 1e-4) < 1e-8
+    with pytest.warns(wv.EnsembleFailureWarning):
+        assert not wv.simulate(scene, x0, 5.0, dt=dt, record_every=4).ok.any()
 
 
 def test_step_budget_failures_are_named():

@@ -9,7 +9,9 @@ a step with error <= 1 is accepted, and the next step is
 error estimator.  A trial step whose result overlaps or is not finite counts
 as an error of 1e30 (rejected, step shrunk by 5).  A step size below
 ``h_min`` or more than ``max_steps`` attempted steps freezes the ensemble
-with ``STEP_TOO_SMALL`` or ``MAX_STEPS``.
+with ``STEP_TOO_SMALL`` or ``MAX_STEPS``.  With ``fixed = 1`` the same
+kernels take fixed steps (no control; an overlapping or non-finite step
+ends the run with that status), which is how ``ros2`` runs at a fixed step.
 
 ``ros2``: the two-stage Rosenbrock W-method of Verwer, Spee, Blom and
 Hundsdorfer (SIAM J. Sci. Comput. 20, 1456, 1999), gamma = 1 + 1/sqrt(2),
@@ -212,7 +214,7 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
             frames: wp.array3d(dtype=vec2), status: wp.array(dtype=wp.int32),
             fail_time: wp.array(dtype=scalar), min_distance: wp.array(dtype=scalar),
             accepted: wp.array(dtype=wp.int32), rejected: wp.array(dtype=wp.int32),
-            rtol: scalar, atol: scalar, h_min: scalar, max_steps: int,
+            rtol: scalar, atol: scalar, h_min: scalar, max_steps: int, fixed: int,
             ring_radius: scalar, trap_constant: scalar, strength: scalar, exponent: int,
         ):
             e = wp.tid()
@@ -230,9 +232,15 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
                     err = wp.static(trial)(q, y, force, k, work, mat, piv, a, b, b_err, h, e, rtol, atol,
                                            ring_radius, trap_constant, strength, exponent)
                     code, r_min = check_state(y, e)
-                    if code != STATUS_OK or not (err <= scalar(1.0e30)):
+                    if fixed != 0:
+                        status[e] = code  # a fixed step cannot retreat: overlap or non-finite ends the run
+                        if code == STATUS_OK:
+                            err = scalar(0.0)
+                    elif code != STATUS_OK or not (err <= scalar(1.0e30)):
                         err = scalar(1.0e30)
-                    if err <= scalar(1.0):
+                    if status[e] != STATUS_OK:
+                        running = False
+                    elif err <= scalar(1.0):
                         for i in range(n):
                             q[e, i] = y[e, i]
                         t = t + h
@@ -245,7 +253,8 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
                         if clipped:
                             running = False
                             h_next = wp.max(h_next, step[e])
-                        step[e] = h_next
+                        if fixed == 0:
+                            step[e] = h_next
                     else:
                         rejected[e] = rejected[e] + 1
                         step[e] = h * wp.max(scalar(0.2), scalar(0.9) * wp.pow(err, error_exponent))

@@ -157,6 +157,7 @@ def simulate(
     atol: float = 1e-9,
     h_min: float | None = None,
     max_steps: int = 2**31 - 1,
+    adaptive: bool | None = None,
 ) -> Trajectory:
     """Integrate E independent ensembles of ``scene`` from ``initial`` to ``t_end``.
 
@@ -182,6 +183,9 @@ def simulate(
     h_min : adaptive only: smallest reduced step before the ensemble fails
         with ``STEP_TOO_SMALL`` (default ``1e-10 * dt``).
     max_steps : adaptive only: attempted steps per ensemble before ``MAX_STEPS``.
+    adaptive : ``False`` runs an adaptive method (``rk23``, ``rk45``, ``ros2``)
+        at the fixed step ``dt`` instead; default: adaptive where the method
+        has an error estimate.
 
     Returns
     -------
@@ -191,6 +195,9 @@ def simulate(
         :class:`Status` code; an :class:`EnsembleFailureWarning` gives the counts.
     """
     method = tableau(integrator)
+    if adaptive and not method.adaptive:
+        raise ValueError(f"adaptive = True is invalid for integrator {integrator!r}: it has no error estimate")
+    fixed = method.adaptive and adaptive is False
     p = np.asarray(initial, dtype=np.float64)
     xy = planar(p[None] if p.ndim == 2 else p, scene.n)
     frames, dtau = _step_plan(t_end, dt, record_every)
@@ -229,7 +236,7 @@ def simulate(
         b_err = wp.array(method.b_err.astype(np_dtype), dtype=k.scalar, device=dev)
         h_min_phys = k.scalar((1e-10 * dtau if h_min is None else h_min) * time_scale)
         frame_time = k.scalar(dtau * record_every * time_scale)
-        control = [k.scalar(rtol), k.scalar(atol), h_min_phys, int(min(max_steps, 2**31 - 1))]
+        control = [k.scalar(rtol), k.scalar(atol), h_min_phys, int(min(max_steps, 2**31 - 1)), int(fixed)]
 
         def launch(ws, view, first_step):
             wp.launch(kernel, dim=ws.q.shape[0], device=dev, inputs=[
@@ -274,7 +281,7 @@ def simulate(
 
     status = gather("status")
     fail_time = np.where(status != Status.OK, gather("fail_time", np.float64) / time_scale, np.nan)
-    if method.adaptive:
+    if method.adaptive and not fixed:
         steps, rejected = gather("accepted", np.int64), gather("rejected", np.int64)
     else:
         steps = np.where(status == Status.OK, frames * record_every,
@@ -288,9 +295,10 @@ def simulate(
         fail_time=fail_time,
         min_distance=gather("min_distance", np.float64),
         dt=dtau,
-        integrator=method.name,
+        integrator=method.name + (" (fixed step)" if fixed else ""),
         provenance=provenance(dev, wall_time=wall, steps=int(steps.sum()), threads=len(spaces),
-                              rtol=rtol if method.adaptive else None, atol=atol if method.adaptive else None),
+                              rtol=rtol if method.adaptive and not fixed else None,
+                              atol=atol if method.adaptive and not fixed else None),
         steps=steps,
         rejected=rejected,
     )
