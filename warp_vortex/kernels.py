@@ -41,12 +41,20 @@ def kernels(precision: str, model: str, repulsion: bool):
     vec3 = wp.types.vector(3, dtype=scalar)
     mat33 = wp.types.matrix((3, 3), dtype=scalar)
     pair = physics.MODELS[model].pair
+    self_pair = physics.MODELS[model].self_pair
     hydro = pair is not None
+    self_terms = self_pair is not None
 
     @wp.func
     def pair_mobility(r: scalar):
         if wp.static(hydro):
             return wp.static(pair)(r)
+        return scalar(0.0), scalar(0.0)
+
+    @wp.func
+    def self_mobility(r: scalar):
+        if wp.static(self_terms):
+            return wp.static(self_pair)(r)
         return scalar(0.0), scalar(0.0)
 
     @wp.func
@@ -84,8 +92,14 @@ def kernels(precision: str, model: str, repulsion: bool):
                     A, B = pair_mobility(r)
                     fi = force[e, i]
                     fj = force[e, j]
-                    out[stage, e, i] = out[stage, e, i] + A * fj + (B * wp.dot(u, fj)) * u
-                    out[stage, e, j] = out[stage, e, j] + A * fi + (B * wp.dot(u, fi)) * u
+                    vi = A * fj + (B * wp.dot(u, fj)) * u
+                    vj = A * fi + (B * wp.dot(u, fi)) * u
+                    if wp.static(self_terms):
+                        As, Bs = self_mobility(r)
+                        vi = vi + As * fi + (Bs * wp.dot(u, fi)) * u
+                        vj = vj + As * fj + (Bs * wp.dot(u, fj)) * u
+                    out[stage, e, i] = out[stage, e, i] + vi
+                    out[stage, e, j] = out[stage, e, j] + vj
 
     @wp.func
     def check_state(q: wp.array2d(dtype=vec2), e: int):
@@ -203,7 +217,16 @@ def kernels(precision: str, model: str, repulsion: bool):
     def mobility_blocks(p: wp.array(dtype=vec3), out: wp.array2d(dtype=mat33)):
         i, j = wp.tid()
         if i == j:
-            out[i, j] = wp.identity(n=3, dtype=scalar)
+            block = wp.identity(n=3, dtype=scalar)
+            if wp.static(self_terms):
+                for k in range(p.shape[0]):
+                    if k != i:
+                        d = p[i] - p[k]
+                        r = wp.length(d)
+                        u = d / r
+                        As, Bs = self_mobility(r)
+                        block = block + As * wp.identity(n=3, dtype=scalar) + Bs * wp.outer(u, u)
+            out[i, j] = block
         else:
             d = p[i] - p[j]
             r = wp.length(d)

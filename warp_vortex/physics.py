@@ -1,14 +1,17 @@
 """Device building blocks: forces and pair mobility blocks as ``@wp.func``.
 
-Every pair mobility model has the same signature::
+Every pairwise mobility model has the same signature::
 
     pair(r) -> (A, B)
 
 for the centre distance ``r`` (units ``a``), with the pair block
 ``mu_ij = A(r) 1 + B(r) rhat rhat`` in units of the Stokes mobility
-``mu_t``.  The self block of these models is ``mu_ii = 1``.  A model is a
-choice of function, never a fork of the kernels; ``"none"`` (free draining)
-has no pair function and its kernels skip the pair loop at compile time.
+``mu_t``.  A model may also correct the self block,
+``mu_ii = 1 + sum_j [A_s(r_ij) 1 + B_s(r_ij) rhat rhat]``, through a second
+function ``self_pair(r) -> (A_s, B_s)`` of the same signature (Oseen and RPY
+have none).  A model is a choice of functions, never a fork of the kernels;
+``"none"`` (free draining) has no pair function and its kernels skip the
+pair loop at compile time, as they skip the self loop of models without one.
 
 All functions are generic over ``float32``/``float64``: literals go through
 ``type(r)(...)`` and only binary-exact literals are written, so no float32
@@ -92,6 +95,7 @@ class MobilityModel:
     cost: str
     validity: str
     pair: Callable | None
+    self_pair: Callable | None = None
 
 
 MODELS = {
