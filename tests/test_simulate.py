@@ -119,3 +119,14 @@ def test_bad_run_arguments_are_refused(kwargs, match):
     args = {"initial": wv.regular_cluster(scene), "t_end": 1.0, **kwargs}
     with pytest.raises(ValueError, match=match):
         wv.simulate(scene, **args)
+
+
+@pytest.mark.parametrize("model, n", [("rpy", 3), ("oseen", 6), ("none", 4)])
+def test_register_kernel_equals_the_general_tableau_kernel(model, n):
+    scene = wv.Scene(n, 6.0, 10.0, mobility=model, repulsion_strength=1e-3)
+    x0 = wv.perturbed_clusters(scene, 3, 0.1, seed=9)
+    fast = wv.simulate(scene, x0, 3.0, dt=0.01, record_every=30)
+    general = wv.simulate(scene, x0, 3.0, dt=0.01, record_every=30, kernel_layout="arrays")
+    np.testing.assert_allclose(fast.positions, general.positions, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(fast.status, general.status)
+    np.testing.assert_allclose(fast.min_distance, general.min_distance, rtol=1e-13)

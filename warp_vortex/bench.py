@@ -23,6 +23,7 @@ from . import _warp, peers
 from .evaluate import scene_arguments, scene_kernels
 from .integrators import tableau
 from .scene import Scene, perturbed_clusters
+from .fast import MAX_N, register_rk4
 from .simulate import DEFAULT_DT, _Workspace
 
 
@@ -39,7 +40,7 @@ def _median_spread(times):
 class _Runner:
     """Device state of E ensembles split into ``threads`` slices (CPU) or one (GPU)."""
 
-    def __init__(self, scene: Scene, e: int, dev, threads: int):
+    def __init__(self, scene: Scene, e: int, dev, threads: int, layout: str = "auto"):
         self.k = scene_kernels(scene)
         self.dev = dev
         self.method = tableau("rk4")
@@ -54,7 +55,10 @@ class _Runner:
         self.args = scene_arguments(scene, self.k)
         self.dt = self.k.scalar(DEFAULT_DT * scene.radius)
         self.pool = concurrent.futures.ThreadPoolExecutor(max_workers=len(self.spaces))
-        for kernel in (self.k.explicit_rk, self.k.velocity):
+        self.register = (register_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0, scene.n)
+                         if scene.n <= MAX_N and layout == "auto" else None)
+        self.layout = "registers" if self.register is not None else "arrays"
+        for kernel in (self.register or self.k.explicit_rk, self.k.velocity):
             _warp.preload(kernel, dev)
 
     def _each(self, fn):
@@ -63,9 +67,14 @@ class _Runner:
 
     def rk4(self, steps: int):
         def go(ws):
-            wp.launch(self.k.explicit_rk, dim=ws.q.shape[0], device=self.dev, inputs=[
-                ws.q, ws.stage_q, ws.force, ws.k, self.a, self.b, self.dt, steps, self.k.scalar(0.0),
-                ws.frames, ws.status, ws.fail_time, ws.min_distance, *self.args])
+            if self.register is not None:
+                wp.launch(self.register, dim=ws.q.shape[0], device=self.dev, inputs=[
+                    ws.q, self.dt, steps, self.k.scalar(0.0), ws.frames, ws.status, ws.fail_time,
+                    ws.min_distance, *self.args])
+            else:
+                wp.launch(self.k.explicit_rk, dim=ws.q.shape[0], device=self.dev, inputs=[
+                    ws.q, ws.stage_q, ws.force, ws.k, self.a, self.b, self.dt, steps, self.k.scalar(0.0),
+                    ws.frames, ws.status, ws.fail_time, ws.min_distance, *self.args])
         self._each(go)
 
     def velocity(self):
@@ -92,10 +101,10 @@ def _time(fn, repeats: int, target: float = 0.05):
     return m, times
 
 
-def check_against_numpy(scene: Scene, steps: int = 5, device=None) -> float:
+def check_against_numpy(scene: Scene, steps: int = 5, device=None, layout: str = "auto") -> float:
     """Largest |Warp - NumPy| after ``steps`` RK4 steps of 8 ensembles (positions, units a)."""
     dev = _warp.device(device)
-    run = _Runner(scene, 8, dev, 1)
+    run = _Runner(scene, 8, dev, 1, layout)
     run.rk4(steps)
     want = peers.rk4(run.xy, DEFAULT_DT * scene.radius, steps, scene.radius, scene.trap_constant,
                      scene.repulsion_strength, scene.repulsion_exponent, scene.mobility)
@@ -103,7 +112,7 @@ def check_against_numpy(scene: Scene, steps: int = 5, device=None) -> float:
 
 
 def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",), device=None,
-              threads=None, repeats=5, numpy_peer=True, progress=print) -> dict:
+              threads=None, repeats=5, numpy_peer=True, progress=print, layouts=("auto",)) -> dict:
     """Measure every (N, E, precision, model) and return a JSON-ready record.
 
     ``threads``: CPU host threads splitting the ensembles (default: all cores).
@@ -118,12 +127,12 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
         for model in models:
             for n in ns:
                 scene = bench_scene(n, model, precision)
-                if precision == "float64" and numpy_peer:
-                    err = check_against_numpy(scene, device=device)
-                    if not err <= 1e-10:  # NaN fails too
-                        raise RuntimeError(f"Warp and NumPy RK4 disagree by {err:.3g} for {scene}")
-                for e in es:
-                    run = _Runner(scene, e, dev, min(threads, e))
+                for layout, e in [(lay, e) for lay in layouts for e in es]:
+                    if precision == "float64" and numpy_peer and e == es[0]:
+                        err = check_against_numpy(scene, device=device, layout=layout)
+                        if not err <= 1e-10:  # NaN fails too
+                            raise RuntimeError(f"Warp and NumPy RK4 disagree by {err:.3g} for {scene}")
+                    run = _Runner(scene, e, dev, min(threads, e), layout)
                     run.rk4(1)
                     m, t_rk = _time(run.rk4, repeats)
                     v, t_v = _time(lambda count: [run.velocity() for _ in range(count)], repeats)
@@ -131,7 +140,7 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                     vmed, vlo, vhi = _median_spread(t_v)
                     row = {
                         "n": n, "ensembles": e, "precision": precision, "model": model,
-                        "threads": len(run.spaces),
+                        "threads": len(run.spaces), "layout": run.layout,
                         "rk4_steps_per_s": e * m / med, "rk4_min": e * m / hi, "rk4_max": e * m / lo,
                         "velocity_evals_per_s": e * v / vmed, "velocity_min": e * v / vhi,
                         "velocity_max": e * v / vlo,
@@ -157,7 +166,7 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
 
 def format_row(row: dict) -> str:
     text = (f"N={row['n']:3d} E={row['ensembles']:8d} {row['precision']} {row['model']:5s} "
-            f"threads={row['threads']}: RK4 {row['rk4_steps_per_s']:.3g} ens-steps/s "
+            f"{row.get('layout', 'arrays'):9s} threads={row['threads']}: RK4 {row['rk4_steps_per_s']:.3g} ens-steps/s "
             f"[{row['rk4_min']:.3g}, {row['rk4_max']:.3g}], velocity {row['velocity_evals_per_s']:.3g}/s")
     if "numpy_rk4_steps_per_s" in row:
         text += f", NumPy RK4 {row['numpy_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_numpy']:.1f})"

@@ -97,7 +97,7 @@ def _bench(args) -> int:
 
     record = run_bench(ns=_ints(args.n), es=_ints(args.ensembles), precisions=args.precision.split(","),
                        models=args.mobility.split(","), device=args.device, threads=args.threads,
-                       repeats=args.repeats, numpy_peer=not args.no_numpy)
+                       repeats=args.repeats, numpy_peer=not args.no_numpy, layouts=args.layout.split(","))
     if args.output:
         write_record(record, args.output)
         print(f"wrote {args.output}")
@@ -151,6 +151,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--threads", type=int, default=None, help="CPU host threads (default: all cores)")
     bench.add_argument("--repeats", type=int, default=5, help="timed repetitions per row (default 5)")
     bench.add_argument("--no-numpy", action="store_true", help="skip the NumPy peer")
+    bench.add_argument("--layout", default="auto",
+                       help="kernel layouts: auto (registers for RK4 with N <= 16), arrays, or both: auto,arrays")
     bench.add_argument("-o", "--output", default=None, help="write the JSON record here")
     bench.set_defaults(func=_bench)
     return parser

@@ -18,6 +18,7 @@ import warp as wp
 from . import _warp
 from . import kernels as kmod
 from .evaluate import planar, scene_arguments, scene_kernels
+from .fast import MAX_N, register_rk4
 from .integrators import tableau
 from .scene import Scene
 
@@ -158,6 +159,7 @@ def simulate(
     h_min: float | None = None,
     max_steps: int = 2**31 - 1,
     adaptive: bool | None = None,
+    kernel_layout: str = "auto",
 ) -> Trajectory:
     """Integrate E independent ensembles of ``scene`` from ``initial`` to ``t_end``.
 
@@ -186,6 +188,9 @@ def simulate(
     adaptive : ``False`` runs an adaptive method (``rk23``, ``rk45``, ``ros2``)
         at the fixed step ``dt`` instead; default: adaptive where the method
         has an error estimate.
+    kernel_layout : ``"auto"`` (default) runs RK4 with N <= 16 in the
+        register-resident kernel of :mod:`warp_vortex.fast`; ``"arrays"``
+        forces the general tableau kernel (same result to rounding).
 
     Returns
     -------
@@ -198,6 +203,8 @@ def simulate(
     if adaptive and not method.adaptive:
         raise ValueError(f"adaptive = True is invalid for integrator {integrator!r}: it has no error estimate")
     fixed = method.adaptive and adaptive is False
+    if kernel_layout not in ("auto", "arrays"):
+        raise ValueError(f"kernel_layout = {kernel_layout!r} is invalid: allowed are 'auto', 'arrays'")
     p = np.asarray(initial, dtype=np.float64)
     xy = planar(p[None] if p.ndim == 2 else p, scene.n)
     frames, dtau = _step_plan(t_end, dt, record_every)
@@ -244,6 +251,13 @@ def simulate(
                 k.scalar(-1.0 / (method.error_order + 1)), frame_time, k.scalar(first_step * dtau * time_scale),
                 ws.step, view, ws.status, ws.fail_time, ws.min_distance, ws.accepted, ws.rejected,
                 *control, *args])
+    elif method.name == "rk4" and n <= MAX_N and kernel_layout != "arrays":
+        kernel = register_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0.0, n)
+
+        def launch(ws, view, first_step):
+            wp.launch(kernel, dim=ws.q.shape[0], device=dev, inputs=[
+                ws.q, dt_phys, record_every, k.scalar(first_step * dtau * time_scale), view,
+                ws.status, ws.fail_time, ws.min_distance, *args])
     else:
         kernel = k.explicit_rk
 

@@ -1,0 +1,142 @@
+"""Register-resident RK4 for small N: the whole ensemble state lives in one thread's registers.
+
+The general kernel (:mod:`warp_vortex.kernels`) keeps positions, forces and
+stages in global arrays so that one compiled kernel serves any N and any
+tableau.  For the common case -- classical RK4 and N <= :data:`MAX_N` -- this
+module compiles one kernel per N in which the state of an ensemble is a
+vector of 2N scalars, the pair loops are unrolled, and global memory is
+touched only to load the state once per launch and to write recorded frames.
+Same physics, same status semantics, same result to rounding.
+"""
+
+import functools
+
+import warp as wp
+
+from . import physics
+from .kernels import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, kernels
+
+MAX_N = 16
+"""Largest N compiled with register-resident state (pair loops unrolled up to Warp's max_unroll)."""
+
+
+@functools.cache
+def register_rk4(precision: str, model: str, repulsion: bool, n: int):
+    """The fused RK4 kernel with static N; same arguments as ``kernels(...).explicit_rk`` less the scratch."""
+    base = kernels(precision, model, repulsion)
+    scalar, vec2 = base.scalar, base.vec2
+    pair_mobility, hydro = base.pair_mobility, base.hydro
+    self_terms = physics.MODELS[model].self_pair is not None
+    self_pair = physics.MODELS[model].self_pair
+    state = wp.types.vector(length=2 * n, dtype=scalar)
+
+    @wp.func
+    def self_mobility(r: scalar):
+        if wp.static(self_terms):
+            return wp.static(self_pair)(r)
+        return scalar(0.0), scalar(0.0)
+
+    @wp.func
+    def velocity(q: state, ring_radius: scalar, trap_constant: scalar, strength: scalar, exponent: int):
+        f = state()
+        for i in range(wp.static(n)):
+            fi = physics.trap_force(vec2(q[2 * i], q[2 * i + 1]), ring_radius, trap_constant)
+            f[2 * i] = fi[0]
+            f[2 * i + 1] = fi[1]
+        if wp.static(repulsion):
+            for i in range(wp.static(n)):
+                for j in range(wp.static(n)):
+                    if j > i:
+                        d = vec2(q[2 * i] - q[2 * j], q[2 * i + 1] - q[2 * j + 1])
+                        r = wp.length(d)
+                        fr = physics.repulsion_magnitude(r, strength, exponent) / r * d
+                        f[2 * i] = f[2 * i] + fr[0]
+                        f[2 * i + 1] = f[2 * i + 1] + fr[1]
+                        f[2 * j] = f[2 * j] - fr[0]
+                        f[2 * j + 1] = f[2 * j + 1] - fr[1]
+        v = f
+        if wp.static(hydro):
+            for i in range(wp.static(n)):
+                for j in range(wp.static(n)):
+                    if j > i:
+                        d = vec2(q[2 * i] - q[2 * j], q[2 * i + 1] - q[2 * j + 1])
+                        r = wp.length(d)
+                        u = d / r
+                        A, B = pair_mobility(r)
+                        fi = vec2(f[2 * i], f[2 * i + 1])
+                        fj = vec2(f[2 * j], f[2 * j + 1])
+                        vi = A * fj + (B * wp.dot(u, fj)) * u
+                        vj = A * fi + (B * wp.dot(u, fi)) * u
+                        if wp.static(self_terms):
+                            As, Bs = self_mobility(r)
+                            vi = vi + As * fi + (Bs * wp.dot(u, fi)) * u
+                            vj = vj + As * fj + (Bs * wp.dot(u, fj)) * u
+                        v[2 * i] = v[2 * i] + vi[0]
+                        v[2 * i + 1] = v[2 * i + 1] + vi[1]
+                        v[2 * j] = v[2 * j] + vj[0]
+                        v[2 * j + 1] = v[2 * j + 1] + vj[1]
+        return v
+
+    @wp.func
+    def check(q: state):
+        for c in range(wp.static(2 * n)):
+            if not wp.isfinite(q[c]):
+                return STATUS_NONFINITE, scalar(0.0)
+        r_min = scalar(1.0e30)
+        for i in range(wp.static(n)):
+            for j in range(wp.static(n)):
+                if j > i:
+                    d = vec2(q[2 * i] - q[2 * j], q[2 * i + 1] - q[2 * j + 1])
+                    r_min = wp.min(r_min, wp.length(d))
+        if r_min < scalar(2.0):
+            return STATUS_OVERLAP, r_min
+        return STATUS_OK, r_min
+
+    @wp.kernel(enable_backward=False, module="unique")
+    def rk4(
+        q_io: wp.array2d(dtype=vec2),
+        dt: scalar,
+        steps_per_frame: int,
+        start_time: scalar,
+        frames: wp.array3d(dtype=vec2),
+        status: wp.array(dtype=wp.int32),
+        fail_time: wp.array(dtype=scalar),
+        min_distance: wp.array(dtype=scalar),
+        ring_radius: scalar,
+        trap_constant: scalar,
+        strength: scalar,
+        exponent: int,
+    ):
+        e = wp.tid()
+        q = state()
+        for i in range(wp.static(n)):
+            p = q_io[e, i]
+            q[2 * i] = p[0]
+            q[2 * i + 1] = p[1]
+        code = status[e]
+        closest = min_distance[e]
+        half = dt * scalar(0.5)
+        sixth = dt / scalar(6.0)
+        for frame in range(frames.shape[0]):
+            if code == STATUS_OK:
+                for s in range(steps_per_frame):
+                    k1 = velocity(q, ring_radius, trap_constant, strength, exponent)
+                    k2 = velocity(q + half * k1, ring_radius, trap_constant, strength, exponent)
+                    k3 = velocity(q + half * k2, ring_radius, trap_constant, strength, exponent)
+                    k4 = velocity(q + dt * k3, ring_radius, trap_constant, strength, exponent)
+                    trial = q + sixth * (k1 + scalar(2.0) * (k2 + k3) + k4)
+                    c, r_min = check(trial)
+                    if c != STATUS_OK:
+                        code = c
+                        fail_time[e] = start_time + scalar(frame * steps_per_frame + s) * dt
+                        break
+                    closest = wp.min(closest, r_min)
+                    q = trial
+            for i in range(wp.static(n)):
+                frames[frame, e, i] = vec2(q[2 * i], q[2 * i + 1])
+        for i in range(wp.static(n)):
+            q_io[e, i] = vec2(q[2 * i], q[2 * i + 1])
+        status[e] = code
+        min_distance[e] = closest
+
+    return rk4
