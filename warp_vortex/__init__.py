@@ -13,6 +13,8 @@ from .evaluate import mobility_matrix, regular_frequency, velocities
 from .integrators import TABLEAUS, Tableau
 from .physics import mobility_models
 from .scene import Scene, default_repulsion_strength, perturbed_clusters, regular_cluster
+from .analysis import (angle, angular_velocity, characteristic_frequency, cycle_type, fit_harmonics,
+                       harmonic_ratios, limit_cycle, mean_frequency, passings, spectrum)
 from .linear import Stability, mode_perturbation, stability, stability_many
 from .simulate import DEFAULT_DT, EnsembleFailureWarning, Status, Trajectory, simulate
 
@@ -21,4 +23,13 @@ __all__ = [
     "default_repulsion_strength", "mobility_matrix", "mobility_models", "perturbed_clusters",
     "regular_cluster", "regular_frequency", "simulate", "velocities",
     "Stability", "mode_perturbation", "stability", "stability_many",
+    "angle", "angular_velocity", "characteristic_frequency", "cycle_type", "fit_harmonics", "harmonic_ratios",
+    "limit_cycle", "mean_frequency", "passings", "spectrum", "open_results",
 ]
+
+
+def open_results(path):
+    """Open a results file read-only (see :mod:`warp_vortex.results`; needs h5py)."""
+    from .results import open_results as _open
+
+    return _open(path)

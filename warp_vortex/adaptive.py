@@ -23,7 +23,8 @@ second order for any matrix ``A``.  Here ``A = M J_rep`` is the stiff part
 only: the mobility matrix times the Jacobian of the longitudinal pair
 repulsion, ``J_rep = sum_pairs f'(r) (e_i - e_j)(e_i - e_j)^T (x) u u^T``.
 Since ``M`` is positive definite and ``J_rep`` negative semidefinite the
-linear systems are always solvable; they are solved per ensemble by
+linear systems are always solvable (the self corrections of ``twobody`` are
+left out of ``M`` here: any ``A`` keeps the order of a W-method); they are solved per ensemble by
 Gaussian elimination with partial pivoting on (2N, 2N) scratch matrices.
 """
 
@@ -61,7 +62,8 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
                        k: wp.array3d(dtype=vec2), work: wp.array2d(dtype=vec2), mat: wp.array3d(dtype=scalar),
                        piv: wp.array2d(dtype=wp.int32), a: wp.array2d(dtype=scalar), b: wp.array(dtype=scalar),
                        b_err: wp.array(dtype=scalar), h: scalar, e: int, rtol: scalar, atol: scalar,
-                       ring_radius: scalar, trap_constant: scalar, strength: scalar, exponent: int):
+                       ring_radius: scalar, trap_constant: scalar, strength: scalar, exponent: int,
+                       table: wp.array(dtype=scalar)):
         """One trial step of an explicit embedded pair: y = candidate, returns the error norm."""
         n = q.shape[1]
         stages = b.shape[0]
@@ -71,7 +73,7 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
                 for l in range(st):
                     x = x + (h * a[st, l]) * k[l, e, i]
                 y[e, i] = x
-            velocity_into(y, force, k, st, e, ring_radius, trap_constant, strength, exponent)
+            velocity_into(y, force, k, st, e, ring_radius, trap_constant, strength, exponent, table)
         for i in range(n):
             x = q[e, i]
             d = vec2(scalar(0.0), scalar(0.0))
@@ -84,7 +86,7 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
 
     @wp.func
     def stiff_matrix(q: wp.array2d(dtype=vec2), mat: wp.array3d(dtype=scalar), e: int, g: scalar,
-                     strength: scalar, exponent: int):
+                     strength: scalar, exponent: int, table: wp.array(dtype=scalar)):
         """mat[e] = 1 - g M J_rep (see the module docstring)."""
         n = q.shape[1]
         m = 2 * n
@@ -107,7 +109,7 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
                         ds = q[e, s] - q[e, i]
                         rs = wp.length(ds)
                         us = ds / rs
-                        A, B = pair_mobility(rs)
+                        A, B, As, Bs = pair_mobility(rs, table)
                         z = z + A * u + (B * wp.dot(us, u)) * us
                     if s == j:
                         z = z - u
@@ -115,7 +117,7 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
                         ds = q[e, s] - q[e, j]
                         rs = wp.length(ds)
                         us = ds / rs
-                        A, B = pair_mobility(rs)
+                        A, B, As, Bs = pair_mobility(rs, table)
                         z = z - A * u - (B * wp.dot(us, u)) * us
                     for c1 in range(2):
                         for c2 in range(2):
@@ -182,19 +184,20 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
                    k: wp.array3d(dtype=vec2), work: wp.array2d(dtype=vec2), mat: wp.array3d(dtype=scalar),
                    piv: wp.array2d(dtype=wp.int32), a: wp.array2d(dtype=scalar), b: wp.array(dtype=scalar),
                    b_err: wp.array(dtype=scalar), h: scalar, e: int, rtol: scalar, atol: scalar,
-                   ring_radius: scalar, trap_constant: scalar, strength: scalar, exponent: int):
+                   ring_radius: scalar, trap_constant: scalar, strength: scalar, exponent: int,
+                       table: wp.array(dtype=scalar)):
         n = q.shape[1]
         gamma = scalar(1.0) + scalar(1.0) / wp.sqrt(scalar(2.0))
         if wp.static(repulsion):
-            stiff_matrix(q, mat, e, gamma * h, strength, exponent)
+            stiff_matrix(q, mat, e, gamma * h, strength, exponent, table)
         else:
-            stiff_matrix(q, mat, e, scalar(0.0), strength, exponent)
+            stiff_matrix(q, mat, e, scalar(0.0), strength, exponent, table)
         lu_factor(mat, piv, e, 2 * n)
-        velocity_into(q, force, k, 0, e, ring_radius, trap_constant, strength, exponent)
+        velocity_into(q, force, k, 0, e, ring_radius, trap_constant, strength, exponent, table)
         lu_solve(mat, piv, k, 0, e, n)
         for i in range(n):
             y[e, i] = q[e, i] + h * k[0, e, i]
-        velocity_into(y, force, k, 1, e, ring_radius, trap_constant, strength, exponent)
+        velocity_into(y, force, k, 1, e, ring_radius, trap_constant, strength, exponent, table)
         for i in range(n):
             k[1, e, i] = k[1, e, i] - scalar(2.0) * k[0, e, i]
         lu_solve(mat, piv, k, 1, e, n)
@@ -216,6 +219,7 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
             accepted: wp.array(dtype=wp.int32), rejected: wp.array(dtype=wp.int32),
             rtol: scalar, atol: scalar, h_min: scalar, max_steps: int, fixed: int,
             ring_radius: scalar, trap_constant: scalar, strength: scalar, exponent: int,
+            table: wp.array(dtype=scalar),
         ):
             e = wp.tid()
             n = q.shape[1]
@@ -230,7 +234,7 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
                         h = remaining
                         clipped = True
                     err = wp.static(trial)(q, y, force, k, work, mat, piv, a, b, b_err, h, e, rtol, atol,
-                                           ring_radius, trap_constant, strength, exponent)
+                                           ring_radius, trap_constant, strength, exponent, table)
                     code, r_min = check_state(y, e)
                     if fixed != 0:
                         status[e] = code  # a fixed step cannot retreat: overlap or non-finite ends the run

@@ -52,7 +52,7 @@ class _Runner:
                        for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
         self.a = wp.array(self.method.a.astype(np_dtype), dtype=self.k.scalar, device=dev)
         self.b = wp.array(self.method.b.astype(np_dtype), dtype=self.k.scalar, device=dev)
-        self.args = scene_arguments(scene, self.k)
+        self.args = scene_arguments(scene, self.k, dev)
         self.dt = self.k.scalar(DEFAULT_DT * scene.radius)
         self.pool = concurrent.futures.ThreadPoolExecutor(max_workers=len(self.spaces))
         self.register = (register_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0, scene.n)
@@ -112,7 +112,8 @@ def check_against_numpy(scene: Scene, steps: int = 5, device=None, layout: str =
 
 
 def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",), device=None,
-              threads=None, repeats=5, numpy_peer=True, progress=print, layouts=("auto",)) -> dict:
+              threads=None, repeats=5, numpy_peer=True, progress=print, layouts=("auto",),
+              jax_peer=False) -> dict:
     """Measure every (N, E, precision, model) and return a JSON-ready record.
 
     ``threads``: CPU host threads splitting the ensembles (default: all cores).
@@ -145,6 +146,9 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                         "velocity_evals_per_s": e * v / vmed, "velocity_min": e * v / vhi,
                         "velocity_max": e * v / vlo,
                     }
+                    if jax_peer and layout == layouts[0]:
+                        row.update(_jax_rate(scene, run, e, repeats))
+                        row["speedup_vs_jax"] = row["rk4_steps_per_s"] / row["jax_rk4_steps_per_s"]
                     if numpy_peer:
                         q = run.xy.astype(np.float64)
                         args = (DEFAULT_DT * scene.radius, scene.radius, scene.trap_constant,
@@ -164,10 +168,30 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
     }
 
 
+def _jax_rate(scene: Scene, run: "_Runner", e: int, repeats: int) -> dict:
+    """The JAX peer's RK4 rate on the same states, after checking it against the NumPy peer."""
+    from .peers_jax import make_rk4, to_numpy
+
+    dt = DEFAULT_DT * scene.radius
+    jrk4 = make_rk4(scene.n, scene.mobility, scene.precision, scene.radius, scene.trap_constant,
+                    scene.repulsion_strength, scene.repulsion_exponent)
+    q = run.xy.astype(np.float64)
+    if scene.precision == "float64":
+        want = peers.rk4(q[:8], dt, 5, scene.radius, scene.trap_constant, scene.repulsion_strength,
+                         scene.repulsion_exponent, scene.mobility)
+        err = float(np.abs(to_numpy(jrk4(q[:8], dt, 5)) - want).max())
+        if not err <= 1e-10:
+            raise RuntimeError(f"JAX and NumPy RK4 disagree by {err:.3g} for {scene}")
+    m, times = _time(lambda count: jrk4(q, dt, count), repeats, target=0.2)
+    return {"jax_rk4_steps_per_s": e * m / _median_spread(times)[0]}
+
+
 def format_row(row: dict) -> str:
     text = (f"N={row['n']:3d} E={row['ensembles']:8d} {row['precision']} {row['model']:5s} "
             f"{row.get('layout', 'arrays'):9s} threads={row['threads']}: RK4 {row['rk4_steps_per_s']:.3g} ens-steps/s "
             f"[{row['rk4_min']:.3g}, {row['rk4_max']:.3g}], velocity {row['velocity_evals_per_s']:.3g}/s")
+    if "jax_rk4_steps_per_s" in row:
+        text += f", JAX RK4 {row['jax_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_jax']:.1f})"
     if "numpy_rk4_steps_per_s" in row:
         text += f", NumPy RK4 {row['numpy_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_numpy']:.1f})"
     return text

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import warp as wp
 
@@ -24,10 +26,20 @@ def planar(positions, n: int | None = None) -> np.ndarray:
     return p[..., :2]
 
 
-def scene_arguments(scene: Scene, k) -> list:
-    """Kernel arguments (R, K_r, W, m) of a scene in the kernel's scalar type."""
+@functools.cache
+def model_table(model: str, precision: str, device_name: str):
+    """The model's coefficient table on the device (a one-element dummy for models without one)."""
+    loader = MODELS[model].table
+    data = loader() if loader is not None else np.zeros(1)
+    return wp.array(data.astype(_warp.numpy_dtype(precision)), dtype=_warp.scalar_type(precision),
+                    device=device_name)
+
+
+def scene_arguments(scene: Scene, k, dev) -> list:
+    """Kernel arguments (R, K_r, W, m, table) of a scene in the kernel's scalar type."""
     return [k.scalar(scene.radius), k.scalar(scene.trap_constant),
-            k.scalar(scene.repulsion_strength), int(scene.repulsion_exponent)]
+            k.scalar(scene.repulsion_strength), int(scene.repulsion_exponent),
+            model_table(scene.mobility, scene.precision, str(dev))]
 
 
 def scene_kernels(scene: Scene):
@@ -50,7 +62,7 @@ def velocities(scene: Scene, positions, device=None) -> np.ndarray:
     q = wp.array(xy.astype(_warp.numpy_dtype(scene.precision)), dtype=k.vec2, device=dev)
     force = wp.empty((e, n), dtype=k.vec2, device=dev)
     out = wp.empty((1, e, n), dtype=k.vec2, device=dev)
-    wp.launch(k.velocity, dim=e, inputs=[q, force, out, *scene_arguments(scene, k)], device=dev)
+    wp.launch(k.velocity, dim=e, inputs=[q, force, out, *scene_arguments(scene, k, dev)], device=dev)
     v = np.zeros((e, n, 3))
     v[..., :2] = out.numpy()[0]
     return v[0] if single else v
@@ -72,7 +84,7 @@ def mobility_matrix(positions, model: str, precision: str = "float64", device=No
     k = kernels(precision, model, False)
     pw = wp.array(p.astype(_warp.numpy_dtype(precision)), dtype=k.vec3, device=dev)
     out = wp.empty((n, n), dtype=k.mat33, device=dev)
-    wp.launch(k.mobility_blocks, dim=(n, n), inputs=[pw, out], device=dev)
+    wp.launch(k.mobility_blocks, dim=(n, n), inputs=[pw, out, model_table(model, precision, str(dev))], device=dev)
     return out.numpy().transpose(0, 2, 1, 3).reshape(3 * n, 3 * n).astype(np.float64)
 
 

@@ -26,18 +26,12 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int):
     base = kernels(precision, model, repulsion)
     scalar, vec2 = base.scalar, base.vec2
     pair_mobility, hydro = base.pair_mobility, base.hydro
-    self_terms = physics.MODELS[model].self_pair is not None
-    self_pair = physics.MODELS[model].self_pair
+    self_terms = physics.MODELS[model].has_self
     state = wp.types.vector(length=2 * n, dtype=scalar)
 
     @wp.func
-    def self_mobility(r: scalar):
-        if wp.static(self_terms):
-            return wp.static(self_pair)(r)
-        return scalar(0.0), scalar(0.0)
-
-    @wp.func
-    def velocity(q: state, ring_radius: scalar, trap_constant: scalar, strength: scalar, exponent: int):
+    def velocity(q: state, ring_radius: scalar, trap_constant: scalar, strength: scalar, exponent: int,
+                 table: wp.array(dtype=scalar)):
         f = state()
         for i in range(wp.static(n)):
             fi = physics.trap_force(vec2(q[2 * i], q[2 * i + 1]), ring_radius, trap_constant)
@@ -62,13 +56,12 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int):
                         d = vec2(q[2 * i] - q[2 * j], q[2 * i + 1] - q[2 * j + 1])
                         r = wp.length(d)
                         u = d / r
-                        A, B = pair_mobility(r)
+                        A, B, As, Bs = pair_mobility(r, table)
                         fi = vec2(f[2 * i], f[2 * i + 1])
                         fj = vec2(f[2 * j], f[2 * j + 1])
                         vi = A * fj + (B * wp.dot(u, fj)) * u
                         vj = A * fi + (B * wp.dot(u, fi)) * u
                         if wp.static(self_terms):
-                            As, Bs = self_mobility(r)
                             vi = vi + As * fi + (Bs * wp.dot(u, fi)) * u
                             vj = vj + As * fj + (Bs * wp.dot(u, fj)) * u
                         v[2 * i] = v[2 * i] + vi[0]
@@ -106,6 +99,7 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int):
         trap_constant: scalar,
         strength: scalar,
         exponent: int,
+        table: wp.array(dtype=scalar),
     ):
         e = wp.tid()
         q = state()
@@ -120,10 +114,10 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int):
         for frame in range(frames.shape[0]):
             if code == STATUS_OK:
                 for s in range(steps_per_frame):
-                    k1 = velocity(q, ring_radius, trap_constant, strength, exponent)
-                    k2 = velocity(q + half * k1, ring_radius, trap_constant, strength, exponent)
-                    k3 = velocity(q + half * k2, ring_radius, trap_constant, strength, exponent)
-                    k4 = velocity(q + dt * k3, ring_radius, trap_constant, strength, exponent)
+                    k1 = velocity(q, ring_radius, trap_constant, strength, exponent, table)
+                    k2 = velocity(q + half * k1, ring_radius, trap_constant, strength, exponent, table)
+                    k3 = velocity(q + half * k2, ring_radius, trap_constant, strength, exponent, table)
+                    k4 = velocity(q + dt * k3, ring_radius, trap_constant, strength, exponent, table)
                     trial = q + sixth * (k1 + scalar(2.0) * (k2 + k3) + k4)
                     c, r_min = check(trial)
                     if c != STATUS_OK:

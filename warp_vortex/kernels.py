@@ -41,21 +41,14 @@ def kernels(precision: str, model: str, repulsion: bool):
     vec3 = wp.types.vector(3, dtype=scalar)
     mat33 = wp.types.matrix((3, 3), dtype=scalar)
     pair = physics.MODELS[model].pair
-    self_pair = physics.MODELS[model].self_pair
     hydro = pair is not None
-    self_terms = self_pair is not None
+    self_terms = physics.MODELS[model].has_self
 
     @wp.func
-    def pair_mobility(r: scalar):
+    def pair_mobility(r: scalar, table: wp.array(dtype=scalar)):
         if wp.static(hydro):
-            return wp.static(pair)(r)
-        return scalar(0.0), scalar(0.0)
-
-    @wp.func
-    def self_mobility(r: scalar):
-        if wp.static(self_terms):
-            return wp.static(self_pair)(r)
-        return scalar(0.0), scalar(0.0)
+            return wp.static(pair)(r, table)
+        return scalar(0.0), scalar(0.0), scalar(0.0), scalar(0.0)
 
     @wp.func
     def velocity_into(
@@ -68,6 +61,7 @@ def kernels(precision: str, model: str, repulsion: bool):
         trap_constant: scalar,
         strength: scalar,
         exponent: int,
+        table: wp.array(dtype=scalar),
     ):
         """out[stage, e, :] = velocities of ensemble e at positions q[e, :]."""
         n = q.shape[1]
@@ -89,13 +83,12 @@ def kernels(precision: str, model: str, repulsion: bool):
                     d = q[e, i] - q[e, j]
                     r = wp.length(d)
                     u = d / r
-                    A, B = pair_mobility(r)
+                    A, B, As, Bs = pair_mobility(r, table)
                     fi = force[e, i]
                     fj = force[e, j]
                     vi = A * fj + (B * wp.dot(u, fj)) * u
                     vj = A * fi + (B * wp.dot(u, fi)) * u
                     if wp.static(self_terms):
-                        As, Bs = self_mobility(r)
                         vi = vi + As * fi + (Bs * wp.dot(u, fi)) * u
                         vj = vj + As * fj + (Bs * wp.dot(u, fj)) * u
                     out[stage, e, i] = out[stage, e, i] + vi
@@ -126,9 +119,10 @@ def kernels(precision: str, model: str, repulsion: bool):
         trap_constant: scalar,
         strength: scalar,
         exponent: int,
+        table: wp.array(dtype=scalar),
     ):
         e = wp.tid()
-        velocity_into(q, force, out, 0, e, ring_radius, trap_constant, strength, exponent)
+        velocity_into(q, force, out, 0, e, ring_radius, trap_constant, strength, exponent, table)
 
     @wp.kernel(enable_backward=False, module="unique")
     def velocity_varying(
@@ -137,11 +131,12 @@ def kernels(precision: str, model: str, repulsion: bool):
         out: wp.array3d(dtype=vec2),
         params: wp.array(dtype=vec3),
         exponent: int,
+        table: wp.array(dtype=scalar),
     ):
         """Like ``velocity``, with (R, K_r, W) of each ensemble in ``params[e]``."""
         e = wp.tid()
         p = params[e]
-        velocity_into(q, force, out, 0, e, p[0], p[1], p[2], exponent)
+        velocity_into(q, force, out, 0, e, p[0], p[1], p[2], exponent, table)
 
     @wp.kernel(enable_backward=False, module="unique")
     def explicit_rk(
@@ -162,6 +157,7 @@ def kernels(precision: str, model: str, repulsion: bool):
         trap_constant: scalar,
         strength: scalar,
         exponent: int,
+        table: wp.array(dtype=scalar),
     ):
         """Advance ensemble e by frames.shape[0] * steps_per_frame steps of size dt.
 
@@ -182,7 +178,7 @@ def kernels(precision: str, model: str, repulsion: bool):
                             for l in range(st):
                                 x = x + (dt * a[st, l]) * k[l, e, i]
                             stage_q[e, i] = x
-                        velocity_into(stage_q, force, k, st, e, ring_radius, trap_constant, strength, exponent)
+                        velocity_into(stage_q, force, k, st, e, ring_radius, trap_constant, strength, exponent, table)
                     for i in range(n):
                         x = q[e, i]
                         for l in range(stages):
@@ -214,7 +210,7 @@ def kernels(precision: str, model: str, repulsion: bool):
             fail_time[e] = scalar(0.0)
 
     @wp.kernel(enable_backward=False, module="unique")
-    def mobility_blocks(p: wp.array(dtype=vec3), out: wp.array2d(dtype=mat33)):
+    def mobility_blocks(p: wp.array(dtype=vec3), out: wp.array2d(dtype=mat33), table: wp.array(dtype=scalar)):
         i, j = wp.tid()
         if i == j:
             block = wp.identity(n=3, dtype=scalar)
@@ -224,14 +220,14 @@ def kernels(precision: str, model: str, repulsion: bool):
                         d = p[i] - p[k]
                         r = wp.length(d)
                         u = d / r
-                        As, Bs = self_mobility(r)
+                        A, B, As, Bs = pair_mobility(r, table)
                         block = block + As * wp.identity(n=3, dtype=scalar) + Bs * wp.outer(u, u)
             out[i, j] = block
         else:
             d = p[i] - p[j]
             r = wp.length(d)
             u = d / r
-            A, B = pair_mobility(r)
+            A, B, As, Bs = pair_mobility(r, table)
             out[i, j] = A * wp.identity(n=3, dtype=scalar) + B * wp.outer(u, u)
 
     class Kernels:

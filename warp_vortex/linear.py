@@ -24,7 +24,7 @@ import numpy as np
 import warp as wp
 
 from . import _warp
-from .evaluate import regular_frequency, scene_kernels
+from .evaluate import model_table, regular_frequency, scene_kernels
 from .scene import Scene
 
 TYPES = ("i", "ii", "iii", "iv", "v")
@@ -83,7 +83,8 @@ def jacobians(scenes, h: float = STENCIL_STEP, device=None) -> list[np.ndarray]:
         force = wp.empty((e, n), dtype=k.vec2, device=dev)
         vel = wp.empty((1, e, n), dtype=k.vec2, device=dev)
         pw = wp.array(params, dtype=k.vec3, device=dev)
-        wp.launch(k.velocity_varying, dim=e, inputs=[q, force, vel, pw, exponent], device=dev)
+        table = model_table(scenes[members[0]].mobility, "float64", str(dev))
+        wp.launch(k.velocity_varying, dim=e, inputs=[q, force, vel, pw, exponent, table], device=dev)
         rates = _rates(xy, vel.numpy()[0], params[:, :1])  # (E, 2N)
         for slot, i in enumerate(members):
             f = rates[slot * 8 * n:(slot + 1) * 8 * n].reshape(2 * n, 4, 2 * n)

@@ -2,16 +2,17 @@
 
 Every pairwise mobility model has the same signature::
 
-    pair(r) -> (A, B)
+    pair(r, table) -> (A, B, A_s, B_s)
 
-for the centre distance ``r`` (units ``a``), with the pair block
-``mu_ij = A(r) 1 + B(r) rhat rhat`` in units of the Stokes mobility
-``mu_t``.  A model may also correct the self block,
-``mu_ii = 1 + sum_j [A_s(r_ij) 1 + B_s(r_ij) rhat rhat]``, through a second
-function ``self_pair(r) -> (A_s, B_s)`` of the same signature (Oseen and RPY
-have none).  A model is a choice of functions, never a fork of the kernels;
-``"none"`` (free draining) has no pair function and its kernels skip the
-pair loop at compile time, as they skip the self loop of models without one.
+for the centre distance ``r`` (units ``a``): the pair block is
+``mu_ij = A(r) 1 + B(r) rhat rhat`` and the self block
+``mu_ii = 1 + sum_j [A_s(r_ij) 1 + B_s(r_ij) rhat rhat]``, in units of the
+Stokes mobility ``mu_t``.  ``table`` is the model's coefficient array on the
+device (a one-element dummy for models without one).  Oseen and RPY have no
+self corrections (``has_self = False``): the kernels then skip those terms at
+compile time, as they skip the whole pair loop for ``"none"`` (free
+draining), which has no pair function.  A model is a choice of function,
+never a fork of the kernels.
 
 All functions are generic over ``float32``/``float64``: literals go through
 ``type(r)(...)`` and only binary-exact literals are written, so no float32
@@ -22,29 +23,33 @@ constant leaks into a float64 kernel.
 import dataclasses
 from typing import Any, Callable
 
+import numpy as np
 import warp as wp
 
+from .twobody_device import packed_table, twobody_pair
+
 
 @wp.func
-def oseen_pair(r: Any):
+def oseen_pair(r: Any, table: wp.array(dtype=Any)):
     """Oseen tensor ``(3 / 4r) (1 + rhat rhat)``: A = B = 3/(4r)."""
     c = type(r)(0.75) / r
-    return c, c
+    return c, c, type(r)(0.0), type(r)(0.0)
 
 
 @wp.func
-def rpy_pair(r: Any):
+def rpy_pair(r: Any, table: wp.array(dtype=Any)):
     """Rotne-Prager-Yamakawa block, with the overlap form for ``r < 2a``.
 
     ``r >= 2``: A = 3/(4r) (1 + 2/(3 r^2)), B = 3/(4r) (1 - 2/r^2);
     ``r < 2``:  A = 1 - 9r/32,             B = 3r/32.
     """
     one = type(r)(1.0)
+    zero = type(r)(0.0)
     if r >= type(r)(2.0):
         c = type(r)(0.75) / r
         inv_r2 = one / (r * r)
-        return c * (one + type(r)(2.0) / type(r)(3.0) * inv_r2), c * (one - type(r)(2.0) * inv_r2)
-    return one - type(r)(0.28125) * r, type(r)(0.09375) * r
+        return c * (one + type(r)(2.0) / type(r)(3.0) * inv_r2), c * (one - type(r)(2.0) * inv_r2), zero, zero
+    return one - type(r)(0.28125) * r, type(r)(0.09375) * r, zero, zero
 
 
 @wp.func
@@ -95,7 +100,8 @@ class MobilityModel:
     cost: str
     validity: str
     pair: Callable | None
-    self_pair: Callable | None = None
+    has_self: bool = False
+    table: Callable[[], np.ndarray] | None = None
 
 
 MODELS = {
@@ -108,6 +114,10 @@ MODELS = {
     "rpy": MobilityModel(
         "rpy", "Rotne-Prager-Yamakawa, to (a/r)^3, regularised overlap form", "O(N^2) per ensemble",
         "r_ij > ~4a for 1 % accuracy; positive definite everywhere; misses lubrication", rpy_pair),
+    "twobody": MobilityModel(
+        "twobody", "exact two-sphere mobility (Jeffrey & Onishi; lubrication), superposed pairwise",
+        "O(N^2) per ensemble, ~250 flops per pair", "exact for N = 2 at every gap; misses many-body "
+        "screening in close triplets and chains", twobody_pair, True, packed_table),
 }
 
 

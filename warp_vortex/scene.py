@@ -14,7 +14,7 @@ from numbers import Integral, Real
 
 import numpy as np
 
-MOBILITY_MODELS = ("none", "oseen", "rpy")
+MOBILITY_MODELS = ("none", "oseen", "rpy", "twobody")
 PRECISIONS = ("float32", "float64")
 
 DEFAULT_CONTACT_GAP = 1.0e-4
@@ -52,8 +52,9 @@ class Scene:
     stiffness : float
         Reduced radial trap stiffness ``K = K_r R / F_phi``, finite and ``>= 0``.
     mobility : str
-        Pair hydrodynamics: ``"none"`` (free draining), ``"oseen"`` or ``"rpy"``
-        (Rotne-Prager-Yamakawa).
+        Pair hydrodynamics: ``"none"`` (free draining), ``"oseen"``, ``"rpy"``
+        (Rotne-Prager-Yamakawa) or ``"twobody"`` (exact two-sphere mobility
+        with lubrication, superposed pairwise); see ``mobility_models()``.
     repulsion_strength : float or None
         ``W`` in units ``F_phi a``; ``None`` picks
         :func:`default_repulsion_strength` (``~6.0e-8`` for ``m = 12``);

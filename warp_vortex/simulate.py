@@ -229,7 +229,7 @@ def simulate(
               for s in slices]
     a = wp.array(method.a.astype(np_dtype), dtype=k.scalar, device=dev)
     b = wp.array(method.b.astype(np_dtype), dtype=k.scalar, device=dev)
-    args = scene_arguments(scene, k)
+    args = scene_arguments(scene, k, dev)
     for ws in spaces:
         wp.launch(k.initial_check, dim=ws.q.shape[0],
                   inputs=[ws.q, ws.status, ws.fail_time, ws.min_distance], device=dev)

@@ -1,0 +1,459 @@
+"""Sweeps: TOML validation before any work, one flushed point at a time, resumption, the CLI."""
+
+import argparse
+import hashlib
+import math
+import os
+import pathlib
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+import warp_vortex as wv
+from warp_vortex import results, sweep, sweep_cli
+from warp_vortex.sweep import SweepError, parse_sweep, run_sweep
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+
+REFERENCE = """\
+# three grid points, every analysis
+[scene]
+n = 3
+radius = [10.0, 15.0, 20.0]
+stiffness = 10.0
+
+[ensembles]
+count = 2
+amplitude = 0.05
+seed = 3
+
+[run]
+t_end = 10.0
+record_every = 5
+
+[analysis]
+compute = ["stability", "mean_frequency", "limit_cycle", "characteristic_frequency", "harmonic_ratios",
+           "cycle_type", "passings", "spectrum"]
+start = 2.0
+"""
+
+TINY = """\
+[scene]
+n = 3
+radius = 10.0
+stiffness = 10.0
+[ensembles]
+count = 2
+perturbation = "mode"
+mode = 4
+amplitude = 0.01
+[run]
+t_end = 2.0
+"""
+
+
+def snapshot(path) -> dict:
+    """Every object's data and attributes, without the volatile (time) attributes and HDF5 references.
+
+    ``git_revision`` is left out too: others commit to this repository while the tests run.
+    """
+    skip = results.VOLATILE_ATTRIBUTES | {"DIMENSION_LIST", "REFERENCE_LIST", "git_revision"}
+    out = {}
+    with h5py.File(path, "r") as f:
+        def visit(name, obj):
+            attrs = {k: v for k, v in obj.attrs.items() if k not in skip}
+            out[name] = (obj[()] if isinstance(obj, h5py.Dataset) else None, attrs)
+        visit("/", f)
+        f.visititems(visit)
+    return out
+
+
+def assert_same_contents(a, b):
+    sa, sb = snapshot(a), snapshot(b)
+    assert sorted(sa) == sorted(sb)
+    for key in sa:
+        np.testing.assert_equal(sa[key], sb[key], err_msg=key)
+
+
+def digest(path) -> str:
+    return hashlib.sha256(pathlib.Path(path).read_bytes()).hexdigest()
+
+
+def complete_points(path) -> list[int]:
+    with results.open_results(path) as res:
+        return res.points()
+
+
+@pytest.fixture(scope="module")
+def sweep_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("sweep") / "reference.toml"
+    path.write_text(REFERENCE)
+    return path
+
+
+@pytest.fixture(scope="module")
+def reference(sweep_file):
+    """The uninterrupted run every interrupted one must reproduce."""
+    out = sweep_file.with_suffix(".h5")
+    report = run_sweep(sweep_file, out, progress=False)
+    assert report.computed == [0, 1, 2] and report.skipped == 0
+    return out
+
+
+@pytest.fixture
+def no_crash_hooks(monkeypatch):
+    for name in (sweep.CRASH_AFTER_ENV, sweep.CRASH_MODE_ENV, sweep.DELAY_ENV):
+        monkeypatch.delenv(name, raising=False)
+
+
+@pytest.fixture
+def count_simulate(monkeypatch):
+    calls = []
+    real = sweep.simulate
+
+    def counting(scene, *args, **kwargs):
+        calls.append(scene)
+        return real(scene, *args, **kwargs)
+
+    monkeypatch.setattr(sweep, "simulate", counting)
+    return calls
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    def refuse(*args, **kwargs):
+        raise AssertionError("simulate was called")
+
+    monkeypatch.setattr(sweep, "simulate", refuse)
+
+
+# --------------------------------------------------------------------------- the format
+
+def test_example_sweep_parses():
+    sw = sweep.load_sweep(ROOT / "sweeps" / "example_small.toml")
+    assert [s.radius for s in sw.scenes] == [10.0, 20.0]
+    assert {(s.n, s.stiffness) for s in sw.scenes} == {(3, 10.0)}
+    assert sw.ensembles.count == 2 and sw.ensembles.perturbation == "random" and sw.ensembles.amplitude == 0.01
+    assert sw.run.t_end == 20.0 and sw.run.record_every == 10 and sw.run.dt is None and sw.run.device == "cpu"
+    assert sw.analysis.compute == ("stability", "mean_frequency")
+
+
+def test_grid_is_the_cartesian_product_in_scene_field_order_last_fastest():
+    text = "[scene]\nstiffness = [1, 10]\nn = 3\nradius = [10.0, 20.0, 30.0]\n[run]\nt_end = 1.0\n"
+    sw = parse_sweep(text)
+    assert [name for name, _ in sw.axes] == ["radius", "stiffness"]   # Scene order, not file order
+    assert [(s.radius, s.stiffness) for s in sw.scenes] == [(r, k) for r in (10.0, 20.0, 30.0) for k in (1.0, 10.0)]
+    assert sw.shape == (3, 2) and sw.grid_indices[3] == (1, 1)
+    assert all(isinstance(s.stiffness, float) for s in sw.scenes)
+
+
+BASE = {"scene": "n = 3\nradius = 10.0\nstiffness = 10.0\n", "run": "t_end = 2.0\n"}
+
+
+def sweep_text(**tables) -> str:
+    parts = dict(BASE, **tables)
+    return "".join(f"[{name}]\n{body}" for name, body in parts.items() if body is not None)
+
+
+MALFORMED = [
+    (sweep_text(scene="n = 3\nradius = 10.0\nstiffness = 10.0\nradus = 3.0\n"), ["radus", "allowed keys", "radius"]),
+    (sweep_text(run="t_end = 2.0\nrecord = 3\n"), ["[run]", "record", "record_every"]),
+    (sweep_text(extra="a = 1\n"), ["[extra]", "[scene]"]),
+    (sweep_text(scene="n = 3\nradius = 'ten'\nstiffness = 10.0\n"), ["radius", "number"]),
+    (sweep_text(scene="n = 3.0\nradius = 10.0\nstiffness = 10.0\n"), ["n = 3.0", "integer"]),
+    (sweep_text(scene="n = 3\nradius = 10.0\nstiffness = true\n"), ["stiffness", "number"]),
+    (sweep_text(scene="n = 3\nradius = []\nstiffness = 10.0\n"), ["radius", "empty"]),
+    (sweep_text(scene="n = 3\nradius = [10.0, 1.0]\nstiffness = 10.0\n"), ["grid point 1", "radius = 1.0", "Scene.n"]),
+    (sweep_text(scene="n = 3\nradius = 10.0\nstiffness = [10.0, -1.0]\n"), ["grid point 1", "Scene.stiffness"]),
+    (sweep_text(scene="n = 3\nradius = 10.0\nstiffness = 10.0\nmobility = 'stokes'\n"), ["Scene.mobility"]),
+    (sweep_text(scene="n = 3\nradius = 10.0\n"), ["stiffness", "required"]),
+    (sweep_text(run="record_every = 10\n"), ["t_end", "required"]),
+    (sweep_text(run="t_end = -1.0\n"), ["t_end", "> 0"]),
+    (sweep_text(run="t_end = 2.0\nintegrator = 'rk9'\n"), ["integrator", "rk4"]),
+    (sweep_text(run="t_end = 2.0\nrecord_every = 0\n"), ["record_every"]),
+    (sweep_text(run="t_end = 2.0\nrtol = 1e-6\n"), ["rtol", "adaptive"]),
+    (sweep_text(ensembles="count = 0\n"), ["count"]),
+    (sweep_text(ensembles="count = [1, 2]\n"), ["count", "integer"]),
+    (sweep_text(ensembles="amplitude = 1.5\n"), ["amplitude", "[0, 1)"]),
+    (sweep_text(ensembles="perturbation = 'gaussian'\n"), ["perturbation", "random"]),
+    (sweep_text(ensembles="perturbation = 'mode'\n"), ["mode", "required"]),
+    (sweep_text(ensembles="perturbation = 'mode'\nmode = 6\n"), ["mode = 6", "[0, 6)"]),
+    (sweep_text(ensembles="mode = 2\n"), ["mode", "only"]),
+    (sweep_text(analysis="compute = ['fourier']\n"), ["fourier", "stability"]),
+    (sweep_text(analysis="compute = 'stability'\n"), ["compute", "list"]),
+    (sweep_text(analysis="compute = ['limit_cycle']\nstart = 3.0\n"), ["start", "window"]),
+    (sweep_text(analysis="compute = ['limit_cycle']\nparticle = 3\n"), ["particle = 3"]),
+    (sweep_text(analysis="compute = ['characteristic_frequency']\nstart = 1.9\n"), ["characteristic_frequency",
+                                                                                     "frames"]),
+    ("[scene\nn = 3\n", ["not valid TOML"]),
+    ("title = 'x'\n" + sweep_text(), ["top-level key 'title'"]),
+]
+
+
+@pytest.mark.parametrize("text, words", MALFORMED)
+def test_malformed_sweep_is_refused_before_any_work(tmp_path, no_work, text, words):
+    with pytest.raises(SweepError) as err:
+        parse_sweep(text)
+    for word in words:
+        assert word in str(err.value)
+    out = tmp_path / "out.h5"
+    with pytest.raises(SweepError):
+        run_sweep(text, out, progress=False)
+    assert not out.exists()
+
+
+def test_unavailable_device_is_refused_before_any_work(tmp_path, no_work):
+    out = tmp_path / "out.h5"
+    with pytest.raises(SweepError, match="device"):
+        run_sweep(sweep_text(), out, device="cuda:99", progress=False)
+    assert not out.exists()
+
+
+def test_missing_analysis_module_fails_only_the_analyses_that_need_it(monkeypatch):
+    monkeypatch.setitem(sys.modules, "warp_vortex.analysis", None)   # import now fails
+    with pytest.raises(SweepError, match="limit_cycle.*warp_vortex.analysis"):
+        parse_sweep(sweep_text(analysis="compute = ['stability', 'limit_cycle']\n"))
+    sw = parse_sweep(sweep_text(analysis="compute = ['stability']\n"))
+    assert sw.analysis.compute == ("stability",)
+
+
+# --------------------------------------------------------------------------- round trip
+
+def test_sweep_round_trip(reference, sweep_file):
+    from warp_vortex import analysis
+
+    sw = sweep.load_sweep(sweep_file)
+    with results.open_results(reference) as res:
+        assert res.points() == [0, 1, 2] and res.missing() == []
+        assert [s for _, s in res.scenes()] == list(sw.scenes)
+        assert res.sweep_text == REFERENCE and res.provenance["points_total"] == 3
+        table = res.summary()
+        assert table.shape == (6,) and list(table["point"]) == [0, 0, 1, 1, 2, 2]
+        # point 1 again, independently: same initial states, same simulation, same analyses
+        scene = sw.scenes[1]
+        x0 = wv.perturbed_clusters(scene, 2, 0.05, 3)
+        traj = wv.simulate(scene, x0, 10.0, record_every=5, progress=False)
+        stored = res.trajectory(1).load()
+        np.testing.assert_array_equal(stored.t, traj.t)
+        np.testing.assert_array_equal(stored.positions, traj.positions)
+        np.testing.assert_array_equal(stored.status, traj.status)
+        np.testing.assert_array_equal(stored.min_distance, traj.min_distance)
+        summ = res.point_summary(1)
+        np.testing.assert_array_equal(summ["mean_frequency"], analysis.mean_frequency(traj, 2.0, None))
+        lc = analysis.limit_cycle(traj, 2.0, None)
+        np.testing.assert_array_equal(summ["limit_cycle"], lc.periodic)
+        np.testing.assert_array_equal(summ["period"], lc.period)
+        np.testing.assert_array_equal(summ["cycle_type"], analysis.cycle_type(traj, 2.0, None))
+        np.testing.assert_array_equal(summ["omega_star"], analysis.characteristic_frequency(traj, 2.0, None))
+        np.testing.assert_array_equal(summ["min_gap"], traj.min_distance - 2.0)
+        np.testing.assert_array_equal(table["mean_frequency"][2:4], summ["mean_frequency"])
+        np.testing.assert_array_equal(res.stability(1)["eigenvalues"], wv.stability(scene).eigenvalues)
+        g = res.group(1)
+        assert g.attrs["seed"] == 3 and g.attrs["perturbation"] == "random" and list(g.attrs["grid_index"]) == [1]
+        assert g.attrs["t_end"] == 10.0 and g.attrs["record_every"] == 5
+    with h5py.File(reference, "r") as f:
+        def check(name, obj):
+            if isinstance(obj, h5py.Dataset):
+                obj[()]
+                assert "units" in obj.attrs and "description" in obj.attrs, name
+        f.visititems(check)
+
+
+def test_mode_perturbation_ensembles_start_on_the_mode(tmp_path, no_crash_hooks):
+    out = tmp_path / "mode.h5"
+    run_sweep(TINY, out, progress=False)
+    scene = wv.Scene(3, 10.0, 10.0)
+    with results.open_results(out) as res:
+        x0 = res.trajectory(0).positions[0]
+        assert res.group(0).attrs["mode"] == 4
+    np.testing.assert_allclose(x0[0], wv.mode_perturbation(scene, 4, 0.01, phase=0.0), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(x0[1], wv.mode_perturbation(scene, 4, 0.01, phase=math.pi), rtol=0, atol=1e-12)
+
+
+# --------------------------------------------------------------------------- resumption
+
+def test_resume_after_an_exception_skips_finished_points(tmp_path, sweep_file, reference, monkeypatch,
+                                                         count_simulate):
+    out = tmp_path / "out.h5"
+    monkeypatch.setenv(sweep.CRASH_AFTER_ENV, "1")
+    with pytest.raises(sweep.InjectedCrash):
+        run_sweep(sweep_file, out, progress=False)
+    assert complete_points(out) == [0] and len(count_simulate) == 1
+    with results.open_results(out) as res:
+        stamp = res.group(0).attrs["written_at"]
+    monkeypatch.delenv(sweep.CRASH_AFTER_ENV)
+    report = run_sweep(sweep_file, out, progress=False)
+    assert report.computed == [1, 2] and report.skipped == 1
+    assert [s.radius for s in count_simulate] == [10.0, 15.0, 20.0]   # point 0 was not recomputed
+    with results.open_results(out) as res:
+        assert res.group(0).attrs["written_at"] == stamp
+        assert len(res.provenance["sessions"]) == 2
+    assert_same_contents(out, reference)
+
+
+def test_resume_redoes_a_point_left_unfinished_mid_write(tmp_path, sweep_file, reference, monkeypatch):
+    out = tmp_path / "out.h5"
+    monkeypatch.setenv(sweep.CRASH_AFTER_ENV, "1")
+    monkeypatch.setenv(sweep.CRASH_MODE_ENV, "raise-mid-write")
+    with pytest.raises(sweep.InjectedCrash):
+        run_sweep(sweep_file, out, progress=False)
+    with h5py.File(out, "r") as f:
+        assert "positions" in f["points/000001"] and "complete" not in f["points/000001"].attrs
+    assert complete_points(out) == [0]
+    monkeypatch.delenv(sweep.CRASH_AFTER_ENV)
+    assert run_sweep(sweep_file, out, progress=False).computed == [1, 2]
+    assert_same_contents(out, reference)
+
+
+def _sweep_process(sweep_file, out, **env):
+    full = dict(os.environ, **env)
+    for key in (sweep.CRASH_AFTER_ENV, sweep.CRASH_MODE_ENV, sweep.DELAY_ENV):
+        if key not in env:
+            full.pop(key, None)
+    return subprocess.Popen([sys.executable, "-m", "warp_vortex.sweep_cli", "sweep", str(sweep_file), "-o", str(out),
+                             "--quiet"], cwd=ROOT, env=full, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+
+
+def test_sigkill_while_writing_a_point_leaves_the_finished_ones(tmp_path, sweep_file, reference, no_crash_hooks):
+    out = tmp_path / "out.h5"
+    proc = _sweep_process(sweep_file, out, **{sweep.CRASH_AFTER_ENV: "1", sweep.CRASH_MODE_ENV: "kill-mid-write"})
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == -9, err.decode()
+    assert complete_points(out) == [0]
+    run_sweep(sweep_file, out, progress=False)
+    assert_same_contents(out, reference)
+
+
+def test_sigkill_at_an_arbitrary_moment_then_resume(tmp_path, sweep_file, reference, no_crash_hooks):
+    out = tmp_path / "out.h5"
+    proc = _sweep_process(sweep_file, out, **{sweep.DELAY_ENV: "0.4"})
+    deadline = time.monotonic() + 120
+    try:
+        while time.monotonic() < deadline:
+            try:
+                if complete_points(out):
+                    break
+            except (OSError, ValueError, KeyError):
+                pass   # not created yet, or caught mid-write
+            assert proc.poll() is None, proc.communicate()[1].decode()
+            time.sleep(0.05)
+    finally:
+        proc.kill()
+        proc.wait()
+    done = complete_points(out)   # opens: nothing finished was lost
+    assert 1 <= len(done) < 3 and done == list(range(len(done)))
+    report = run_sweep(sweep_file, out, progress=False)
+    assert report.computed == list(range(len(done), 3))
+    assert_same_contents(out, reference)
+
+
+def test_different_sweep_text_is_refused_and_the_file_untouched(tmp_path, reference, no_work):
+    out = tmp_path / "copy.h5"
+    out.write_bytes(reference.read_bytes())
+    before, mtime = digest(out), out.stat().st_mtime_ns
+    changed = REFERENCE.replace("seed = 3", "seed = 4")
+    with pytest.raises(SweepError, match="different sweep") as err:
+        run_sweep(changed, out, progress=False)
+    assert "seed = 4" in str(err.value)
+    assert digest(out) == before and out.stat().st_mtime_ns == mtime
+
+
+def test_finished_sweep_is_left_alone(tmp_path, sweep_file, reference, no_work):
+    out = tmp_path / "copy.h5"
+    out.write_bytes(reference.read_bytes())
+    before = digest(out)
+    report = run_sweep(sweep_file, out, progress=False)
+    assert report.computed == [] and report.skipped == 3
+    assert digest(out) == before
+
+
+def test_an_output_that_is_not_a_sweep_file_is_refused(tmp_path, no_work):
+    out = tmp_path / "notes.h5"
+    out.write_text("my notes")
+    with pytest.raises(SweepError, match="refusing"):
+        run_sweep(sweep_text(), out, progress=False)
+    assert out.read_text() == "my notes"
+    other = tmp_path / "other.h5"
+    with h5py.File(other, "w") as f:
+        f["x"] = 1
+    before = digest(other)
+    with pytest.raises(SweepError, match="not a warp_vortex"):
+        run_sweep(sweep_text(), other, progress=False)
+    assert digest(other) == before
+
+
+def test_a_browser_open_in_this_process_is_a_clear_error(tmp_path, monkeypatch, no_work):
+    out = tmp_path / "out.h5"
+    monkeypatch.setenv(sweep.CRASH_AFTER_ENV, "0")      # create the file, then stop before any point
+    with pytest.raises(sweep.InjectedCrash):
+        run_sweep(sweep_text(), out, progress=False)
+    monkeypatch.delenv(sweep.CRASH_AFTER_ENV)
+    with results.open_results(out):
+        with pytest.raises(SweepError, match="close it"):
+            run_sweep(sweep_text(), out, progress=False)
+
+
+def test_progress_is_one_line_redrawn_on_stderr(tmp_path, capsys, no_crash_hooks):
+    run_sweep(sweep_text(scene="n = 3\nradius = [10.0, 12.0]\nstiffness = 10.0\n"), tmp_path / "p.h5")
+    err = capsys.readouterr().err
+    assert err.count("\r") >= 2 and err.endswith("\n") and err.count("\n") == 1
+    assert "2/2 points" in err
+
+
+# --------------------------------------------------------------------------- command line
+
+def parser():
+    p = argparse.ArgumentParser(prog="warp-vortex")
+    sweep_cli.add_commands(p.add_subparsers(dest="command"))
+    return p
+
+
+def call(*argv) -> int:
+    args = parser().parse_args(list(argv))
+    return args.func(args)
+
+
+def test_show_prints_the_tree_with_shapes_units_and_a_summary(reference, capsys):
+    assert call("show", str(reference)) == 0
+    out = capsys.readouterr().out
+    with h5py.File(reference, "r") as f:
+        shape = f["points/000000/positions"].shape
+    assert str(shape) in out and "float64" in out
+    assert "[a (sphere radius)]" in out and "[tau = Omega_1 t]" in out and "[Omega_1]" in out
+    assert "3 of 3 points complete" in out and "summary (6 rows" in out and "mean_frequency" in out
+    assert call("show", str(reference), "2") == 0
+    out = capsys.readouterr().out
+    assert "points/000002" in out and "@radius = 20" in out and "reduced time tau" in out
+
+
+def test_show_errors_are_exit_code_2(reference, tmp_path, capsys):
+    assert call("show", str(reference), "points/999999") == 2
+    assert "no group" in capsys.readouterr().err
+    assert call("show", str(tmp_path / "missing.h5")) == 2
+
+
+def test_sweep_command_runs_and_reports(tmp_path, capsys, no_crash_hooks):
+    src = tmp_path / "tiny.toml"
+    src.write_text(TINY)
+    out = tmp_path / "tiny.h5"
+    assert call("sweep", str(src), "-o", str(out), "--quiet", "--device", "cpu") == 0
+    assert "1 points computed" in capsys.readouterr().out
+    assert complete_points(out) == [0]
+    bad = tmp_path / "bad.toml"
+    bad.write_text(TINY.replace("t_end", "t_stop"))
+    assert call("sweep", str(bad), "-o", str(tmp_path / "bad.h5")) == 2
+    assert "t_stop" in capsys.readouterr().err
+
+
+def test_module_entry_point(reference):
+    res = subprocess.run([sys.executable, "-m", "warp_vortex.sweep_cli", "show", str(reference)], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert "positions" in res.stdout and "[a (sphere radius)]" in res.stdout
+    res = subprocess.run([sys.executable, "-m", "warp_vortex.sweep_cli", "sweep", "--help"], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0 and "resumes" in res.stdout
