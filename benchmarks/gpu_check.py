@@ -35,6 +35,7 @@ for precision in ("float64", "float32"):
     print(precision, checks[precision], flush=True)
 with open(f"{out}/gpu_check.json", "w") as fh:
     json.dump(checks, fh, indent=1)
-record = run_bench(ns=(3, 8, 32), es=(1000, 100000, 1000000), precisions=("float64", "float32"),
-                   models=("rpy",), device="cuda:0", numpy_peer=False, progress=lambda r: print(r, flush=True))
+record = run_bench(ns=(3, 8, 16, 32), es=(1000, 100000, 1000000), precisions=("float64", "float32"),
+                   models=("rpy",), device="cuda:0", numpy_peer=False, progress=lambda r: print(r, flush=True),
+                   layouts=("auto", "arrays"), jax_peer=True)
 write_record(record, f"{out}/bench_gpu.json")
