@@ -88,6 +88,23 @@ def _stability(args) -> int:
     return 0
 
 
+def _cycle(args) -> int:
+    from .runs import limit_cycle_run
+
+    scene = _scene(args)
+    options = {"integrator": args.integrator, "rtol": args.rtol}
+    result = limit_cycle_run(scene, count=args.ensembles, amplitude=args.amplitude, seed=args.seed,
+                             t_end=args.t_end, device=args.device, progress=not args.quiet, **options)
+    traj = result.traj
+    print(f"N={scene.n}  R/a={scene.radius:g}  K={scene.stiffness:g}  mobility={scene.mobility}  "
+          f"integrator={traj.integrator} rtol={args.rtol:g}  tau 0..{traj.t[-1]:g}, cycle analysed from "
+          f"{result.start:g}")
+    print(f"Omega_N/Omega_1 of the regular cluster: {result.omega_n:.6f}")
+    print(f"cost: {result.wall_time:.2f} s wall, {int(traj.steps.sum())} accepted steps")
+    print("\n".join(result.table()))
+    return 0 if traj.ok.all() else 1
+
+
 def _ints(text):
     return [int(float(x)) for x in text.split(",")]
 
@@ -127,6 +144,22 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--device", default="cpu", help="Warp device, e.g. cpu or cuda:0 (default cpu)")
     g.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_run)
+
+    cyc = sub.add_parser("cycle", help="run perturbed regular clusters into the limit cycle and analyse it",
+                         description="Limit cycle of perturbed regular clusters (the paper's sections 4-5): "
+                                     "<Omega>, its range, the period, omega* and its harmonics, the "
+                                     "transition time and the cycle type, per ensemble.")
+    _add_scene_arguments(cyc)
+    cyc.add_argument("--ensembles", type=int, default=1, help="number of ensembles (default 1)")
+    cyc.add_argument("--amplitude", type=float, default=0.01, help="initial perturbation (default 0.01)")
+    cyc.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    cyc.add_argument("--t-end", type=float, default=None,
+                     help="reduced end time (default: estimated transition time + 600)")
+    cyc.add_argument("--integrator", default="ros2", help="integration method (default ros2, adaptive)")
+    cyc.add_argument("--rtol", type=float, default=1e-6, help="relative tolerance (default 1e-6)")
+    cyc.add_argument("--device", default="cpu", help="Warp device (default cpu)")
+    cyc.add_argument("--quiet", action="store_true", help="no progress bar")
+    cyc.set_defaults(func=_cycle)
 
     stab = sub.add_parser("stability", help="eigenvalues and mode types of a regular cluster",
                           description="Linear stability of the regular N-sphere cluster: eigenvalues "

@@ -1,0 +1,131 @@
+"""The runs of the paper's sections 4 and 5: limit cycles from perturbed regular clusters.
+
+Each function simulates, analyses and returns a :class:`CycleRun` (the
+trajectory plus per-ensemble numbers); the sweep files of ``sweeps/`` run the
+same physics declaratively.  Defaults are the measured cheapest settings
+that get the numbers right:
+
+* RPY with the default repulsion is stiff in contact: fixed-step RK4 at the
+  paper's one degree per step fails (``OVERLAP``) as soon as a drafting pair
+  forms, and needs about 1/256 degree.  The adaptive Rosenbrock method
+  ``ros2`` (repulsion implicit) at ``rtol = 1e-6`` is the default here:
+  N = 3, R/a = 10, K = 10 to tau = 1200 in ~2.4 s per ensemble on one CPU
+  core, with omega* equal to the rtol = 1e-7 run to 5e-8 relative.
+* Frames every 0.1 tau (the analysis interpolates Poincare crossings
+  linearly between frames).
+* ``t_end``: by default the transition time estimated from the fastest
+  linear growth rate, ``1.5 ln(0.3 / amplitude) / max Re(lambda)``, plus
+  ``cycle_window`` (600 tau: ~18 periods at R/a = 10); the analysis starts
+  where that window begins.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from . import analysis
+from .evaluate import regular_frequency
+from .linear import stability
+from .scene import Scene, perturbed_clusters
+from .simulate import DEFAULT_DT, Trajectory, simulate
+
+LIMIT_CYCLE_RUN = {"integrator": "ros2", "rtol": 1e-6, "atol": 1e-8}
+RECORD_INTERVAL = 0.1
+
+
+@dataclasses.dataclass
+class CycleRun:
+    """A limit-cycle run and its numbers, (E,) arrays unless noted (units Omega_1, tau)."""
+
+    traj: Trajectory
+    start: float
+    omega_n: float
+    periodic: np.ndarray
+    cycle_type: np.ndarray
+    mean_frequency: np.ndarray
+    period: np.ndarray
+    omega_star: np.ndarray
+    harmonic_ratios: np.ndarray        # (E, 2): |2nd| / |1st| and |3rd| / |1st|
+    transition_time: np.ndarray
+    velocity_range: np.ndarray         # (E, 2): min, max of the mean angular velocity in the cycle
+    wall_time: float
+
+    def table(self) -> list[str]:
+        """One line per ensemble."""
+        lines = []
+        for e in range(len(self.periodic)):
+            lines.append(
+                f"  ensemble {e}: {self.cycle_type[e]:9s} <Omega> = {self.mean_frequency[e]:.6f}  "
+                f"range [{self.velocity_range[e, 0]:.4f}, {self.velocity_range[e, 1]:.4f}]  "
+                f"period = {self.period[e]:.4f}  omega* = {self.omega_star[e]:.6f}  "
+                f"ratios 2nd/1st = {self.harmonic_ratios[e, 0]:.4f} 3rd/1st = {self.harmonic_ratios[e, 1]:.4f}  "
+                f"transition at tau = {self.transition_time[e]:.1f}")
+        return lines
+
+
+def transition_estimate(scene: Scene, amplitude: float) -> float:
+    """Reduced time by which perturbations of relative size ``amplitude`` reach ~0.3 (linear theory)."""
+    growth = float(np.max(stability(scene).eigenvalues.real))
+    if growth <= 0:
+        raise ValueError(f"the regular cluster of {scene} is linearly stable: no limit cycle to reach")
+    return 1.5 * math.log(0.3 / amplitude) / growth
+
+
+def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed: int = 0,
+                    t_end: float | None = None, cycle_window: float = 600.0, initial=None,
+                    device=None, progress: bool | None = None, **run) -> CycleRun:
+    """Simulate ``count`` randomly perturbed regular clusters into the limit cycle and analyse it.
+
+    ``run`` overrides :data:`LIMIT_CYCLE_RUN` (any :func:`simulate` keyword);
+    ``initial`` replaces the random perturbation.
+    """
+    options = {**LIMIT_CYCLE_RUN, **run}
+    if t_end is None:
+        t_end = transition_estimate(scene, amplitude) + cycle_window
+    start = t_end - cycle_window
+    dt = options.pop("dt", DEFAULT_DT)
+    every = max(1, round(RECORD_INTERVAL / dt)) if "record_every" not in options else options.pop("record_every")
+    x0 = perturbed_clusters(scene, count, amplitude, seed) if initial is None else initial
+    clock = time.perf_counter()
+    traj = simulate(scene, x0, t_end, dt=dt, record_every=every, device=device, progress=progress, **options)
+    omega_n = regular_frequency(scene)
+    lc = analysis.limit_cycle(traj, start=start, omega_n=omega_n)
+    return CycleRun(
+        traj=traj, start=start, omega_n=omega_n, periodic=lc.periodic,
+        cycle_type=analysis.cycle_type(traj, start=start),
+        mean_frequency=lc.mean_frequency, period=lc.period,
+        omega_star=analysis.characteristic_frequency(traj, start=start),
+        harmonic_ratios=analysis.harmonic_ratios(traj, start=start),
+        transition_time=lc.transition_time, velocity_range=lc.velocity_range,
+        wall_time=time.perf_counter() - clock,
+    )
+
+
+def dynamic_transition(stiffness: float, radius: float = 10.0, mobility: str = "rpy", **kwargs) -> CycleRun:
+    """N = 3 from a perturbed regular cluster into the limit cycle (the paper's Fig. 4: K = 10, 100)."""
+    return limit_cycle_run(Scene(3, radius, stiffness, mobility=mobility), **kwargs)
+
+
+def omega_star_vs_radius(radii, stiffnesses, mobility: str = "rpy", **kwargs) -> np.ndarray:
+    """omega* of the N = 3 limit cycle, (len(stiffnesses), len(radii)), ensemble 0 of each run."""
+    return np.array([[dynamic_transition(k, r, mobility, **kwargs).omega_star[0] for r in radii]
+                     for k in stiffnesses])
+
+
+def limit_cycle_velocity_vs_radius(radii, stiffnesses, mobility: str = "rpy", **kwargs) -> dict:
+    """<Omega> in the N = 3 limit cycle with its range, and Omega_3 of the regular cluster, vs R/a."""
+    runs = [[dynamic_transition(k, r, mobility, **kwargs) for r in radii] for k in stiffnesses]
+    return {
+        "mean_frequency": np.array([[c.mean_frequency[0] for c in row] for row in runs]),
+        "velocity_range": np.array([[c.velocity_range[0] for c in row] for row in runs]),
+        "omega_3": np.array([regular_frequency(Scene(3, r, 10.0, mobility=mobility)) for r in radii]),
+    }
+
+
+def four_spheres(stiffness: float, radius: float = 10.0, **kwargs) -> CycleRun:
+    """N = 4 in weak (K ~ 1) and medium traps: compact rotating clusters, passing and worm cycles."""
+    return limit_cycle_run(Scene(4, radius, stiffness), **kwargs)
