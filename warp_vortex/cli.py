@@ -173,9 +173,10 @@ def build_parser() -> argparse.ArgumentParser:
     stab.add_argument("--device", default="cpu", help="Warp device (default cpu)")
     stab.set_defaults(func=_stability)
 
-    from .sweep_cli import add_commands
+    from . import studies, sweep_cli
 
-    add_commands(sub)
+    sweep_cli.add_commands(sub)
+    studies.add_commands(sub)
 
     bench = sub.add_parser("bench", help="measure ensemble-steps per second of the RK4 step and velocity kernel",
                            description="Throughput of the fused RK4 step and of one velocity evaluation, "

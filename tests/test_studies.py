@@ -1,0 +1,41 @@
+"""Integrator studies: the Pareto front, and a small stability map checked by direct runs."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import warp_vortex as wv
+import warp_vortex.runs  # noqa: F401
+from warp_vortex import studies
+
+
+def test_pareto_front_by_hand():
+    cost = np.array([1.0, 2.0, 3.0, 1.5, 4.0, 0.5])
+    error = np.array([1e-3, 1e-5, 1e-4, 1e-3, 1e-8, np.nan])
+    np.testing.assert_array_equal(studies.pareto(cost, error), [True, True, False, False, True, False])
+
+
+def test_stability_map_steps_are_confirmed_by_direct_runs(tmp_path):
+    study = {"scene": {"n": 3, "radius": 10.0, "stiffness": 10.0},
+             "map": {"models": ["rpy"], "methods": ["rk4"], "gaps": [1e-3], "probe_time": 40.0,
+                     "levels": 8}}
+    result = studies.stability_map(study, progress=None)
+    dt_ok, dt_bad = result["largest"][0, 0, 0], result["failing"][0, 0, 0]
+    assert dt_bad == pytest.approx(2 * dt_ok) and result["fail_status"][0, 0, 0] == "OVERLAP"
+    # rebuild the probe start independently and confirm both verdicts
+    scene = wv.Scene(3, 10.0, 10.0, repulsion_strength=wv.default_repulsion_strength(gap=1e-3))
+    prep = wv.runs.limit_cycle_run(scene, cycle_window=40.0, rtol=1e-7, atol=1e-9)
+    start = prep.traj.positions[np.searchsorted(prep.traj.t, prep.start)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wv.EnsembleFailureWarning)
+        assert wv.simulate(scene, start, 40.0, dt=dt_ok, record_every=1000).ok.all()
+        assert not wv.simulate(scene, start, 40.0, dt=dt_bad, record_every=1000).ok.any()
+    path = tmp_path / "map.h5"
+    studies.write(result, "stability_map", "[study]", str(path))
+    import h5py
+
+    with h5py.File(path) as f:
+        for name, ds in f.items():
+            assert "units" in ds.attrs and "description" in ds.attrs, name
+        np.testing.assert_array_equal(f["largest_stable_dt"][()], result["largest"])

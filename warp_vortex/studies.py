@@ -1,0 +1,265 @@
+"""Integrator studies: where each method fails (stability map) and what accuracy costs (speed-accuracy).
+
+Both read a TOML study file (``sweeps/stability_map.toml``, ``sweeps/speed_accuracy.toml``),
+write one HDF5 file (every dataset with ``units`` and ``description``) and draw
+one figure.  Run them with ``warp-vortex study FILE.toml -o OUT.h5 [--png FIG.png]``.
+
+**Stability map.**  For N spheres in the limit cycle (the state at the
+cycle's start, prepared per repulsion strength W by a converged ``ros2``
+run), each method runs ``probe_time`` from that state at fixed steps
+``dt = base_dt * 2^-k``, k = 0, 1, ...; the largest step whose run ends with
+status ``OK`` is the method's largest stable step, and the next one up is the
+step at which it fails (with the status name it reported).  W is chosen by
+the gap at which the repulsion balances a contact force ``F_phi``
+(``default_repulsion_strength(gap=...)``); the smallest gap reached in the
+reference run is stored beside it.
+
+**Speed-accuracy.**  For each scene, every configuration (integrator x step
+or tolerance x precision) runs the same ensembles into the limit cycle; the
+errors of <Omega> and omega* against a reference run (ros2 at ``rtol_ref``;
+its own convergence is measured against ``rtol_ref / 10`` and stored) are
+plotted against the wall-clock cost per ensemble (one CPU thread).  The
+Pareto front (no other point both cheaper and more accurate in <Omega>) is
+marked.
+"""
+
+from __future__ import annotations
+
+import time
+import tomllib
+import warnings
+
+import numpy as np
+
+from .runs import limit_cycle_run
+from .scene import Scene, default_repulsion_strength
+from .simulate import DEFAULT_DT, EnsembleFailureWarning, Status, simulate
+
+
+def _annotate(ds, units, description):
+    ds.attrs["units"] = units
+    ds.attrs["description"] = description
+    return ds
+
+
+def _scene(spec: dict, **changes) -> Scene:
+    fields = {k: spec[k] for k in ("n", "radius", "stiffness", "mobility") if k in spec}
+    fields.update(changes)
+    return Scene(**fields)
+
+
+def stability_map(study: dict, progress=print) -> dict:
+    """Largest stable fixed step per (model, method, gap); see the module docstring."""
+    spec = study["scene"]
+    gaps = [float(g) for g in study["map"]["gaps"]]
+    methods = list(study["map"]["methods"])
+    models = list(study["map"].get("models", [spec.get("mobility", "rpy")]))
+    base_dt = float(study["map"].get("base_dt", DEFAULT_DT))
+    levels = int(study["map"].get("levels", 13))
+    probe = float(study["map"].get("probe_time", 100.0))
+    largest = np.full((len(models), len(methods), len(gaps)), np.nan)
+    failing = np.full_like(largest, np.nan)
+    fail_status = np.full(largest.shape, "", dtype="U16")
+    min_gap = np.full((len(models), len(gaps)), np.nan)
+    for a, model in enumerate(models):
+        for c, gap in enumerate(gaps):
+            scene = _scene(spec, mobility=model, repulsion_strength=default_repulsion_strength(gap=gap))
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", EnsembleFailureWarning)
+                prep = limit_cycle_run(scene, cycle_window=probe, rtol=1e-7, atol=1e-9)
+            if not prep.traj.ok.all():
+                fail_status[a, :, c] = "model: " + Status(prep.traj.status[0]).name
+                continue
+            start = prep.traj.positions[np.searchsorted(prep.traj.t, prep.start)]
+            min_gap[a, c] = prep.traj.min_distance[0] - 2.0
+            for b, method in enumerate(methods):
+                for k in range(levels):
+                    dt = base_dt * 2.0**-k
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore", EnsembleFailureWarning)
+                        traj = simulate(scene, start, probe, dt=dt, integrator=method,
+                                        record_every=max(1, int(probe / dt)),
+                                        adaptive=False if method in ("rk23", "rk45", "ros2") else None)
+                    if traj.ok.all():
+                        largest[a, b, c] = dt
+                        break
+                    failing[a, b, c] = dt
+                    fail_status[a, b, c] = Status(traj.status[0]).name
+                if progress:
+                    progress(f"  {model:8s} {method:6s} contact gap {gap:.0e}: largest stable dtau "
+                             f"{largest[a, b, c]:.3g} ({largest[a, b, c] / DEFAULT_DT:.3g} degree), fails at "
+                             f"{failing[a, b, c]:.3g} with {fail_status[a, b, c] or '-'}")
+    return {"models": models, "methods": methods, "gaps": np.array(gaps), "largest": largest,
+            "failing": failing, "fail_status": fail_status, "min_gap": min_gap, "probe_time": probe}
+
+
+def speed_accuracy(study: dict, progress=print) -> dict:
+    """Errors of <Omega> and omega* vs cost per ensemble; see the module docstring."""
+    spec = study["scene"]
+    cfg = study["chart"]
+    count = int(cfg.get("ensembles", 2))
+    rtol_ref = float(cfg.get("rtol_ref", 1e-8))
+    rows = []
+    for stiffness in cfg["stiffness"]:
+        base = _scene(spec, stiffness=float(stiffness))
+        ref = limit_cycle_run(base, count=count, rtol=rtol_ref, atol=rtol_ref * 1e-2, threads=1)
+        ref2 = limit_cycle_run(base, count=count, t_end=ref.traj.t[-1], rtol=rtol_ref / 10,
+                               atol=rtol_ref * 1e-3, threads=1)
+        ref_error = (float(np.max(np.abs(ref2.mean_frequency - ref.mean_frequency))),
+                     float(np.max(np.abs(ref2.omega_star - ref.omega_star))))
+        t_end = float(ref.traj.t[-1])
+        for entry in cfg["runs"]:
+            for value in entry["values"]:
+                opts = {"integrator": entry["integrator"]}
+                precision = entry.get("precision", "float64")
+                if entry.get("mode", "rtol") == "rtol":
+                    opts.update(rtol=float(value), atol=float(value) * 1e-2)
+                else:
+                    opts.update(dt=DEFAULT_DT / float(value), adaptive=False if entry["integrator"] != "rk4" else None)
+                    if entry["integrator"] == "rk4":
+                        opts.pop("adaptive")
+                    opts["record_every"] = max(1, round(0.1 / opts["dt"]))
+                scene = base.replace(precision=precision)
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", EnsembleFailureWarning)
+                    run = limit_cycle_run(scene, count=count, t_end=t_end, threads=1, **opts)
+                ok = bool(run.traj.ok.all())
+                cost = run.wall_time / count
+                err_w = float(np.max(np.abs(run.mean_frequency - ref.mean_frequency))) if ok else np.nan
+                err_s = float(np.max(np.abs(run.omega_star - ref.omega_star))) if ok else np.nan
+                label = f"{entry['integrator']} {'rtol' if entry.get('mode', 'rtol') == 'rtol' else 'dt=1/'}{value:g}"
+                rows.append({"stiffness": float(stiffness), "integrator": entry["integrator"], "mode": entry.get("mode", "rtol"),
+                             "value": float(value), "precision": precision, "ok": ok, "cost": cost,
+                             "error_mean_frequency": err_w, "error_omega_star": err_s, "label": label,
+                             "reference_error": ref_error, "steps": float(np.mean(run.traj.steps))})
+                if progress:
+                    progress(f"  K={stiffness:g} {label:18s} {precision}: {'ok' if ok else 'FAILED':6s} cost "
+                             f"{cost:8.3f} s/ensemble  err <Omega> {err_w:.2e}  err omega* {err_s:.2e}")
+    return {"rows": rows, "rtol_ref": rtol_ref, "ensembles": count}
+
+
+def pareto(cost: np.ndarray, error: np.ndarray) -> np.ndarray:
+    """Mask of points no other point beats in both cost and error (NaN errors never on the front)."""
+    cost, error = np.asarray(cost), np.asarray(error)
+    front = np.isfinite(error)
+    for i in np.flatnonzero(front):
+        others = np.isfinite(error) & (np.arange(len(cost)) != i)
+        if np.any(others & (cost <= cost[i]) & (error <= error[i]) & ((cost < cost[i]) | (error < error[i]))):
+            front[i] = False
+    return front
+
+
+def write(result: dict, kind: str, study_text: str, path: str) -> None:
+    """Store a study's result in HDF5 (needs h5py)."""
+    import h5py
+
+    from . import __version__
+
+    with h5py.File(path, "w") as f:
+        f.attrs.update({"study": kind, "study_text": study_text, "warp_vortex_version": __version__,
+                        "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+        if kind == "stability_map":
+            f.attrs["models"] = result["models"]
+            f.attrs["methods"] = result["methods"]
+            _annotate(f.create_dataset("contact_gap", data=result["gaps"]), "a",
+                      "gap at which the repulsion balances a contact force F_phi (sets W)")
+            _annotate(f.create_dataset("largest_stable_dt", data=result["largest"]), "tau",
+                      "largest fixed step (models x methods x gaps) that ran probe_time from the cycle with status OK")
+            _annotate(f.create_dataset("failing_dt", data=result["failing"]), "tau",
+                      "the next larger step tried, which failed (NaN: none failed)")
+            _annotate(f.create_dataset("fail_status", data=result["fail_status"].astype("S16")), "none",
+                      "status name of the failing step ('model: ...' when the reference run itself failed)")
+            _annotate(f.create_dataset("min_gap", data=result["min_gap"]), "a",
+                      "smallest gap reached in the converged reference run (models x gaps)")
+            f.attrs["probe_time"] = result["probe_time"]
+        else:
+            rows = result["rows"]
+            for key, units, desc in (("stiffness", "F_phi / R", "reduced trap stiffness K"),
+                                     ("value", "none", "rtol, or the step divisor (dt = pi/180 / value)"),
+                                     ("cost", "s", "wall-clock time per ensemble, one CPU thread"),
+                                     ("error_mean_frequency", "Omega_1", "|<Omega> - reference|, max over ensembles"),
+                                     ("error_omega_star", "Omega_1", "|omega* - reference|, max over ensembles"),
+                                     ("steps", "none", "mean accepted steps per ensemble")):
+                _annotate(f.create_dataset(key, data=np.array([r[key] for r in rows], dtype=float)), units, desc)
+            for key in ("integrator", "mode", "precision", "label"):
+                _annotate(f.create_dataset(key, data=np.array([r[key] for r in rows], dtype="S32")), "none", key)
+            _annotate(f.create_dataset("ok", data=np.array([r["ok"] for r in rows])), "none", "run ended with status OK")
+            _annotate(f.create_dataset("reference_error", data=np.array([r["reference_error"] for r in rows])),
+                      "Omega_1", "reference (rtol_ref) minus a run at rtol_ref/10: <Omega>, omega*")
+            f.attrs["rtol_ref"] = result["rtol_ref"]
+
+
+def plot(result: dict, kind: str, png: str, title: str = "") -> None:
+    """Draw the map or the chart (matplotlib, Agg)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if kind == "stability_map":
+        fig, axes = plt.subplots(1, len(result["models"]), figsize=(5.5 * len(result["models"]), 4.2), squeeze=False)
+        for a, model in enumerate(result["models"]):
+            ax = axes[0, a]
+            for b, method in enumerate(result["methods"]):
+                ax.loglog(result["gaps"], result["largest"][a, b] / DEFAULT_DT, "o-", label=method)
+            ax.axhline(1.0, color="k", ls=":", lw=1)
+            ax.text(result["gaps"][0], 1.1, "paper: 1 degree", fontsize=8)
+            ax.set_xlabel("contact gap set by W (units a)")
+            ax.set_ylabel("largest stable step (degrees of orbit)")
+            ax.set_title(f"{model}: {title}")
+            ax.legend(fontsize=8)
+    else:
+        rows = result["rows"]
+        ks = sorted({r["stiffness"] for r in rows})
+        fig, axes = plt.subplots(1, len(ks), figsize=(6 * len(ks), 4.5), squeeze=False)
+        for i, k in enumerate(ks):
+            ax = axes[0, i]
+            sub = [r for r in rows if r["stiffness"] == k and r["ok"]]
+            cost = np.array([r["cost"] for r in sub])
+            err = np.array([max(r["error_mean_frequency"], 1e-16) for r in sub])
+            front = pareto(cost, err)
+            for r, c, e in zip(sub, cost, err):
+                marker = "o" if r["precision"] == "float64" else "s"
+                ax.loglog(c, e, marker, color=f"C{['rk4', 'rk45', 'rk23', 'ros2'].index(r['integrator']) % 10}",
+                          mfc="none" if r["precision"] == "float32" else None)
+                ax.annotate(r["label"] + (" f32" if r["precision"] == "float32" else ""), (c, e), fontsize=6)
+            order = np.argsort(cost[front])
+            ax.loglog(cost[front][order], err[front][order], "k--", lw=1, label="Pareto front")
+            ax.set_xlabel("wall-clock cost per ensemble (s, one CPU thread)")
+            ax.set_ylabel("error of <Omega> (units Omega_1)")
+            ax.set_title(f"{title} K = {k:g}")
+            ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
+KINDS = {"stability_map": stability_map, "speed_accuracy": speed_accuracy}
+
+
+def run_study(path: str, output: str, png: str | None = None, progress=print) -> dict:
+    """Run the study file at ``path``, write ``output`` (HDF5) and optionally the figure ``png``."""
+    text = open(path).read()
+    study = tomllib.loads(text)
+    kind = study.get("study", {}).get("kind")
+    if kind not in KINDS:
+        raise ValueError(f"study.kind = {kind!r} in {path} is invalid: allowed are {', '.join(KINDS)}")
+    result = KINDS[kind](study, progress=progress)
+    write(result, kind, text, output)
+    if png:
+        spec = study["scene"]
+        plot(result, kind, png, f"N={spec['n']} R/a={spec['radius']:g}"
+             + (f" K={spec['stiffness']:g}" if "stiffness" in spec else ""))
+    return result
+
+
+def add_commands(subparsers) -> None:
+    p = subparsers.add_parser("study", help="run an integrator study file (stability map, speed-accuracy chart)",
+                              description="Run sweeps/stability_map.toml or sweeps/speed_accuracy.toml: "
+                                          "HDF5 results and a figure.")
+    p.add_argument("file", help="study TOML file")
+    p.add_argument("-o", "--output", required=True, help="HDF5 output file")
+    p.add_argument("--png", default=None, help="write the figure here")
+    p.set_defaults(func=lambda args: (run_study(args.file, args.output, args.png), 0)[1])
+
+
