@@ -138,6 +138,57 @@ def speed_accuracy(study: dict, progress=print) -> dict:
     return {"rows": rows, "rtol_ref": rtol_ref, "ensembles": count}
 
 
+# Multipole-converged speeds of three spheres in a line with equal gaps g, pushed along the line
+# (front = back, middle), and the touching doublet (Stimson & Jeffery 1926: drag factor 0.645141).
+TRIPLET_REFERENCE = {0.01: (1.9421, 1.9485), 0.1: (1.9092, 1.9571), 1.0: (1.6899, 1.8381)}
+DOUBLET_REFERENCE = 1.0 / 0.645141
+
+
+def line_speeds(model: str, gaps, n: int) -> np.ndarray:
+    """Speeds along the line of n spheres with equal gaps, all pushed by (1, 0, 0): (len(gaps), n)."""
+    from .evaluate import mobility_matrix
+
+    out = []
+    for g in gaps:
+        pos = np.zeros((n, 3))
+        pos[:, 0] = np.arange(n) * (2.0 + g)
+        v = mobility_matrix(pos, model) @ np.tile([1.0, 0.0, 0.0], n)
+        out.append(v[0::3])
+    return np.array(out)
+
+
+def model_accuracy(study: dict, progress=print) -> dict:
+    """Relative errors of the doublet and triplet speeds per model, and the cost of a velocity evaluation."""
+    from .bench import _Runner, _time
+    from . import _warp
+
+    cfg = study["accuracy"]
+    models = list(cfg["models"])
+    gaps = sorted(TRIPLET_REFERENCE)
+    dev = _warp.device(cfg.get("device", "cpu"))
+    rows = []
+    for model in models:
+        doublet = line_speeds(model, [float(cfg.get("doublet_gap", 1e-6))], 2)[0, 0]
+        triplet = line_speeds(model, gaps, 3)
+        want = np.array([TRIPLET_REFERENCE[g] for g in gaps])
+        err_triplet = np.abs(triplet[:, :2] - want) / want
+        costs = {}
+        for n in cfg.get("cost_n", [3, 8, 12]):
+            scene = Scene(n, max(10.0, 0.4 * n), 10.0, mobility=model)
+            run = _Runner(scene, int(cfg.get("cost_ensembles", 1024)), dev, 1)
+            m, times = _time(lambda count: [run.velocity() for _ in range(count)], 5)
+            costs[n] = float(np.median(times)) / (m * run.xy.shape[0])
+        rows.append({"model": model, "doublet": float(doublet),
+                     "error_doublet": abs(doublet - DOUBLET_REFERENCE) / DOUBLET_REFERENCE,
+                     "triplet": triplet, "error_triplet": err_triplet, "cost": costs})
+        if progress:
+            progress(f"  {model:8s} doublet {doublet:.4f} (err {rows[-1]['error_doublet']:.2e}); triplet front/middle "
+                     + ", ".join(f"g={g:g}: {t[0]:.4f}/{t[1]:.4f}" for g, t in zip(gaps, triplet))
+                     + "; s per velocity evaluation per ensemble: "
+                     + ", ".join(f"N={n}: {c:.2e}" for n, c in costs.items()))
+    return {"rows": rows, "gaps": np.array(gaps), "device": str(dev), "device_name": dev.name}
+
+
 def pareto(cost: np.ndarray, error: np.ndarray) -> np.ndarray:
     """Mask of points no other point beats in both cost and error (NaN errors never on the front)."""
     cost, error = np.asarray(cost), np.asarray(error)
@@ -172,6 +223,25 @@ def write(result: dict, kind: str, study_text: str, path: str) -> None:
             _annotate(f.create_dataset("min_gap", data=result["min_gap"]), "a",
                       "smallest gap reached in the converged reference run (models x gaps)")
             f.attrs["probe_time"] = result["probe_time"]
+        elif kind == "model_accuracy":
+            rows = result["rows"]
+            f.attrs["models"] = [r["model"] for r in rows]
+            f.attrs["device_name"] = result["device_name"]
+            _annotate(f.create_dataset("triplet_gap", data=result["gaps"]), "a", "equal gaps of the triplet")
+            _annotate(f.create_dataset("triplet_reference", data=np.array([TRIPLET_REFERENCE[g] for g in result["gaps"]])),
+                      "mu_t F", "multipole-converged speeds (front, middle) of the pushed triplet")
+            _annotate(f.create_dataset("triplet_speed", data=np.array([r["triplet"] for r in rows])), "mu_t F",
+                      "speeds of the three spheres (models x gaps x spheres)")
+            _annotate(f.create_dataset("triplet_error", data=np.array([r["error_triplet"] for r in rows])), "1",
+                      "relative error of front and middle speeds (models x gaps x 2)")
+            _annotate(f.create_dataset("doublet_speed", data=np.array([r["doublet"] for r in rows])), "mu_t F",
+                      "speed of the pushed touching doublet (gap 1e-6)")
+            _annotate(f.create_dataset("doublet_error", data=np.array([r["error_doublet"] for r in rows])), "1",
+                      "relative error against Stimson & Jeffery, 1/0.645141")
+            ns = sorted(rows[0]["cost"])
+            _annotate(f.create_dataset("cost_n", data=np.array(ns)), "none", "N of the cost measurements")
+            _annotate(f.create_dataset("cost", data=np.array([[r["cost"][n] for n in ns] for r in rows])), "s",
+                      "wall time of one velocity evaluation per ensemble (E = 1024, one CPU thread)")
         else:
             rows = result["rows"]
             for key, units, desc in (("stiffness", "F_phi / R", "reduced trap stiffness K"),
@@ -201,12 +271,30 @@ def plot(result: dict, kind: str, png: str, title: str = "") -> None:
         for a, model in enumerate(result["models"]):
             ax = axes[0, a]
             for b, method in enumerate(result["methods"]):
-                ax.loglog(result["gaps"], result["largest"][a, b] / DEFAULT_DT, "o-", label=method)
+                steps = result["largest"][a, b] / DEFAULT_DT
+                line, = ax.loglog(result["gaps"], steps, "-", label=method)
+                capped = np.isnan(result["failing"][a, b])  # the ladder's top step already ran: a lower bound
+                ax.loglog(result["gaps"][~capped], steps[~capped], "o", color=line.get_color())
+                ax.loglog(result["gaps"][capped], steps[capped], "^", color=line.get_color())
             ax.axhline(1.0, color="k", ls=":", lw=1)
-            ax.text(result["gaps"][0], 1.1, "paper: 1 degree", fontsize=8)
+            ax.text(result["gaps"][0], 1.1, "paper: 1 degree (triangles: stable at the largest step tried)",
+                    fontsize=7)
             ax.set_xlabel("contact gap set by W (units a)")
             ax.set_ylabel("largest stable step (degrees of orbit)")
             ax.set_title(f"{model}: {title}")
+            ax.legend(fontsize=8)
+    elif kind == "model_accuracy":
+        rows = result["rows"]
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+        for r in rows:
+            cost = r["cost"][3]
+            axes[0].loglog(cost, max(r["error_doublet"], 1e-12), "o", label=r["model"])
+            axes[1].loglog(cost, max(r["error_triplet"].max(), 1e-12), "o", label=r["model"])
+        axes[0].set_title("touching doublet along its axis (vs Stimson & Jeffery)")
+        axes[1].set_title("pushed triplet, gaps 0.01-1 (vs multipole), worst sphere")
+        for ax in axes:
+            ax.set_xlabel("time per velocity evaluation, N = 3 (s per ensemble, CPU thread)")
+            ax.set_ylabel("relative error of the speed")
             ax.legend(fontsize=8)
     else:
         rows = result["rows"]
@@ -234,7 +322,7 @@ def plot(result: dict, kind: str, png: str, title: str = "") -> None:
     plt.close(fig)
 
 
-KINDS = {"stability_map": stability_map, "speed_accuracy": speed_accuracy}
+KINDS = {"stability_map": stability_map, "speed_accuracy": speed_accuracy, "model_accuracy": model_accuracy}
 
 
 def run_study(path: str, output: str, png: str | None = None, progress=print) -> dict:
@@ -247,9 +335,9 @@ def run_study(path: str, output: str, png: str | None = None, progress=print) ->
     result = KINDS[kind](study, progress=progress)
     write(result, kind, text, output)
     if png:
-        spec = study["scene"]
+        spec = study.get("scene", {})
         plot(result, kind, png, f"N={spec['n']} R/a={spec['radius']:g}"
-             + (f" K={spec['stiffness']:g}" if "stiffness" in spec else ""))
+             + (f" K={spec['stiffness']:g}" if "stiffness" in spec else "") if spec else "")
     return result
 
 
