@@ -114,7 +114,8 @@ def _bench(args) -> int:
 
     record = run_bench(ns=_ints(args.n), es=_ints(args.ensembles), precisions=args.precision.split(","),
                        models=args.mobility.split(","), device=args.device, threads=args.threads,
-                       repeats=args.repeats, numpy_peer=not args.no_numpy, layouts=args.layout.split(","))
+                       repeats=args.repeats, numpy_peer=not args.no_numpy, layouts=args.layout.split(","),
+                       jax_peer=args.jax)
     if args.output:
         write_record(record, args.output)
         print(f"wrote {args.output}")
@@ -189,6 +190,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--threads", type=int, default=None, help="CPU host threads (default: all cores)")
     bench.add_argument("--repeats", type=int, default=5, help="timed repetitions per row (default 5)")
     bench.add_argument("--no-numpy", action="store_true", help="skip the NumPy peer")
+    bench.add_argument("--jax", action="store_true", help="also time the JAX peer (needs JAX installed)")
     bench.add_argument("--layout", default="auto",
                        help="kernel layouts: auto (registers for RK4 with N <= 16), arrays, or both: auto,arrays")
     bench.add_argument("-o", "--output", default=None, help="write the JSON record here")
