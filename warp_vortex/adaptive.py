@@ -44,6 +44,7 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
     base = kernels(precision, model, repulsion)
     scalar, vec2 = base.scalar, base.vec2
     velocity_into, check_state, pair_mobility = base.velocity_into, base.check_state, base.pair_mobility
+    rk_stages = base.rk_stages
     hydro = base.hydro
 
     @wp.func
@@ -67,13 +68,7 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
         """One trial step of an explicit embedded pair: y = candidate, returns the error norm."""
         n = q.shape[1]
         stages = b.shape[0]
-        for st in range(stages):
-            for i in range(n):
-                x = q[e, i]
-                for l in range(st):
-                    x = x + (h * a[st, l]) * k[l, e, i]
-                y[e, i] = x
-            velocity_into(y, force, k, st, e, ring_radius, trap_constant, strength, exponent, table)
+        rk_stages(q, y, force, k, a, h, stages, e, ring_radius, trap_constant, strength, exponent, table)
         for i in range(n):
             x = q[e, i]
             d = vec2(scalar(0.0), scalar(0.0))

@@ -25,8 +25,7 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int):
     """The fused RK4 kernel with static N; same arguments as ``kernels(...).explicit_rk`` less the scratch."""
     base = kernels(precision, model, repulsion)
     scalar, vec2 = base.scalar, base.vec2
-    pair_mobility, hydro = base.pair_mobility, base.hydro
-    self_terms = physics.MODELS[model].has_self
+    pair_repulsion, pair_velocities, hydro = base.pair_repulsion, base.pair_velocities, base.hydro
     state = wp.types.vector(length=2 * n, dtype=scalar)
 
     @wp.func
@@ -41,9 +40,7 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int):
             for i in range(wp.static(n)):
                 for j in range(wp.static(n)):
                     if j > i:
-                        d = vec2(q[2 * i] - q[2 * j], q[2 * i + 1] - q[2 * j + 1])
-                        r = wp.length(d)
-                        fr = physics.repulsion_magnitude(r, strength, exponent) / r * d
+                        fr = pair_repulsion(vec2(q[2 * i] - q[2 * j], q[2 * i + 1] - q[2 * j + 1]), strength, exponent)
                         f[2 * i] = f[2 * i] + fr[0]
                         f[2 * i + 1] = f[2 * i + 1] + fr[1]
                         f[2 * j] = f[2 * j] - fr[0]
@@ -53,17 +50,8 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int):
             for i in range(wp.static(n)):
                 for j in range(wp.static(n)):
                     if j > i:
-                        d = vec2(q[2 * i] - q[2 * j], q[2 * i + 1] - q[2 * j + 1])
-                        r = wp.length(d)
-                        u = d / r
-                        A, B, As, Bs = pair_mobility(r, table)
-                        fi = vec2(f[2 * i], f[2 * i + 1])
-                        fj = vec2(f[2 * j], f[2 * j + 1])
-                        vi = A * fj + (B * wp.dot(u, fj)) * u
-                        vj = A * fi + (B * wp.dot(u, fi)) * u
-                        if wp.static(self_terms):
-                            vi = vi + As * fi + (Bs * wp.dot(u, fi)) * u
-                            vj = vj + As * fj + (Bs * wp.dot(u, fj)) * u
+                        vi, vj = pair_velocities(vec2(q[2 * i] - q[2 * j], q[2 * i + 1] - q[2 * j + 1]),
+                                                 vec2(f[2 * i], f[2 * i + 1]), vec2(f[2 * j], f[2 * j + 1]), table)
                         v[2 * i] = v[2 * i] + vi[0]
                         v[2 * i + 1] = v[2 * i + 1] + vi[1]
                         v[2 * j] = v[2 * j] + vj[0]

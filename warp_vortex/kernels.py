@@ -51,6 +51,25 @@ def kernels(precision: str, model: str, repulsion: bool):
         return scalar(0.0), scalar(0.0), scalar(0.0), scalar(0.0)
 
     @wp.func
+    def pair_repulsion(d: vec2, strength: scalar, exponent: int):
+        """Repulsive force on sphere i from sphere j, d = r_i - r_j."""
+        r = wp.length(d)
+        return physics.repulsion_magnitude(r, strength, exponent) / r * d
+
+    @wp.func
+    def pair_velocities(d: vec2, fi: vec2, fj: vec2, table: wp.array(dtype=scalar)):
+        """Velocity contributions (v_i, v_j) of one pair, d = r_i - r_j: cross blocks and self corrections."""
+        r = wp.length(d)
+        u = d / r
+        A, B, As, Bs = pair_mobility(r, table)
+        vi = A * fj + (B * wp.dot(u, fj)) * u
+        vj = A * fi + (B * wp.dot(u, fi)) * u
+        if wp.static(self_terms):
+            vi = vi + As * fi + (Bs * wp.dot(u, fi)) * u
+            vj = vj + As * fj + (Bs * wp.dot(u, fj)) * u
+        return vi, vj
+
+    @wp.func
     def velocity_into(
         q: wp.array2d(dtype=vec2),
         force: wp.array2d(dtype=vec2),
@@ -70,9 +89,7 @@ def kernels(precision: str, model: str, repulsion: bool):
         if wp.static(repulsion):
             for i in range(n):
                 for j in range(i + 1, n):
-                    d = q[e, i] - q[e, j]
-                    r = wp.length(d)
-                    fr = physics.repulsion_magnitude(r, strength, exponent) / r * d
+                    fr = pair_repulsion(q[e, i] - q[e, j], strength, exponent)
                     force[e, i] = force[e, i] + fr
                     force[e, j] = force[e, j] - fr
         for i in range(n):
@@ -80,19 +97,24 @@ def kernels(precision: str, model: str, repulsion: bool):
         if wp.static(hydro):
             for i in range(n):
                 for j in range(i + 1, n):
-                    d = q[e, i] - q[e, j]
-                    r = wp.length(d)
-                    u = d / r
-                    A, B, As, Bs = pair_mobility(r, table)
-                    fi = force[e, i]
-                    fj = force[e, j]
-                    vi = A * fj + (B * wp.dot(u, fj)) * u
-                    vj = A * fi + (B * wp.dot(u, fi)) * u
-                    if wp.static(self_terms):
-                        vi = vi + As * fi + (Bs * wp.dot(u, fi)) * u
-                        vj = vj + As * fj + (Bs * wp.dot(u, fj)) * u
+                    vi, vj = pair_velocities(q[e, i] - q[e, j], force[e, i], force[e, j], table)
                     out[stage, e, i] = out[stage, e, i] + vi
                     out[stage, e, j] = out[stage, e, j] + vj
+
+    @wp.func
+    def rk_stages(q: wp.array2d(dtype=vec2), stage_q: wp.array2d(dtype=vec2), force: wp.array2d(dtype=vec2),
+                  k: wp.array3d(dtype=vec2), a: wp.array2d(dtype=scalar), h: scalar, stages: int, e: int,
+                  ring_radius: scalar, trap_constant: scalar, strength: scalar, exponent: int,
+                  table: wp.array(dtype=scalar)):
+        """k[s, e, :] = f(q + h sum_l a[s, l] k[l]) for the stages s of an explicit tableau."""
+        n = q.shape[1]
+        for st in range(stages):
+            for i in range(n):
+                x = q[e, i]
+                for l in range(st):
+                    x = x + (h * a[st, l]) * k[l, e, i]
+                stage_q[e, i] = x
+            velocity_into(stage_q, force, k, st, e, ring_radius, trap_constant, strength, exponent, table)
 
     @wp.func
     def check_state(q: wp.array2d(dtype=vec2), e: int):
@@ -172,13 +194,8 @@ def kernels(precision: str, model: str, repulsion: bool):
         for frame in range(frames.shape[0]):
             if status[e] == STATUS_OK:
                 for s in range(steps_per_frame):
-                    for st in range(stages):
-                        for i in range(n):
-                            x = q[e, i]
-                            for l in range(st):
-                                x = x + (dt * a[st, l]) * k[l, e, i]
-                            stage_q[e, i] = x
-                        velocity_into(stage_q, force, k, st, e, ring_radius, trap_constant, strength, exponent, table)
+                    rk_stages(q, stage_q, force, k, a, dt, stages, e, ring_radius, trap_constant, strength,
+                              exponent, table)
                     for i in range(n):
                         x = q[e, i]
                         for l in range(stages):
@@ -236,6 +253,7 @@ def kernels(precision: str, model: str, repulsion: bool):
     ns = Kernels()
     ns.scalar, ns.vec2, ns.vec3, ns.mat33 = scalar, vec2, vec3, mat33
     ns.velocity_into, ns.check_state, ns.pair_mobility = velocity_into, check_state, pair_mobility
+    ns.pair_repulsion, ns.pair_velocities, ns.rk_stages = pair_repulsion, pair_velocities, rk_stages
     ns.hydro = hydro
     ns.velocity, ns.velocity_varying, ns.explicit_rk, ns.initial_check, ns.mobility_blocks = (
         velocity, velocity_varying, explicit_rk, initial_check, mobility_blocks)
