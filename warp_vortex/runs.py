@@ -11,8 +11,9 @@ that get the numbers right:
   ``ros2`` (repulsion implicit) at ``rtol = 1e-6`` is the default here:
   N = 3, R/a = 10, K = 10 to tau = 1200 in ~2.4 s per ensemble on one CPU
   core, with omega* equal to the rtol = 1e-7 run to 5e-8 relative.
-* Frames every 0.1 tau (the analysis interpolates Poincare crossings
-  linearly between frames).
+* Frames every 6 degrees, 0.105 tau (:data:`RECORD_INTERVAL`; the analysis
+  interpolates Poincare crossings linearly between frames, which limits
+  <Omega> and omega* to ~2e-7 when two runs use different frame grids).
 * ``t_end``: by default the transition time estimated from the fastest
   linear growth rate, ``1.5 ln(0.3 / amplitude) / max Re(lambda)``, plus
   ``cycle_window`` (600 tau: ~18 periods at R/a = 10); the analysis starts
@@ -34,7 +35,10 @@ from .scene import Scene, perturbed_clusters
 from .simulate import DEFAULT_DT, Trajectory, simulate
 
 LIMIT_CYCLE_RUN = {"integrator": "ros2", "rtol": 1e-6, "atol": 1e-8}
-RECORD_INTERVAL = 0.1
+RECORD_INTERVAL = 6 * DEFAULT_DT
+"""Frames every 6 degrees of a lone sphere's orbit (0.105 tau): a whole number of steps for
+``dt = DEFAULT_DT / k``, so runs at different steps share one frame grid and the analysis
+(which interpolates between frames) compares like with like."""
 
 
 @dataclasses.dataclass
@@ -53,6 +57,7 @@ class CycleRun:
     transition_time: np.ndarray
     velocity_range: np.ndarray         # (E, 2): min, max of the mean angular velocity in the cycle
     wall_time: float
+    cpu_time: float                    # process CPU seconds: robust to other jobs on the machine
 
     def table(self) -> list[str]:
         """One line per ensemble."""
@@ -90,7 +95,7 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
     dt = options.pop("dt", DEFAULT_DT)
     every = max(1, round(RECORD_INTERVAL / dt)) if "record_every" not in options else options.pop("record_every")
     x0 = perturbed_clusters(scene, count, amplitude, seed) if initial is None else initial
-    clock = time.perf_counter()
+    clock, cpu = time.perf_counter(), time.process_time()
     traj = simulate(scene, x0, t_end, dt=dt, record_every=every, device=device, progress=progress, **options)
     omega_n = regular_frequency(scene)
     lc = analysis.limit_cycle(traj, start=start, omega_n=omega_n)
@@ -101,7 +106,7 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
         omega_star=analysis.characteristic_frequency(traj, start=start),
         harmonic_ratios=analysis.harmonic_ratios(traj, start=start),
         transition_time=lc.transition_time, velocity_range=lc.velocity_range,
-        wall_time=time.perf_counter() - clock,
+        wall_time=time.perf_counter() - clock, cpu_time=time.process_time() - cpu,
     )
 
 

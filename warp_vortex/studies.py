@@ -16,9 +16,11 @@ reference run is stored beside it.
 
 **Speed-accuracy.**  For each scene, every configuration (integrator x step
 or tolerance x precision) runs the same ensembles into the limit cycle; the
-errors of <Omega> and omega* against a reference run (ros2 at ``rtol_ref``;
-its own convergence is measured against ``rtol_ref / 10`` and stored) are
-plotted against the wall-clock cost per ensemble (one CPU thread).  The
+errors of <Omega> and omega* against a reference run (``reference_integrator``,
+default rk45, at ``rtol_ref``; its own convergence is measured against
+``rtol_ref / 10`` and stored) are
+plotted against the cost per ensemble in CPU seconds (process time of a
+one-thread run: robust to other jobs sharing the machine).  The
 Pareto front (no other point both cheaper and more accurate in <Omega>) is
 marked.
 """
@@ -98,16 +100,22 @@ def speed_accuracy(study: dict, progress=print) -> dict:
     spec = study["scene"]
     cfg = study["chart"]
     count = int(cfg.get("ensembles", 2))
-    rtol_ref = float(cfg.get("rtol_ref", 1e-8))
+    rtol_ref = float(cfg.get("rtol_ref", 1e-10))
+    ref_method = cfg.get("reference_integrator", "rk45")
     rows = []
     for stiffness in cfg["stiffness"]:
         base = _scene(spec, stiffness=float(stiffness))
-        ref = limit_cycle_run(base, count=count, rtol=rtol_ref, atol=rtol_ref * 1e-2, threads=1)
-        ref2 = limit_cycle_run(base, count=count, t_end=ref.traj.t[-1], rtol=rtol_ref / 10,
-                               atol=rtol_ref * 1e-3, threads=1)
+        ref = limit_cycle_run(base, count=count, integrator=ref_method, rtol=rtol_ref, atol=rtol_ref * 1e-2,
+                              threads=1)
+        ref2 = limit_cycle_run(base, count=count, t_end=ref.traj.t[-1], integrator=ref_method,
+                               rtol=rtol_ref / 10, atol=rtol_ref * 1e-3, threads=1)
         ref_error = (float(np.max(np.abs(ref2.mean_frequency - ref.mean_frequency))),
                      float(np.max(np.abs(ref2.omega_star - ref.omega_star))))
         t_end = float(ref.traj.t[-1])
+        if progress:
+            progress(f"  K={stiffness:g} reference {ref_method} rtol {rtol_ref:g}: <Omega> {ref.mean_frequency}, "
+                     f"omega* {ref.omega_star}; against rtol/10: {ref_error[0]:.1e}, {ref_error[1]:.1e}; "
+                     f"cost {ref.cpu_time / count:.1f} CPU s/ensemble")
         for entry in cfg["runs"]:
             for value in entry["values"]:
                 opts = {"integrator": entry["integrator"]}
@@ -118,13 +126,12 @@ def speed_accuracy(study: dict, progress=print) -> dict:
                     opts.update(dt=DEFAULT_DT / float(value), adaptive=False if entry["integrator"] != "rk4" else None)
                     if entry["integrator"] == "rk4":
                         opts.pop("adaptive")
-                    opts["record_every"] = max(1, round(0.1 / opts["dt"]))
                 scene = base.replace(precision=precision)
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", EnsembleFailureWarning)
                     run = limit_cycle_run(scene, count=count, t_end=t_end, threads=1, **opts)
                 ok = bool(run.traj.ok.all())
-                cost = run.wall_time / count
+                cost = run.cpu_time / count
                 err_w = float(np.max(np.abs(run.mean_frequency - ref.mean_frequency))) if ok else np.nan
                 err_s = float(np.max(np.abs(run.omega_star - ref.omega_star))) if ok else np.nan
                 label = f"{entry['integrator']} {'rtol' if entry.get('mode', 'rtol') == 'rtol' else 'dt=1/'}{value:g}"
@@ -134,7 +141,7 @@ def speed_accuracy(study: dict, progress=print) -> dict:
                              "reference_error": ref_error, "steps": float(np.mean(run.traj.steps))})
                 if progress:
                     progress(f"  K={stiffness:g} {label:18s} {precision}: {'ok' if ok else 'FAILED':6s} cost "
-                             f"{cost:8.3f} s/ensemble  err <Omega> {err_w:.2e}  err omega* {err_s:.2e}")
+                             f"{cost:8.3f} CPU s/ensemble  err <Omega> {err_w:.2e}  err omega* {err_s:.2e}")
     return {"rows": rows, "rtol_ref": rtol_ref, "ensembles": count}
 
 
@@ -246,7 +253,7 @@ def write(result: dict, kind: str, study_text: str, path: str) -> None:
             rows = result["rows"]
             for key, units, desc in (("stiffness", "F_phi / R", "reduced trap stiffness K"),
                                      ("value", "none", "rtol, or the step divisor (dt = pi/180 / value)"),
-                                     ("cost", "s", "wall-clock time per ensemble, one CPU thread"),
+                                     ("cost", "s", "CPU time per ensemble (process time, one thread)"),
                                      ("error_mean_frequency", "Omega_1", "|<Omega> - reference|, max over ensembles"),
                                      ("error_omega_star", "Omega_1", "|omega* - reference|, max over ensembles"),
                                      ("steps", "none", "mean accepted steps per ensemble")):
@@ -313,7 +320,7 @@ def plot(result: dict, kind: str, png: str, title: str = "") -> None:
                 ax.annotate(r["label"] + (" f32" if r["precision"] == "float32" else ""), (c, e), fontsize=6)
             order = np.argsort(cost[front])
             ax.loglog(cost[front][order], err[front][order], "k--", lw=1, label="Pareto front")
-            ax.set_xlabel("wall-clock cost per ensemble (s, one CPU thread)")
+            ax.set_xlabel("cost per ensemble (CPU seconds, one thread)")
             ax.set_ylabel("error of <Omega> (units Omega_1)")
             ax.set_title(f"{title} K = {k:g}")
             ax.legend(fontsize=8)
