@@ -39,3 +39,14 @@ def test_stability_map_steps_are_confirmed_by_direct_runs(tmp_path):
         for name, ds in f.items():
             assert "units" in ds.attrs and "description" in ds.attrs, name
         np.testing.assert_array_equal(f["largest_stable_dt"][()], result["largest"])
+
+
+def test_line_speeds_equal_the_numpy_transcription_and_twobody_is_exact_for_the_doublet():
+    from . import reference as ref
+
+    for g in (0.01, 1.0):
+        pos = np.array([[0, 0, 0], [2 + g, 0, 0], [4 + 2 * g, 0, 0]], dtype=float)
+        want = (ref.mobility_matrix(pos, "rpy") @ np.tile([1.0, 0, 0], 3))[0::3]
+        np.testing.assert_allclose(studies.line_speeds("rpy", [g], 3)[0], want, rtol=1e-13)
+    doublet = studies.line_speeds("twobody", [1e-6], 2)[0, 0]
+    assert doublet == pytest.approx(studies.DOUBLET_REFERENCE, rel=1e-5)
