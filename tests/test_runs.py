@@ -11,12 +11,12 @@ T_END = 900.0
 
 
 @pytest.fixture(scope="module")
-def ros2_run():
+def default_run():
     return runs.limit_cycle_run(SCENE, t_end=T_END, cycle_window=450.0)
 
 
-def test_the_system_settles_on_a_drafting_cycle_faster_than_the_regular_cluster(ros2_run):
-    r = ros2_run
+def test_the_system_settles_on_a_drafting_cycle_faster_than_the_regular_cluster(default_run):
+    r = default_run
     assert r.traj.ok.all()
     assert r.periodic[0] and r.cycle_type[0] == "drafting"
     omega_3 = wv.regular_frequency(SCENE)
@@ -28,22 +28,22 @@ def test_the_system_settles_on_a_drafting_cycle_faster_than_the_regular_cluster(
     assert 0 < r.transition_time[0] < r.start
 
 
-def test_omega_star_is_converged_in_the_tolerance(ros2_run):
-    tight = runs.limit_cycle_run(SCENE, t_end=T_END, cycle_window=450.0, rtol=1e-7, atol=1e-9)
-    assert tight.omega_star[0] == pytest.approx(ros2_run.omega_star[0], rel=1e-6)
-    assert tight.mean_frequency[0] == pytest.approx(ros2_run.mean_frequency[0], rel=1e-6)
+def test_omega_star_is_converged_in_the_tolerance(default_run):
+    tight = runs.limit_cycle_run(SCENE, t_end=T_END, cycle_window=450.0, rtol=1e-9, atol=1e-11)
+    assert tight.omega_star[0] == pytest.approx(default_run.omega_star[0], rel=1e-6)
+    assert tight.mean_frequency[0] == pytest.approx(default_run.mean_frequency[0], rel=1e-6)
 
 
-def test_omega_star_is_stable_when_the_rk4_step_halves_and_agrees_with_ros2(ros2_run):
-    """Fixed-step RK4 needs ~1/256 degree to survive the contacts (measured: 1/64 fails)."""
+def test_omega_star_is_stable_when_the_rk4_step_halves_and_agrees_with_the_default(default_run):
+    """Fixed-step RK4 needs 1/128 degree to survive the contacts (measured: 1/64 fails)."""
     stars = []
-    for divisor in (256, 512):
+    for divisor in (128, 256):
         r = runs.limit_cycle_run(SCENE, t_end=T_END, cycle_window=450.0, integrator="rk4",
-                                 dt=wv.DEFAULT_DT / divisor, record_every=divisor * 6)
+                                 dt=wv.DEFAULT_DT / divisor)
         assert r.traj.ok.all()
         stars.append(r.omega_star[0])
-    assert stars[1] == pytest.approx(stars[0], rel=1e-3)
-    assert stars[1] == pytest.approx(ros2_run.omega_star[0], rel=1e-3)
+    assert stars[1] == pytest.approx(stars[0], rel=1e-6)
+    assert stars[1] == pytest.approx(default_run.omega_star[0], rel=1e-6)
 
 
 def test_transition_estimate_comes_from_the_fastest_linear_mode():

@@ -92,7 +92,7 @@ def _cycle(args) -> int:
     from .runs import limit_cycle_run
 
     scene = _scene(args)
-    options = {"integrator": args.integrator, "rtol": args.rtol}
+    options = {"integrator": args.integrator, "rtol": args.rtol, "atol": args.rtol * 1e-2}
     result = limit_cycle_run(scene, count=args.ensembles, amplitude=args.amplitude, seed=args.seed,
                              t_end=args.t_end, device=args.device, progress=not args.quiet, **options)
     traj = result.traj
@@ -156,8 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
     cyc.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     cyc.add_argument("--t-end", type=float, default=None,
                      help="reduced end time (default: estimated transition time + 600)")
-    cyc.add_argument("--integrator", default="ros2", help="integration method (default ros2, adaptive)")
-    cyc.add_argument("--rtol", type=float, default=1e-6, help="relative tolerance (default 1e-6)")
+    cyc.add_argument("--integrator", default="rk45", help="integration method (default rk45, adaptive)")
+    cyc.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance (default 1e-8)")
     cyc.add_argument("--device", default="cpu", help="Warp device (default cpu)")
     cyc.add_argument("--quiet", action="store_true", help="no progress bar")
     cyc.set_defaults(func=_cycle)

@@ -7,10 +7,13 @@ that get the numbers right:
 
 * RPY with the default repulsion is stiff in contact: fixed-step RK4 at the
   paper's one degree per step fails (``OVERLAP``) as soon as a drafting pair
-  forms, and needs about 1/256 degree.  The adaptive Rosenbrock method
-  ``ros2`` (repulsion implicit) at ``rtol = 1e-6`` is the default here:
-  N = 3, R/a = 10, K = 10 to tau = 1200 in ~2.4 s per ensemble on one CPU
-  core, with omega* equal to the rtol = 1e-7 run to 5e-8 relative.
+  forms, and needs 1/128 degree.  The default here is the point of the
+  speed-accuracy chart (``sweeps/speed_accuracy.toml``) on its Pareto front at
+  an error of ~4e-8 in <Omega> and ~1e-8 in omega*: adaptive Dormand-Prince
+  ``rk45`` at ``rtol = 1e-8`` (N = 3, R/a = 10, K = 10: 0.8 CPU s per ensemble
+  to tau = 985).  The Rosenbrock ``ros2`` is cheapest at loose tolerances
+  (3e-5 at 0.15 s with rtol = 1e-3) and the method of choice for stiffer
+  repulsions (see the stability map).
 * Frames every 6 degrees, 0.105 tau (:data:`RECORD_INTERVAL`; the analysis
   interpolates Poincare crossings linearly between frames, which limits
   <Omega> and omega* to ~2e-7 when two runs use different frame grids).
@@ -34,7 +37,7 @@ from .linear import stability
 from .scene import Scene, perturbed_clusters
 from .simulate import DEFAULT_DT, Trajectory, simulate
 
-LIMIT_CYCLE_RUN = {"integrator": "ros2", "rtol": 1e-6, "atol": 1e-8}
+LIMIT_CYCLE_RUN = {"integrator": "rk45", "rtol": 1e-8, "atol": 1e-10}
 RECORD_INTERVAL = 6 * DEFAULT_DT
 """Frames every 6 degrees of a lone sphere's orbit (0.105 tau): a whole number of steps for
 ``dt = DEFAULT_DT / k``, so runs at different steps share one frame grid and the analysis

@@ -304,26 +304,38 @@ def plot(result: dict, kind: str, png: str, title: str = "") -> None:
             ax.set_ylabel("relative error of the speed")
             ax.legend(fontsize=8)
     else:
+        from matplotlib.ticker import NullFormatter
+
+        from .runs import LIMIT_CYCLE_RUN
+
         rows = result["rows"]
         ks = sorted({r["stiffness"] for r in rows})
-        fig, axes = plt.subplots(1, len(ks), figsize=(6 * len(ks), 4.5), squeeze=False)
+        fig, axes = plt.subplots(len(ks), 2, figsize=(12, 4.8 * len(ks)), squeeze=False)
+        colors = {"rk4": "C0", "rk45": "C1", "rk23": "C2", "ros2": "C3"}
         for i, k in enumerate(ks):
-            ax = axes[0, i]
             sub = [r for r in rows if r["stiffness"] == k and r["ok"]]
             cost = np.array([r["cost"] for r in sub])
-            err = np.array([max(r["error_mean_frequency"], 1e-16) for r in sub])
-            front = pareto(cost, err)
-            for r, c, e in zip(sub, cost, err):
-                marker = "o" if r["precision"] == "float64" else "s"
-                ax.loglog(c, e, marker, color=f"C{['rk4', 'rk45', 'rk23', 'ros2'].index(r['integrator']) % 10}",
-                          mfc="none" if r["precision"] == "float32" else None)
-                ax.annotate(r["label"] + (" f32" if r["precision"] == "float32" else ""), (c, e), fontsize=6)
-            order = np.argsort(cost[front])
-            ax.loglog(cost[front][order], err[front][order], "k--", lw=1, label="Pareto front")
-            ax.set_xlabel("cost per ensemble (CPU seconds, one thread)")
-            ax.set_ylabel("error of <Omega> (units Omega_1)")
-            ax.set_title(f"{title} K = {k:g}")
-            ax.legend(fontsize=8)
+            for j, (key, name) in enumerate((("error_mean_frequency", "<Omega>"), ("error_omega_star", "omega*"))):
+                ax = axes[i, j]
+                err = np.array([max(r[key], 1e-16) for r in sub])
+                for r, c, e in zip(sub, cost, err):
+                    default = (r["integrator"] == LIMIT_CYCLE_RUN["integrator"] and r["mode"] == "rtol"
+                               and r["value"] == LIMIT_CYCLE_RUN["rtol"] and r["precision"] == "float64")
+                    ax.loglog(c, e, "*" if default else ("o" if r["precision"] == "float64" else "s"),
+                              color=colors.get(r["integrator"], "k"), ms=14 if default else 6,
+                              mfc="none" if r["precision"] == "float32" else None)
+                    ax.annotate(r["label"] + (" f32" if r["precision"] == "float32" else ""), (c, e), fontsize=6,
+                                xytext=(3, 3), textcoords="offset points")
+                front = pareto(cost, err)
+                order = np.argsort(cost[front])
+                ax.loglog(cost[front][order], err[front][order], "k--", lw=1, label="Pareto front")
+                ax.plot([], [], "k*", ms=10, label="package default (runs.LIMIT_CYCLE_RUN)")
+                ax.plot([], [], "ks", mfc="none", label="float32")
+                ax.xaxis.set_minor_formatter(NullFormatter())
+                ax.set_xlabel("cost per ensemble (CPU seconds, one thread)")
+                ax.set_ylabel(f"error of {name} (units Omega_1)")
+                ax.set_title(f"{title} K = {k:g}: {name} in the limit cycle")
+                ax.legend(fontsize=7, loc="lower left")
     fig.tight_layout()
     fig.savefig(png, dpi=110)
     plt.close(fig)
