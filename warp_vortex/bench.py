@@ -32,6 +32,32 @@ def bench_scene(n: int, model: str, precision: str) -> Scene:
     return Scene(n, max(10.0, 0.4 * n), 10.0, mobility=model, precision=precision)
 
 
+PAIR_MOBILITY_FLOPS = {"none": 0, "oseen": 38, "rpy": 43, "twobody": 290}
+"""Floating-point operations of one pair's velocity contributions (both spheres), counting
++, -, *, /, sqrt and compare as one each: distance and unit vector (9), the pair block
+(oseen 4, rpy 9, twobody ~256 for the Chebyshev tables and a log), two block-vector
+products with accumulation (25+)."""
+TRAP_FLOPS = 12
+"""Drive plus radial trap of one sphere: |p|, e_r, e_phi, K_r (r - R) e_r."""
+
+
+def repulsion_flops(exponent: int) -> int:
+    """One pair's soft repulsion: distance (6), x^(m-1) by m-2 multiplications, magnitude (6), direction (5)."""
+    return 17 + exponent - 2
+
+
+def rk4_flops(scene: Scene) -> int:
+    """Documented operation count of one fused RK4 step of one ensemble (4 velocity evaluations,
+    the stage combinations and the overlap check); float32 and float64 alike."""
+    n, pairs = scene.n, scene.n * (scene.n - 1) // 2
+    per_eval = n * TRAP_FLOPS + pairs * (PAIR_MOBILITY_FLOPS[scene.mobility]
+                                         + (repulsion_flops(scene.repulsion_exponent)
+                                            if scene.repulsion_strength > 0 else 0))
+    combine = 3 * 4 * n + 6 * 2 * n
+    check = pairs * 7 + 2 * n
+    return 4 * per_eval + combine + check
+
+
 def _median_spread(times):
     t = np.asarray(times)
     return float(np.median(t)), float(t.min()), float(t.max())
@@ -141,11 +167,12 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                     vmed, vlo, vhi = _median_spread(t_v)
                     row = {
                         "n": n, "ensembles": e, "precision": precision, "model": model,
-                        "threads": len(run.spaces), "layout": run.layout,
+                        "threads": len(run.spaces), "layout": run.layout, "flops_per_step": rk4_flops(scene),
                         "rk4_steps_per_s": e * m / med, "rk4_min": e * m / hi, "rk4_max": e * m / lo,
                         "velocity_evals_per_s": e * v / vmed, "velocity_min": e * v / vhi,
                         "velocity_max": e * v / vlo,
                     }
+                    row["rk4_gflops"] = row["rk4_steps_per_s"] * row["flops_per_step"] * 1e-9
                     if jax_peer and layout == layouts[0]:
                         row.update(_jax_rate(scene, run, e, repeats))
                         row["speedup_vs_jax"] = row["rk4_steps_per_s"] / row["jax_rk4_steps_per_s"]
@@ -189,7 +216,7 @@ def _jax_rate(scene: Scene, run: "_Runner", e: int, repeats: int) -> dict:
 def format_row(row: dict) -> str:
     text = (f"N={row['n']:3d} E={row['ensembles']:8d} {row['precision']} {row['model']:5s} "
             f"{row.get('layout', 'arrays'):9s} threads={row['threads']}: RK4 {row['rk4_steps_per_s']:.3g} ens-steps/s "
-            f"[{row['rk4_min']:.3g}, {row['rk4_max']:.3g}], velocity {row['velocity_evals_per_s']:.3g}/s")
+            f"[{row['rk4_min']:.3g}, {row['rk4_max']:.3g}] ({row.get('rk4_gflops', float('nan')):.3g} GFLOP/s), velocity {row['velocity_evals_per_s']:.3g}/s")
     if "jax_rk4_steps_per_s" in row:
         text += f", JAX RK4 {row['jax_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_jax']:.1f})"
     if "numpy_rk4_steps_per_s" in row:

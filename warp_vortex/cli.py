@@ -174,9 +174,10 @@ def build_parser() -> argparse.ArgumentParser:
     stab.add_argument("--device", default="cpu", help="Warp device (default cpu)")
     stab.set_defaults(func=_stability)
 
-    from . import studies, sweep_cli
+    from . import plots, studies, sweep_cli
 
     sweep_cli.add_commands(sub)
+    plots.add_commands(sub)
     studies.add_commands(sub)
 
     bench = sub.add_parser("bench", help="measure ensemble-steps per second of the RK4 step and velocity kernel",
