@@ -29,8 +29,9 @@ def test_stability_map_steps_are_confirmed_by_direct_runs(tmp_path):
     start = prep.traj.positions[np.searchsorted(prep.traj.t, prep.start)]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", wv.EnsembleFailureWarning)
-        assert wv.simulate(scene, start, 40.0, dt=dt_ok, record_every=1000).ok.all()
-        assert not wv.simulate(scene, start, 40.0, dt=dt_bad, record_every=1000).ok.any()
+        for dt, ok in ((dt_ok, True), (dt_bad, False)):
+            steps = round(40.0 / dt)
+            assert wv.simulate(scene, start, steps * dt, dt=dt, record_every=steps).ok.all() == ok
     path = tmp_path / "map.h5"
     studies.write(result, "stability_map", "[study]", str(path))
     import h5py

@@ -6,7 +6,7 @@ one figure.  Run them with ``warp-vortex study FILE.toml -o OUT.h5 [--png FIG.pn
 
 **Stability map.**  For N spheres in the limit cycle (the state at the
 cycle's start, prepared per repulsion strength W by a converged ``ros2``
-run), each method runs ``probe_time`` from that state at fixed steps
+run), each method runs ``probe_time`` (rounded to whole steps) from that state at fixed steps
 ``dt = base_dt * 2^-k``, k = 0, 1, ...; the largest step whose run ends with
 status ``OK`` is the method's largest stable step, and the next one up is the
 step at which it fails (with the status name it reported).  W is chosen by
@@ -77,10 +77,10 @@ def stability_map(study: dict, progress=print) -> dict:
             for b, method in enumerate(methods):
                 for k in range(levels):
                     dt = base_dt * 2.0**-k
+                    steps = max(1, round(probe / dt))  # run exactly `steps` steps of exactly dt
                     with warnings.catch_warnings():
                         warnings.simplefilter("ignore", EnsembleFailureWarning)
-                        traj = simulate(scene, start, probe, dt=dt, integrator=method,
-                                        record_every=max(1, int(probe / dt)),
+                        traj = simulate(scene, start, steps * dt, dt=dt, integrator=method, record_every=steps,
                                         adaptive=False if method in ("rk23", "rk45", "ros2") else None)
                     if traj.ok.all():
                         largest[a, b, c] = dt
@@ -103,8 +103,9 @@ def speed_accuracy(study: dict, progress=print) -> dict:
     rtol_ref = float(cfg.get("rtol_ref", 1e-10))
     ref_method = cfg.get("reference_integrator", "rk45")
     rows = []
-    for stiffness in cfg["stiffness"]:
-        base = _scene(spec, stiffness=float(stiffness))
+    cases = [(float(k), m) for m in cfg.get("mobility", [spec.get("mobility", "rpy")]) for k in cfg["stiffness"]]
+    for stiffness, mobility in cases:
+        base = _scene(spec, stiffness=stiffness, mobility=mobility)
         ref = limit_cycle_run(base, count=count, integrator=ref_method, rtol=rtol_ref, atol=rtol_ref * 1e-2,
                               threads=1)
         ref2 = limit_cycle_run(base, count=count, t_end=ref.traj.t[-1], integrator=ref_method,
@@ -113,7 +114,7 @@ def speed_accuracy(study: dict, progress=print) -> dict:
                      float(np.max(np.abs(ref2.omega_star - ref.omega_star))))
         t_end = float(ref.traj.t[-1])
         if progress:
-            progress(f"  K={stiffness:g} reference {ref_method} rtol {rtol_ref:g}: <Omega> {ref.mean_frequency}, "
+            progress(f"  {mobility} K={stiffness:g} reference {ref_method} rtol {rtol_ref:g}: <Omega> {ref.mean_frequency}, "
                      f"omega* {ref.omega_star}; against rtol/10: {ref_error[0]:.1e}, {ref_error[1]:.1e}; "
                      f"cost {ref.cpu_time / count:.1f} CPU s/ensemble")
         for entry in cfg["runs"]:
@@ -135,12 +136,12 @@ def speed_accuracy(study: dict, progress=print) -> dict:
                 err_w = float(np.max(np.abs(run.mean_frequency - ref.mean_frequency))) if ok else np.nan
                 err_s = float(np.max(np.abs(run.omega_star - ref.omega_star))) if ok else np.nan
                 label = f"{entry['integrator']} {'rtol' if entry.get('mode', 'rtol') == 'rtol' else 'dt=1/'}{value:g}"
-                rows.append({"stiffness": float(stiffness), "integrator": entry["integrator"], "mode": entry.get("mode", "rtol"),
+                rows.append({"stiffness": float(stiffness), "mobility": mobility, "integrator": entry["integrator"], "mode": entry.get("mode", "rtol"),
                              "value": float(value), "precision": precision, "ok": ok, "cost": cost,
                              "error_mean_frequency": err_w, "error_omega_star": err_s, "label": label,
                              "reference_error": ref_error, "steps": float(np.mean(run.traj.steps))})
                 if progress:
-                    progress(f"  K={stiffness:g} {label:18s} {precision}: {'ok' if ok else 'FAILED':6s} cost "
+                    progress(f"  {mobility} K={stiffness:g} {label:18s} {precision}: {'ok' if ok else 'FAILED':6s} cost "
                              f"{cost:8.3f} CPU s/ensemble  err <Omega> {err_w:.2e}  err omega* {err_s:.2e}")
     return {"rows": rows, "rtol_ref": rtol_ref, "ensembles": count}
 
@@ -258,7 +259,7 @@ def write(result: dict, kind: str, study_text: str, path: str) -> None:
                                      ("error_omega_star", "Omega_1", "|omega* - reference|, max over ensembles"),
                                      ("steps", "none", "mean accepted steps per ensemble")):
                 _annotate(f.create_dataset(key, data=np.array([r[key] for r in rows], dtype=float)), units, desc)
-            for key in ("integrator", "mode", "precision", "label"):
+            for key in ("mobility", "integrator", "mode", "precision", "label"):
                 _annotate(f.create_dataset(key, data=np.array([r[key] for r in rows], dtype="S32")), "none", key)
             _annotate(f.create_dataset("ok", data=np.array([r["ok"] for r in rows])), "none", "run ended with status OK")
             _annotate(f.create_dataset("reference_error", data=np.array([r["reference_error"] for r in rows])),
@@ -309,11 +310,11 @@ def plot(result: dict, kind: str, png: str, title: str = "") -> None:
         from .runs import LIMIT_CYCLE_RUN
 
         rows = result["rows"]
-        ks = sorted({r["stiffness"] for r in rows})
-        fig, axes = plt.subplots(len(ks), 2, figsize=(12, 4.8 * len(ks)), squeeze=False)
+        cases = list(dict.fromkeys((r.get("mobility", "rpy"), r["stiffness"]) for r in rows))
+        fig, axes = plt.subplots(len(cases), 2, figsize=(12, 4.8 * len(cases)), squeeze=False)
         colors = {"rk4": "C0", "rk45": "C1", "rk23": "C2", "ros2": "C3"}
-        for i, k in enumerate(ks):
-            sub = [r for r in rows if r["stiffness"] == k and r["ok"]]
+        for i, (model, k) in enumerate(cases):
+            sub = [r for r in rows if r["stiffness"] == k and r.get("mobility", "rpy") == model and r["ok"]]
             cost = np.array([r["cost"] for r in sub])
             for j, (key, name) in enumerate((("error_mean_frequency", "<Omega>"), ("error_omega_star", "omega*"))):
                 ax = axes[i, j]
@@ -334,7 +335,7 @@ def plot(result: dict, kind: str, png: str, title: str = "") -> None:
                 ax.xaxis.set_minor_formatter(NullFormatter())
                 ax.set_xlabel("cost per ensemble (CPU seconds, one thread)")
                 ax.set_ylabel(f"error of {name} (units Omega_1)")
-                ax.set_title(f"{title} K = {k:g}: {name} in the limit cycle")
+                ax.set_title(f"{title} K = {k:g} {model}: {name} in the limit cycle")
                 ax.legend(fontsize=7, loc="lower left")
     fig.tight_layout()
     fig.savefig(png, dpi=110)
