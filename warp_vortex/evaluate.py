@@ -72,13 +72,19 @@ def mobility_matrix(positions, model: str, precision: str = "float64", device=No
     """The (3N, 3N) translational mobility matrix of N spheres at positions (N, 3).
 
     Block ``(i, j)`` is ``mu_ij`` in units of ``mu_t``; any 3D configuration
-    is accepted.  ``model`` is one of :func:`warp_vortex.mobility_models`.
+    is accepted.  ``model`` is one of :func:`warp_vortex.mobility_models`;
+    ``"stokesian"`` is evaluated on the host (NumPy, float64) by
+    :func:`warp_vortex.stokesian.mobility_matrix`, the others by a Warp kernel.
     """
     if model not in MODELS:
         raise ValueError(f"model = {model!r} is unknown; allowed: {', '.join(MODELS)}")
     p = np.asarray(positions, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3 or not np.all(np.isfinite(p)):
         raise ValueError(f"positions must be a finite (N, 3) array, got shape {p.shape}")
+    if not MODELS[model].device:
+        from . import stokesian
+
+        return stokesian.mobility_matrix(p)
     n = p.shape[0]
     dev = _warp.device(device)
     k = kernels(precision, model, False)

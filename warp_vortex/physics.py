@@ -102,6 +102,7 @@ class MobilityModel:
     pair: Callable | None
     has_self: bool = False
     table: Callable[[], np.ndarray] | None = None
+    device: bool = True
 
 
 MODELS = {
@@ -118,12 +119,18 @@ MODELS = {
         "twobody", "exact two-sphere mobility (Jeffrey & Onishi; lubrication), superposed pairwise",
         "O(N^2) per ensemble, ~250 flops per pair", "exact for N = 2 at every gap; misses many-body "
         "screening in close triplets and chains", twobody_pair, True, packed_table),
+    "stokesian": MobilityModel(
+        "stokesian", "Stokesian dynamics: far-field FTS grand mobility inverted, plus exact two-sphere "
+        "lubrication, inverted again (torque-free)", "O(N^3) per evaluation, ~225 N^3 flops in-plane",
+        "within 0.3 % for close triplets, exact for pairs, SPD; HOST ONLY (NumPy reference): "
+        "mobility_matrix, not yet simulate", None, device=False),
 }
 
 
 def mobility_models() -> list[dict]:
     """Every mobility model with a one-line description, its cost and range of validity."""
     return [
-        {"name": m.name, "description": m.description, "cost": m.cost, "validity": m.validity}
+        {"name": m.name, "description": m.description, "cost": m.cost, "validity": m.validity,
+         "device": m.device}
         for m in MODELS.values()
     ]

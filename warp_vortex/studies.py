@@ -34,7 +34,8 @@ import warnings
 import numpy as np
 
 from .runs import limit_cycle_run
-from .scene import Scene, default_repulsion_strength
+from .physics import MODELS
+from .scene import Scene, default_repulsion_strength, perturbed_clusters
 from .simulate import DEFAULT_DT, EnsembleFailureWarning, Status, simulate
 
 
@@ -182,10 +183,17 @@ def model_accuracy(study: dict, progress=print) -> dict:
         err_triplet = np.abs(triplet[:, :2] - want) / want
         costs = {}
         for n in cfg.get("cost_n", [3, 8, 12]):
-            scene = Scene(n, max(10.0, 0.4 * n), 10.0, mobility=model)
-            run = _Runner(scene, int(cfg.get("cost_ensembles", 1024)), dev, 1)
-            m, times = _time(lambda count: [run.velocity() for _ in range(count)], 5)
-            costs[n] = float(np.median(times)) / (m * run.xy.shape[0])
+            scene = Scene(n, max(10.0, 0.4 * n), 10.0)
+            if MODELS[model].device:
+                run = _Runner(scene.replace(mobility=model), int(cfg.get("cost_ensembles", 1024)), dev, 1)
+                m, times = _time(lambda count: [run.velocity() for _ in range(count)], 5)
+                costs[n] = float(np.median(times)) / (m * run.xy.shape[0])
+            else:  # host reference: one mobility evaluation of one ensemble
+                from . import stokesian
+
+                xy = perturbed_clusters(scene, 1, 0.01, seed=0)[0, :, :2]
+                m, times = _time(lambda count: [stokesian.planar_mobility(xy) for _ in range(count)], 5)
+                costs[n] = float(np.median(times)) / m
         rows.append({"model": model, "doublet": float(doublet),
                      "error_doublet": abs(doublet - DOUBLET_REFERENCE) / DOUBLET_REFERENCE,
                      "triplet": triplet, "error_triplet": err_triplet, "cost": costs})
@@ -249,7 +257,7 @@ def write(result: dict, kind: str, study_text: str, path: str) -> None:
             ns = sorted(rows[0]["cost"])
             _annotate(f.create_dataset("cost_n", data=np.array(ns)), "none", "N of the cost measurements")
             _annotate(f.create_dataset("cost", data=np.array([[r["cost"][n] for n in ns] for r in rows])), "s",
-                      "wall time of one velocity evaluation per ensemble (E = 1024, one CPU thread)")
+                      "wall time of one velocity evaluation per ensemble (E = 1024, one CPU thread; host NumPy for stokesian)")
         else:
             rows = result["rows"]
             for key, units, desc in (("stiffness", "F_phi / R", "reduced trap stiffness K"),
@@ -301,7 +309,7 @@ def plot(result: dict, kind: str, png: str, title: str = "") -> None:
         axes[0].set_title("touching doublet along its axis (vs Stimson & Jeffery)")
         axes[1].set_title("pushed triplet, gaps 0.01-1 (vs multipole), worst sphere")
         for ax in axes:
-            ax.set_xlabel("time per velocity evaluation, N = 3 (s per ensemble, CPU thread)")
+            ax.set_xlabel("time per velocity evaluation, N = 3 (s per ensemble, CPU thread; stokesian: NumPy)")
             ax.set_ylabel("relative error of the speed")
             ax.legend(fontsize=8)
     else:
