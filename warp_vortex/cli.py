@@ -40,20 +40,25 @@ def _run(args) -> int:
           f"W={scene.repulsion_strength:.4g}  precision={scene.precision}")
     print(f"ensembles: {args.ensembles} regular clusters perturbed by {args.amplitude:g} (seed {args.seed})")
     start = time.perf_counter()
+    adaptive = wv.TABLEAUS[args.integrator].adaptive if args.integrator in wv.TABLEAUS else False
+    tolerances = {"rtol": args.rtol, "atol": args.rtol * 1e-2} if adaptive else {}
     traj = wv.simulate(scene, initial, args.t_end, dt=args.dt, integrator=args.integrator,
-                       record_every=args.record_every, device=args.device, progress=not args.quiet)
+                       record_every=args.record_every, device=args.device, progress=not args.quiet,
+                       **tolerances)
     wall = time.perf_counter() - start
     steps = traj.provenance["steps"]
     omega_n = wv.regular_frequency(scene, device=args.device)
     phi = np.unwrap(np.arctan2(traj.positions[..., 1], traj.positions[..., 0]), axis=0).mean(axis=-1)
     half = len(traj.t) // 2
     omega = (phi[-1] - phi[half]) / (traj.t[-1] - traj.t[half])
-    print(f"run: {steps} {traj.integrator} steps of dtau={traj.dt:.6g} to tau={traj.t[-1]:g} "
+    step_text = f"dtau={traj.dt:.6g}" if not tolerances else f"rtol={args.rtol:g}, adaptive"
+    print(f"run: {steps} {traj.integrator} steps ({step_text}) to tau={traj.t[-1]:g} "
           f"on {traj.provenance['device']} in {wall:.2f} s wall "
           f"({steps * len(initial) / wall:.3g} ensemble-steps/s incl. compile)")
     print(f"Omega_N/Omega_1 of the regular cluster: {omega_n:.9f}")
-    for e, (w, s, d) in enumerate(zip(omega, traj.status, traj.min_distance)):
-        print(f"  ensemble {e}: mean angular velocity over the second half {w:.6f} Omega_1, "
+    for e, (w, s, d, ft) in enumerate(zip(omega, traj.status, traj.min_distance, traj.fail_time)):
+        speed = f"{w:.6f} Omega_1" if s == wv.Status.OK else f"n/a (frozen at tau = {ft:.1f})"
+        print(f"  ensemble {e}: mean angular velocity over the second half {speed}, "
               f"smallest gap {d - 2:.3e} a, status {wv.Status(s).name}")
     return 0 if traj.ok.all() else 1
 
@@ -131,7 +136,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="simulate perturbed regular clusters (default: a small embedded scene)",
                          description="Simulate ensembles of perturbed regular clusters and print a summary. "
-                                     "With no options: N=3, R/a=10, K=10, RPY, 4 ensembles, tau up to 500, CPU.")
+                                     "With no options: N=3, R/a=10, K=10, RPY, 4 ensembles, tau up to 500 "
+                                     "(through the transition into the limit cycle), adaptive rk45, CPU.")
     _add_scene_arguments(run)
     g = run.add_argument_group("run")
     g.add_argument("--ensembles", type=int, default=4, help="number of independent ensembles E (default 4)")
@@ -139,8 +145,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="relative size of the random initial displacements (default 0.01)")
     g.add_argument("--seed", type=int, default=0, help="random seed of the perturbations (default 0)")
     g.add_argument("--t-end", type=float, default=500.0, help="reduced end time tau = Omega_1 t (default 500)")
-    g.add_argument("--dt", type=float, default=None, help="reduced step (default pi/180: one degree of orbit)")
-    g.add_argument("--integrator", default="rk4", help="integration method (default rk4)")
+    g.add_argument("--dt", type=float, default=None,
+                   help="reduced step, first trial step of adaptive methods (default pi/180: one degree of orbit)")
+    g.add_argument("--integrator", default="rk45",
+                   help="integration method: rk45 (default, adaptive), rk23, ros2, or fixed-step rk4, euler")
+    g.add_argument("--rtol", type=float, default=1e-8,
+                   help="relative tolerance of adaptive methods (default 1e-8; atol = rtol / 100 in a)")
     g.add_argument("--record-every", type=int, default=10, help="steps between recorded frames (default 10)")
     g.add_argument("--device", default="cpu", help="Warp device, e.g. cpu or cuda:0 (default cpu)")
     g.add_argument("--quiet", action="store_true", help="no progress bar")
