@@ -96,6 +96,12 @@ def stability_map(study: dict, progress=print) -> dict:
             "failing": failing, "fail_status": fail_status, "min_gap": min_gap, "probe_time": probe}
 
 
+def _worst(difference) -> float:
+    """Largest |difference| over the ensembles where both runs have a value (NaN if none has)."""
+    d = np.abs(np.asarray(difference, dtype=float))
+    return float(np.nanmax(d)) if np.isfinite(d).any() else float("nan")
+
+
 def speed_accuracy(study: dict, progress=print) -> dict:
     """Errors of <Omega> and omega* vs cost per ensemble; see the module docstring."""
     spec = study["scene"]
@@ -111,8 +117,7 @@ def speed_accuracy(study: dict, progress=print) -> dict:
                               threads=1)
         ref2 = limit_cycle_run(base, count=count, t_end=ref.traj.t[-1], integrator=ref_method,
                                rtol=rtol_ref / 10, atol=rtol_ref * 1e-3, threads=1)
-        ref_error = (float(np.max(np.abs(ref2.mean_frequency - ref.mean_frequency))),
-                     float(np.max(np.abs(ref2.omega_star - ref.omega_star))))
+        ref_error = (_worst(ref2.mean_frequency - ref.mean_frequency), _worst(ref2.omega_star - ref.omega_star))
         t_end = float(ref.traj.t[-1])
         if progress:
             progress(f"  {mobility} K={stiffness:g} reference {ref_method} rtol {rtol_ref:g}: <Omega> {ref.mean_frequency}, "
@@ -134,8 +139,8 @@ def speed_accuracy(study: dict, progress=print) -> dict:
                     run = limit_cycle_run(scene, count=count, t_end=t_end, threads=1, **opts)
                 ok = bool(run.traj.ok.all())
                 cost = run.cpu_time / count
-                err_w = float(np.max(np.abs(run.mean_frequency - ref.mean_frequency))) if ok else np.nan
-                err_s = float(np.max(np.abs(run.omega_star - ref.omega_star))) if ok else np.nan
+                err_w = _worst(run.mean_frequency - ref.mean_frequency) if ok else np.nan
+                err_s = _worst(run.omega_star - ref.omega_star) if ok else np.nan
                 label = f"{entry['integrator']} {'rtol' if entry.get('mode', 'rtol') == 'rtol' else 'dt=1/'}{value:g}"
                 rows.append({"stiffness": float(stiffness), "mobility": mobility, "integrator": entry["integrator"], "mode": entry.get("mode", "rtol"),
                              "value": float(value), "precision": precision, "ok": ok, "cost": cost,
@@ -263,8 +268,8 @@ def write(result: dict, kind: str, study_text: str, path: str) -> None:
             for key, units, desc in (("stiffness", "F_phi / R", "reduced trap stiffness K"),
                                      ("value", "none", "rtol, or the step divisor (dt = pi/180 / value)"),
                                      ("cost", "s", "CPU time per ensemble (process time, one thread)"),
-                                     ("error_mean_frequency", "Omega_1", "|<Omega> - reference|, max over ensembles"),
-                                     ("error_omega_star", "Omega_1", "|omega* - reference|, max over ensembles"),
+                                     ("error_mean_frequency", "Omega_1", "|<Omega> - reference|, max over ensembles with a value"),
+                                     ("error_omega_star", "Omega_1", "|omega* - reference|, max over ensembles with a value (omega* is NaN where the fit did not converge in the window)"),
                                      ("steps", "none", "mean accepted steps per ensemble")):
                 _annotate(f.create_dataset(key, data=np.array([r[key] for r in rows], dtype=float)), units, desc)
             for key in ("mobility", "integrator", "mode", "precision", "label"):
