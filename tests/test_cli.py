@@ -41,3 +41,18 @@ def test_stability_command_prints_eigenvalues_and_counts(capsys):
 def test_subcommand_help(command):
     res = subprocess.run([sys.executable, "-m", "warp_vortex", command, "--help"], capture_output=True, text=True)
     assert res.returncode == 0 and f"usage: warp-vortex {command}" in res.stdout
+
+
+def test_bench_config_file_is_read_and_checked(tmp_path, capsys):
+    cfg = tmp_path / "bench.toml"
+    cfg.write_text('[bench]\nn = [2]\nensembles = [4]\nrepeats = 2\n')
+    out = tmp_path / "bench.json"
+    assert cli.main(["bench", "--config", str(cfg), "--threads", "1", "-o", str(out)]) == 0
+    import json
+
+    rows = json.loads(out.read_text())["rows"]
+    assert [(r["n"], r["ensembles"]) for r in rows] == [(2, 4)]
+    assert rows[0]["speedup_vs_numpy"] > 0
+    cfg.write_text('[bench]\nsizes = [2]\n')
+    assert cli.main(["bench", "--config", str(cfg)]) == 2
+    assert "bench.sizes" in capsys.readouterr().err

@@ -117,10 +117,21 @@ def _ints(text):
 def _bench(args) -> int:
     from .bench import run_bench, write_record
 
-    record = run_bench(ns=_ints(args.n), es=_ints(args.ensembles), precisions=args.precision.split(","),
-                       models=args.mobility.split(","), device=args.device, threads=args.threads,
-                       repeats=args.repeats, numpy_peer=not args.no_numpy, layouts=args.layout.split(","),
-                       jax_peer=args.jax)
+    options = dict(ns=_ints(args.n), es=_ints(args.ensembles), precisions=args.precision.split(","),
+                   models=args.mobility.split(","), repeats=args.repeats, layouts=args.layout.split(","),
+                   jax_peer=args.jax)
+    if args.config:
+        import tomllib
+
+        with open(args.config, "rb") as fh:
+            table = tomllib.load(fh).get("bench", {})
+        names = {"n": "ns", "ensembles": "es", "precision": "precisions", "mobility": "models",
+                 "repeats": "repeats", "layout": "layouts", "jax": "jax_peer"}
+        unknown = sorted(set(table) - set(names))
+        if unknown:
+            raise ValueError(f"bench.{unknown[0]} in {args.config} is unknown; allowed keys: {', '.join(names)}")
+        options.update({names[key]: value for key, value in table.items()})
+    record = run_bench(device=args.device, threads=args.threads, numpy_peer=not args.no_numpy, **options)
     if args.output:
         write_record(record, args.output)
         print(f"wrote {args.output}")
@@ -204,6 +215,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--jax", action="store_true", help="also time the JAX peer (needs JAX installed)")
     bench.add_argument("--layout", default="auto",
                        help="kernel layouts: auto (registers for RK4 with N <= 16), arrays, or both: auto,arrays")
+    bench.add_argument("--config", default=None,
+                       help="TOML file with a [bench] table (n, ensembles, precision, mobility, repeats, layout, "
+                            "jax) overriding the options, e.g. sweeps/bench.toml")
     bench.add_argument("-o", "--output", default=None, help="write the JSON record here")
     bench.set_defaults(func=_bench)
     return parser
