@@ -40,7 +40,8 @@ def test_touching_doublet_moves_at_the_stimson_jeffery_speed():
 
 def test_velocities_equal_the_pairwise_superposition_of_the_two_sphere_functions():
     rng = np.random.default_rng(5)
-    scene = wv.Scene(4, 6.0, 10.0, mobility="twobody", repulsion_strength=1e-3)
+    with pytest.warns(wv.TwoBodyWarning):
+        scene = wv.Scene(4, 6.0, 10.0, mobility="twobody", repulsion_strength=1e-3)
     pos = wv.perturbed_clusters(scene, 2, 0.1, seed=1)
     for p in pos:
         f = ref.forces(p, 6.0, 10.0, 1e-3)
@@ -92,7 +93,8 @@ def test_pairwise_superposition_collapses_a_pressed_pair_next_to_a_third_sphere(
     """A known defect of pairwise-additive mobilities, measured here: a distant third sphere's
     self corrections (x11a - 1 ~ -15/(4 s^4)) act on the pair's internal repulsion without
     lubrication protection, and the pair is driven into overlap even with a converged integrator."""
-    scene = wv.Scene(3, 10.0, 10.0, mobility="twobody")
+    with pytest.warns(wv.TwoBodyWarning, match="not positive definite"):
+        scene = wv.Scene(3, 10.0, 10.0, mobility="twobody")
     x0 = np.vstack([PRESSED_PAIR, [[-10.0, 0.0, 0.0]]])
     with pytest.warns(wv.EnsembleFailureWarning):
         traj = wv.simulate(scene, x0, 5.0, integrator="rk45", rtol=1e-10, atol=1e-12, dt=1e-3)

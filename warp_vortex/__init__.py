@@ -12,14 +12,14 @@ from . import _warp  # noqa: F401  (configures Warp before any kernel is defined
 from .evaluate import mobility_matrix, regular_frequency, velocities
 from .integrators import TABLEAUS, Tableau
 from .physics import mobility_models
-from .scene import Scene, default_repulsion_strength, perturbed_clusters, regular_cluster
+from .scene import Scene, TwoBodyWarning, default_repulsion_strength, perturbed_clusters, regular_cluster
 from .analysis import (angle, angular_velocity, characteristic_frequency, cycle_type, fit_harmonics,
                        harmonic_ratios, limit_cycle, mean_frequency, passings, spectrum)
 from .linear import Stability, mode_perturbation, stability, stability_many
 from .simulate import DEFAULT_DT, EnsembleFailureWarning, Status, Trajectory, simulate
 
 __all__ = [
-    "DEFAULT_DT", "EnsembleFailureWarning", "Scene", "Status", "TABLEAUS", "Tableau", "Trajectory",
+    "DEFAULT_DT", "EnsembleFailureWarning", "Scene", "TwoBodyWarning", "Status", "TABLEAUS", "Tableau", "Trajectory",
     "default_repulsion_strength", "mobility_matrix", "mobility_models", "perturbed_clusters",
     "regular_cluster", "regular_frequency", "simulate", "velocities",
     "Stability", "mode_perturbation", "stability", "stability_many",

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from numbers import Integral, Real
 
 import numpy as np
@@ -19,6 +20,10 @@ PRECISIONS = ("float32", "float64")
 
 DEFAULT_CONTACT_GAP = 1.0e-4
 """Gap (in ``a``) at which the default repulsion balances a contact force ``F_phi``."""
+
+
+class TwoBodyWarning(UserWarning):
+    """The pairwise two-body mobility is used outside its range of validity (N >= 3)."""
 
 
 def default_repulsion_strength(exponent: int = 12, gap: float = DEFAULT_CONTACT_GAP) -> float:
@@ -101,6 +106,12 @@ class Scene:
         if isinstance(w, bool) or not isinstance(w, Real) or not math.isfinite(w) or w < 0.0:
             raise _fail("repulsion_strength", w, "W must be a finite number >= 0 (or None for the default)")
         object.__setattr__(self, "repulsion_strength", float(w))
+        if self.mobility == "twobody" and self.n >= 3:
+            warnings.warn(
+                f"Scene(mobility='twobody', n={self.n}): the pairwise superposition of exact two-sphere "
+                "mobilities is not positive definite for close clusters; near contact a third sphere can "
+                "drive a pressed pair into overlap (measured). It is exact for n = 2 and for well-separated "
+                "spheres only.", TwoBodyWarning, stacklevel=3)
         if self.n > 1 and self.neighbour_distance <= 2.0:
             raise _fail(
                 "n",
