@@ -17,6 +17,7 @@ from .analysis import (angle, angular_velocity, characteristic_frequency, cycle_
                        harmonic_ratios, limit_cycle, mean_frequency, passings, spectrum)
 from .linear import Stability, mode_perturbation, stability, stability_many
 from .simulate import DEFAULT_DT, EnsembleFailureWarning, Status, Trajectory, simulate
+from . import runs  # noqa: E402  (limit-cycle runs; needs the names above)
 
 __all__ = [
     "DEFAULT_DT", "EnsembleFailureWarning", "Scene", "TwoBodyWarning", "Status", "TABLEAUS", "Tableau", "Trajectory",
