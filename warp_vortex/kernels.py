@@ -29,12 +29,17 @@ STATUS_MAX_STEPS = 4
 def kernels(precision: str, model: str, repulsion: bool):
     """Kernels for one choice of precision, mobility model and repulsion on/off.
 
-    Returns a namespace with ``velocity`` (one evaluation for E ensembles),
-    ``velocity_varying`` (the same with scene parameters per ensemble),
-    ``explicit_rk`` (fused explicit Runge-Kutta steps driven by a Butcher
-    tableau, recording frames) and ``mobility_blocks`` (3x3 blocks of the
-    mobility matrix of one configuration in 3D), plus the types
-    ``scalar``, ``vec2``, ``vec3``, ``mat33``.
+    Returns a namespace with the kernels ``velocity`` (one evaluation for E
+    ensembles), ``velocity_varying`` (the same with scene parameters per
+    ensemble), ``explicit_rk`` (fused explicit Runge-Kutta steps driven by a
+    Butcher tableau, recording frames), ``initial_check`` and
+    ``mobility_blocks`` (3x3 blocks of the mobility matrix of one 3D
+    configuration); the device functions shared with :mod:`warp_vortex.fast`
+    and :mod:`warp_vortex.adaptive` (``velocity_into``, ``rk_stages``,
+    ``check_state``, ``pair_mobility``, ``pair_repulsion``,
+    ``pair_velocities``); and the types ``scalar``, ``vec2``, ``vec3``,
+    ``mat33``.  Every kernel that evaluates velocities takes the scene as
+    ``(R, K_r, W, m, table)`` (:func:`warp_vortex.evaluate.scene_arguments`).
     """
     scalar = scalar_type(precision)
     vec2 = wp.types.vector(2, dtype=scalar)
