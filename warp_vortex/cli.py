@@ -223,8 +223,8 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv=None) -> int:
-    parser = build_parser()
+def dispatch(parser: argparse.ArgumentParser, argv=None) -> int:
+    """Parse ``argv`` and run the chosen command; a ValueError becomes a one-line error and exit code 2."""
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
@@ -232,8 +232,12 @@ def main(argv=None) -> int:
     try:
         return args.func(args)
     except ValueError as err:
-        print(f"warp-vortex: error: {err}", file=sys.stderr)
+        print(f"{parser.prog}: error: {err}", file=sys.stderr)
         return 2
+
+
+def main(argv=None) -> int:
+    return dispatch(build_parser(), argv)
 
 
 if __name__ == "__main__":
