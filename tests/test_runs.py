@@ -51,3 +51,27 @@ def test_transition_estimate_comes_from_the_fastest_linear_mode():
     assert runs.transition_estimate(SCENE, 0.01) == pytest.approx(1.5 * np.log(30) / growth)
     with pytest.raises(ValueError, match="linearly stable"):
         runs.transition_estimate(wv.Scene(1, 10.0, 10.0), 0.01)
+
+
+def test_runs_are_continued_until_every_ensemble_is_in_the_cycle():
+    """K = 100: ensemble 0 of seed 0 transitions at tau ~ 4066, after the estimate (3842) + window."""
+    scene = wv.Scene(3, 10.0, 100.0)
+    r = runs.limit_cycle_run(scene, count=2, cycle_window=600.0)
+    assert r.periodic.all() and np.isfinite(r.omega_star).all()
+    assert r.traj.t[-1] > runs.transition_estimate(scene, 0.01) + 600.0
+    np.testing.assert_allclose(np.diff(r.traj.t), r.traj.t[1] - r.traj.t[0], rtol=1e-9)  # one frame grid
+    assert r.omega_star[0] == pytest.approx(r.omega_star[1], rel=1e-5)  # one cycle, whatever the start
+
+
+def test_joined_trajectory_keeps_failed_ensembles_frozen():
+    scene = wv.Scene(2, 10.0, 0.0, mobility="none", repulsion_strength=0.0)
+    collide = np.array([[8.5 * np.cos(-0.3), 8.5 * np.sin(-0.3), 0.0], [10.0, 0.0, 0.0]])
+    x0 = np.stack([wv.regular_cluster(scene), collide])
+    with pytest.warns(wv.EnsembleFailureWarning):
+        first = wv.simulate(scene, x0, 5.0, record_every=10)
+    more = wv.simulate(scene, first.positions[-1], 5.0, record_every=10)
+    joined = runs._join(first, more)
+    assert joined.status[1] == wv.Status.OVERLAP and joined.fail_time[1] == first.fail_time[1]
+    np.testing.assert_array_equal(joined.positions[-1, 1], first.positions[-1, 1])
+    np.testing.assert_allclose(joined.t[-1], 10.0, rtol=1e-12)
+    np.testing.assert_array_equal(joined.positions[len(first.t):, 0], more.positions[1:, 0])

@@ -85,23 +85,41 @@ def transition_estimate(scene: Scene, amplitude: float) -> float:
 
 def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed: int = 0,
                     t_end: float | None = None, cycle_window: float = 600.0, initial=None,
-                    device=None, progress: bool | None = None, **run) -> CycleRun:
+                    device=None, progress: bool | None = None, extensions: int = 4, **run) -> CycleRun:
     """Simulate ``count`` randomly perturbed regular clusters into the limit cycle and analyse it.
 
     ``run`` overrides :data:`LIMIT_CYCLE_RUN` (any :func:`simulate` keyword);
-    ``initial`` replaces the random perturbation.
+    ``initial`` replaces the random perturbation.  Without ``t_end`` the run
+    lasts :func:`transition_estimate` + ``cycle_window`` and is continued by
+    another ``cycle_window`` (up to ``extensions`` times) while some running
+    ensemble is not yet periodic over the last window (its periodic tail must
+    begin in the window's first quarter): random starts project
+    differently on the unstable modes, so some take longer than the estimate.
+    The analysis always uses the last ``cycle_window``.
     """
     options = {**LIMIT_CYCLE_RUN, **run}
-    if t_end is None:
+    automatic = t_end is None
+    if automatic:
         t_end = transition_estimate(scene, amplitude) + cycle_window
-    start = t_end - cycle_window
     dt = options.pop("dt", DEFAULT_DT)
     every = max(1, round(RECORD_INTERVAL / dt)) if "record_every" not in options else options.pop("record_every")
     x0 = perturbed_clusters(scene, count, amplitude, seed) if initial is None else initial
     clock, cpu = time.perf_counter(), time.process_time()
     traj = simulate(scene, x0, t_end, dt=dt, record_every=every, device=device, progress=progress, **options)
     omega_n = regular_frequency(scene)
-    lc = analysis.limit_cycle(traj, start=start, omega_n=omega_n)
+    lc = analysis.limit_cycle(traj, start=traj.t[-1] - cycle_window, omega_n=omega_n)
+    for _ in range(extensions if automatic else 0):
+        window_start = traj.t[-1] - cycle_window
+        settled = lc.periodic & (lc.onset <= window_start + 0.25 * cycle_window)
+        if not np.any(~settled & traj.ok):
+            break
+        frame = traj.t[1] - traj.t[0]
+        frames = max(1, round(cycle_window / frame))
+        more = simulate(scene, traj.positions[-1], frames * frame, dt=frame / every, record_every=every,
+                        device=device, progress=progress, **options)
+        traj = _join(traj, more)
+        lc = analysis.limit_cycle(traj, start=traj.t[-1] - cycle_window, omega_n=omega_n)
+    start = traj.t[-1] - cycle_window
     return CycleRun(
         traj=traj, start=start, omega_n=omega_n, periodic=lc.periodic,
         cycle_type=analysis.cycle_type(traj, start=start),
@@ -111,6 +129,23 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
         transition_time=lc.transition_time, velocity_range=lc.velocity_range,
         wall_time=time.perf_counter() - clock, cpu_time=time.process_time() - cpu,
     )
+
+
+def _join(first: Trajectory, more: Trajectory) -> Trajectory:
+    """``first`` continued by ``more`` (which started from its last frame); failed ensembles stay frozen."""
+    frozen = ~first.ok
+    positions = more.positions[1:].copy()
+    positions[:, frozen] = first.positions[-1, frozen]
+    status = np.where(frozen, first.status, more.status)
+    fail_time = np.where(frozen, first.fail_time, more.fail_time + first.t[-1])
+    provenance = dict(first.provenance, wall_time=first.provenance.get("wall_time", 0.0)
+                      + more.provenance.get("wall_time", 0.0))
+    return dataclasses.replace(
+        first, t=np.concatenate([first.t, more.t[1:] + first.t[-1]]),
+        positions=np.concatenate([first.positions, positions]), status=status, fail_time=fail_time,
+        min_distance=np.minimum(first.min_distance, np.where(frozen, np.inf, more.min_distance)),
+        steps=first.steps + np.where(frozen, 0, more.steps),
+        rejected=first.rejected + np.where(frozen, 0, more.rejected), provenance=provenance)
 
 
 def dynamic_transition(stiffness: float, radius: float = 10.0, mobility: str = "rpy", **kwargs) -> CycleRun:
