@@ -69,7 +69,8 @@ def test_joined_trajectory_keeps_failed_ensembles_frozen():
     x0 = np.stack([wv.regular_cluster(scene), collide])
     with pytest.warns(wv.EnsembleFailureWarning):
         first = wv.simulate(scene, x0, 5.0, record_every=10)
-    more = wv.simulate(scene, first.positions[-1], 5.0, record_every=10)
+    with pytest.warns(wv.EnsembleFailureWarning):  # the frozen pair overlaps again at once
+        more = wv.simulate(scene, first.positions[-1], 5.0, record_every=10)
     joined = runs._join(first, more)
     assert joined.status[1] == wv.Status.OVERLAP and joined.fail_time[1] == first.fail_time[1]
     np.testing.assert_array_equal(joined.positions[-1, 1], first.positions[-1, 1])
