@@ -23,8 +23,7 @@ from . import _warp, peers
 from .evaluate import scene_arguments, scene_kernels
 from .integrators import tableau
 from .scene import Scene, perturbed_clusters
-from .fast import MAX_N, register_rk4
-from .simulate import DEFAULT_DT, _Workspace
+from .simulate import DEFAULT_DT, _fixed_step_kernel, _launch_fixed_step, _slices, _Workspace
 
 
 def bench_scene(n: int, model: str, precision: str) -> Scene:
@@ -73,18 +72,14 @@ class _Runner:
         np_dtype = _warp.numpy_dtype(scene.precision)
         xy = perturbed_clusters(scene, e, 0.01, seed=0)[..., :2]
         self.xy = xy
-        bounds = np.linspace(0, e, threads + 1).astype(int)
-        self.spaces = [_Workspace(self.k, xy[a:b], self.method, 1, dev, np_dtype)
-                       for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+        self.spaces = [_Workspace(self.k, xy[s], self.method, 1, dev, np_dtype) for s in _slices(e, threads)]
         self.a = wp.array(self.method.a.astype(np_dtype), dtype=self.k.scalar, device=dev)
         self.b = wp.array(self.method.b.astype(np_dtype), dtype=self.k.scalar, device=dev)
         self.args = scene_arguments(scene, self.k, dev)
         self.dt = self.k.scalar(DEFAULT_DT * scene.radius)
         self.pool = concurrent.futures.ThreadPoolExecutor(max_workers=len(self.spaces))
-        self.register = (register_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0, scene.n)
-                         if scene.n <= MAX_N and layout == "auto" else None)
-        self.layout = "registers" if self.register is not None else "arrays"
-        for kernel in (self.register or self.k.explicit_rk, self.k.velocity):
+        self.kernel, self.layout = _fixed_step_kernel(scene, self.method, scene.n, layout)
+        for kernel in (self.kernel, self.k.velocity):
             _warp.preload(kernel, dev)
 
     def _each(self, fn):
@@ -93,14 +88,8 @@ class _Runner:
 
     def rk4(self, steps: int):
         def go(ws):
-            if self.register is not None:
-                wp.launch(self.register, dim=ws.q.shape[0], device=self.dev, inputs=[
-                    ws.q, self.dt, steps, self.k.scalar(0.0), ws.frames, ws.status, ws.fail_time,
-                    ws.min_distance, *self.args])
-            else:
-                wp.launch(self.k.explicit_rk, dim=ws.q.shape[0], device=self.dev, inputs=[
-                    ws.q, ws.stage_q, ws.force, ws.k, self.a, self.b, self.dt, steps, self.k.scalar(0.0),
-                    ws.frames, ws.status, ws.fail_time, ws.min_distance, *self.args])
+            _launch_fixed_step(self.kernel, self.layout, ws, self.a, self.b, self.dt, steps, self.k.scalar(0.0),
+                               ws.frames, self.args, self.dev)
         self._each(go)
 
     def velocity(self):

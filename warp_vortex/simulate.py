@@ -144,6 +144,30 @@ class _Workspace:
             self.rejected = wp.zeros(e, dtype=wp.int32, device=dev)
 
 
+def _slices(count: int, parts: int) -> list[slice]:
+    """``count`` ensembles split into at most ``parts`` contiguous, non-empty slices."""
+    bounds = np.linspace(0, count, parts + 1).astype(int)
+    return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto"):
+    """(kernel, layout name) that runs a fixed-step explicit ``method`` for N = ``n``."""
+    if method.name == "rk4" and n <= MAX_N and kernel_layout != "arrays":
+        return register_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0.0, n), "registers"
+    return scene_kernels(scene).explicit_rk, "arrays"
+
+
+def _launch_fixed_step(kernel, layout: str, ws: "_Workspace", a, b, dt, steps_per_frame: int, start_time,
+                       frames, args: list, dev) -> None:
+    """Launch a kernel of :func:`_fixed_step_kernel` on one workspace, writing ``frames``."""
+    if layout == "registers":
+        inputs = [ws.q, dt, steps_per_frame, start_time, frames, ws.status, ws.fail_time, ws.min_distance, *args]
+    else:
+        inputs = [ws.q, ws.stage_q, ws.force, ws.k, a, b, dt, steps_per_frame, start_time, frames,
+                  ws.status, ws.fail_time, ws.min_distance, *args]
+    wp.launch(kernel, dim=ws.q.shape[0], device=dev, inputs=inputs)
+
+
 def simulate(
     scene: Scene,
     initial,
@@ -221,10 +245,9 @@ def simulate(
         threads = max(1, min(threads or os.cpu_count() or 1, e_total))
     else:
         threads = 1
-    bounds = np.linspace(0, e_total, threads + 1).astype(int)
     pair_steps = max(1, n * n) * record_every * max(1, e_total // threads)
     frames_per_launch = int(min(frames, max(1, 2.0e6 // pair_steps), max(1, math.ceil(frames / 100))))
-    slices = [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+    slices = _slices(e_total, threads)
     spaces = [_Workspace(k, xy[s], method, frames_per_launch, dev, np_dtype, dtau * time_scale)
               for s in slices]
     a = wp.array(method.a.astype(np_dtype), dtype=k.scalar, device=dev)
@@ -251,20 +274,12 @@ def simulate(
                 k.scalar(-1.0 / (method.error_order + 1)), frame_time, k.scalar(first_step * dtau * time_scale),
                 ws.step, view, ws.status, ws.fail_time, ws.min_distance, ws.accepted, ws.rejected,
                 *control, *args])
-    elif method.name == "rk4" and n <= MAX_N and kernel_layout != "arrays":
-        kernel = register_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0.0, n)
-
-        def launch(ws, view, first_step):
-            wp.launch(kernel, dim=ws.q.shape[0], device=dev, inputs=[
-                ws.q, dt_phys, record_every, k.scalar(first_step * dtau * time_scale), view,
-                ws.status, ws.fail_time, ws.min_distance, *args])
     else:
-        kernel = k.explicit_rk
+        kernel, layout = _fixed_step_kernel(scene, method, n, kernel_layout)
 
         def launch(ws, view, first_step):
-            wp.launch(kernel, dim=ws.q.shape[0], device=dev, inputs=[
-                ws.q, ws.stage_q, ws.force, ws.k, a, b, dt_phys, record_every,
-                k.scalar(first_step * dtau * time_scale), view, ws.status, ws.fail_time, ws.min_distance, *args])
+            _launch_fixed_step(kernel, layout, ws, a, b, dt_phys, record_every,
+                               k.scalar(first_step * dtau * time_scale), view, args, dev)
 
     out = np.empty((frames + 1, e_total, n, 3))
     out[0, ..., :2] = xy
