@@ -186,7 +186,7 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
 
 def _jax_rate(scene: Scene, run: "_Runner", e: int, repeats: int) -> dict:
     """The JAX peer's RK4 rate on the same states, after checking it against the NumPy peer."""
-    from .peers_jax import make_rk4, to_numpy
+    from .peers_jax import make_rk4
 
     dt = DEFAULT_DT * scene.radius
     jrk4 = make_rk4(scene.n, scene.mobility, scene.precision, scene.radius, scene.trap_constant,
@@ -195,7 +195,7 @@ def _jax_rate(scene: Scene, run: "_Runner", e: int, repeats: int) -> dict:
     if scene.precision == "float64":
         want = peers.rk4(q[:8], dt, 5, scene.radius, scene.trap_constant, scene.repulsion_strength,
                          scene.repulsion_exponent, scene.mobility)
-        err = float(np.abs(to_numpy(jrk4(q[:8], dt, 5)) - want).max())
+        err = float(np.abs(np.asarray(jrk4(q[:8], dt, 5)) - want).max())
         if not err <= 1e-10:
             raise RuntimeError(f"JAX and NumPy RK4 disagree by {err:.3g} for {scene}")
     m, times = _time(lambda count: jrk4(q, dt, count), repeats, target=0.2)

@@ -5,8 +5,6 @@ a dependency).  State is (E, N, 2); ``fori_loop`` runs the steps inside one
 compiled call, so the timing excludes Python dispatch.
 """
 
-import numpy as np
-
 
 def make_rk4(n, model, precision, radius, trap_constant, strength, exponent):
     """A jitted ``run(q, steps) -> q`` advancing (E, N, 2) states by ``steps`` RK4 steps of ``dt``."""
@@ -66,6 +64,3 @@ def make_rk4(n, model, precision, radius, trap_constant, strength, exponent):
 
     return call
 
-
-def to_numpy(x):
-    return np.asarray(x)

@@ -82,7 +82,7 @@ def stability_map(study: dict, progress=print) -> dict:
                     with warnings.catch_warnings():
                         warnings.simplefilter("ignore", EnsembleFailureWarning)
                         traj = simulate(scene, start, steps * dt, dt=dt, integrator=method, record_every=steps,
-                                        adaptive=False if method in ("rk23", "rk45", "ros2") else None)
+                                        adaptive=False)
                     if traj.ok.all():
                         largest[a, b, c] = dt
                         break
@@ -130,9 +130,7 @@ def speed_accuracy(study: dict, progress=print) -> dict:
                 if entry.get("mode", "rtol") == "rtol":
                     opts.update(rtol=float(value), atol=float(value) * 1e-2)
                 else:
-                    opts.update(dt=DEFAULT_DT / float(value), adaptive=False if entry["integrator"] != "rk4" else None)
-                    if entry["integrator"] == "rk4":
-                        opts.pop("adaptive")
+                    opts.update(dt=DEFAULT_DT / float(value), adaptive=False)
                 scene = base.replace(precision=precision)
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", EnsembleFailureWarning)
