@@ -347,15 +347,3 @@ def test_report_timings(capsys):
             lines.append(f"N={n:2d} {name:6s} {(time.perf_counter() - t0) / 10 * 1e3:.2f} ms")
     with capsys.disabled():
         print("\nstokesian timings: " + "; ".join(lines))
-
-
-def test_the_package_mobility_matrix_dispatches_stokesian_to_the_host_reference():
-    import warp_vortex as wv
-    from warp_vortex import stokesian as sd
-
-    pos = np.array([[0.0, 0, 0], [2.01, 0, 0], [4.02, 0, 0]])
-    np.testing.assert_array_equal(wv.mobility_matrix(pos, "stokesian"), sd.mobility_matrix(pos))
-    listed = {m["name"]: m for m in wv.mobility_models()}
-    assert listed["stokesian"]["device"] is False and listed["rpy"]["device"] is True
-    with pytest.raises(ValueError, match="mobility"):
-        wv.Scene(3, 10.0, 10.0, mobility="stokesian")  # not yet in the device kernels

@@ -7,7 +7,7 @@ import functools
 import numpy as np
 import warp as wp
 
-from . import _warp
+from . import _warp, stokesian_device
 from .kernels import kernels
 from .physics import MODELS
 from .scene import Scene, regular_cluster
@@ -60,7 +60,7 @@ def velocities(scene: Scene, positions, device=None) -> np.ndarray:
     k = scene_kernels(scene)
     e, n = xy.shape[:2]
     q = wp.array(xy.astype(_warp.numpy_dtype(scene.precision)), dtype=k.vec2, device=dev)
-    force = wp.empty((e, n), dtype=k.vec2, device=dev)
+    force = wp.empty((e, k.force_columns(n)), dtype=k.vec2, device=dev)
     out = wp.empty((1, e, n), dtype=k.vec2, device=dev)
     wp.launch(k.velocity, dim=e, inputs=[q, force, out, *scene_arguments(scene, k, dev)], device=dev)
     v = np.zeros((e, n, 3))
@@ -73,24 +73,28 @@ def mobility_matrix(positions, model: str, precision: str = "float64", device=No
 
     Block ``(i, j)`` is ``mu_ij`` in units of ``mu_t``; any 3D configuration
     is accepted.  ``model`` is one of :func:`warp_vortex.mobility_models`;
-    ``"stokesian"`` is evaluated on the host (NumPy, float64) by
-    :func:`warp_vortex.stokesian.mobility_matrix`, the others by a Warp kernel.
+    ``"stokesian"`` runs the 3D layout of :mod:`warp_vortex.stokesian_device`
+    (one thread, ``(11N)^2`` scalars of scratch).
     """
     if model not in MODELS:
         raise ValueError(f"model = {model!r} is unknown; allowed: {', '.join(MODELS)}")
     p = np.asarray(positions, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3 or not np.all(np.isfinite(p)):
         raise ValueError(f"positions must be a finite (N, 3) array, got shape {p.shape}")
-    if not MODELS[model].device:
-        from . import stokesian
-
-        return stokesian.mobility_matrix(p)
     n = p.shape[0]
     dev = _warp.device(device)
+    table = model_table(model, precision, str(dev))
+    if MODELS[model].manybody:
+        fn = stokesian_device.functions(precision, "3d")
+        pw = wp.array(p[None].astype(_warp.numpy_dtype(precision)), dtype=fn.vec3, device=dev)
+        work = wp.empty((1, stokesian_device.scratch_columns(n, "3d")), dtype=fn.vec2, device=dev)
+        out = wp.empty((3 * n, 3 * n), dtype=fn.scalar, device=dev)
+        wp.launch(fn.mobility, dim=1, inputs=[pw, work, table, out], device=dev)
+        return out.numpy().astype(np.float64)
     k = kernels(precision, model, False)
     pw = wp.array(p.astype(_warp.numpy_dtype(precision)), dtype=k.vec3, device=dev)
     out = wp.empty((n, n), dtype=k.mat33, device=dev)
-    wp.launch(k.mobility_blocks, dim=(n, n), inputs=[pw, out, model_table(model, precision, str(dev))], device=dev)
+    wp.launch(k.mobility_blocks, dim=(n, n), inputs=[pw, out, table], device=dev)
     return out.numpy().transpose(0, 2, 1, 3).reshape(3 * n, 3 * n).astype(np.float64)
 
 

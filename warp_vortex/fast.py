@@ -24,6 +24,8 @@ MAX_N = 16
 def register_rk4(precision: str, model: str, repulsion: bool, n: int):
     """The fused RK4 kernel with static N; same arguments as ``kernels(...).explicit_rk`` less the scratch."""
     base = kernels(precision, model, repulsion)
+    if base.manybody:
+        raise ValueError(f"model = {model!r} is many-body: it has no register-resident kernel (use the arrays layout)")
     scalar, vec2 = base.scalar, base.vec2
     pair_repulsion, pair_velocities, hydro = base.pair_repulsion, base.pair_velocities, base.hydro
     state = wp.types.vector(length=2 * n, dtype=scalar)

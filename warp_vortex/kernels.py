@@ -15,7 +15,7 @@ import functools
 
 import warp as wp
 
-from . import physics
+from . import physics, stokesian_device
 from ._warp import scalar_type
 
 STATUS_OK = 0
@@ -48,6 +48,12 @@ def kernels(precision: str, model: str, repulsion: bool):
     pair = physics.MODELS[model].pair
     hydro = pair is not None
     self_terms = physics.MODELS[model].has_self
+    manybody = physics.MODELS[model].manybody
+    solve_velocity = stokesian_device.functions(precision, "planar").solve_velocity if manybody else None
+
+    def force_columns(n: int) -> int:
+        """Second dimension of the ``force`` array: N forces, then the model's scratch."""
+        return n + (stokesian_device.scratch_columns(n) if manybody else 0)
 
     @wp.func
     def pair_mobility(r: scalar, table: wp.array(dtype=scalar)):
@@ -87,7 +93,7 @@ def kernels(precision: str, model: str, repulsion: bool):
         exponent: int,
         table: wp.array(dtype=scalar),
     ):
-        """out[stage, e, :] = velocities of ensemble e at positions q[e, :]."""
+        """out[stage, e, :] = velocities of ensemble e at positions q[e, :]; ``force`` is (E, force_columns(N))."""
         n = q.shape[1]
         for i in range(n):
             force[e, i] = physics.trap_force(q[e, i], ring_radius, trap_constant)
@@ -97,14 +103,17 @@ def kernels(precision: str, model: str, repulsion: bool):
                     fr = pair_repulsion(q[e, i] - q[e, j], strength, exponent)
                     force[e, i] = force[e, i] + fr
                     force[e, j] = force[e, j] - fr
-        for i in range(n):
-            out[stage, e, i] = force[e, i]
-        if wp.static(hydro):
+        if wp.static(manybody):
+            solve_velocity(q, force, out, stage, e, table)
+        else:
             for i in range(n):
-                for j in range(i + 1, n):
-                    vi, vj = pair_velocities(q[e, i] - q[e, j], force[e, i], force[e, j], table)
-                    out[stage, e, i] = out[stage, e, i] + vi
-                    out[stage, e, j] = out[stage, e, j] + vj
+                out[stage, e, i] = force[e, i]
+            if wp.static(hydro):
+                for i in range(n):
+                    for j in range(i + 1, n):
+                        vi, vj = pair_velocities(q[e, i] - q[e, j], force[e, i], force[e, j], table)
+                        out[stage, e, i] = out[stage, e, i] + vi
+                        out[stage, e, j] = out[stage, e, j] + vj
 
     @wp.func
     def rk_stages(q: wp.array2d(dtype=vec2), stage_q: wp.array2d(dtype=vec2), force: wp.array2d(dtype=vec2),
@@ -259,7 +268,7 @@ def kernels(precision: str, model: str, repulsion: bool):
     ns.scalar, ns.vec2, ns.vec3, ns.mat33 = scalar, vec2, vec3, mat33
     ns.velocity_into, ns.check_state, ns.pair_mobility = velocity_into, check_state, pair_mobility
     ns.pair_repulsion, ns.pair_velocities, ns.rk_stages = pair_repulsion, pair_velocities, rk_stages
-    ns.hydro = hydro
+    ns.hydro, ns.manybody, ns.force_columns = hydro, manybody, force_columns
     ns.velocity, ns.velocity_varying, ns.explicit_rk, ns.initial_check, ns.mobility_blocks = (
         velocity, velocity_varying, explicit_rk, initial_check, mobility_blocks)
     return ns

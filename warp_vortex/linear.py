@@ -80,7 +80,7 @@ def jacobians(scenes, h: float = STENCIL_STEP, device=None) -> list[np.ndarray]:
                             for i in members], 8 * n, axis=0)
         e = xy.shape[0]
         q = wp.array(xy, dtype=k.vec2, device=dev)
-        force = wp.empty((e, n), dtype=k.vec2, device=dev)
+        force = wp.empty((e, k.force_columns(n)), dtype=k.vec2, device=dev)
         vel = wp.empty((1, e, n), dtype=k.vec2, device=dev)
         pw = wp.array(params, dtype=k.vec3, device=dev)
         table = model_table(scenes[members[0]].mobility, "float64", str(dev))

@@ -26,6 +26,7 @@ from typing import Any, Callable
 import numpy as np
 import warp as wp
 
+from . import stokesian_device
 from .twobody_device import packed_table, twobody_pair
 
 
@@ -93,7 +94,12 @@ def repulsion_slope(r: Any, strength: Any, exponent: int):
 
 @dataclasses.dataclass(frozen=True)
 class MobilityModel:
-    """One hydrodynamic model: its pair function and what a user should know of it."""
+    """One hydrodynamic model: its pair function and what a user should know of it.
+
+    ``manybody`` models have no pair function: the velocity kernels call
+    :func:`warp_vortex.stokesian_device.functions` instead, with per-ensemble
+    scratch of :func:`warp_vortex.stokesian_device.scratch_columns`.
+    """
 
     name: str
     description: str
@@ -102,7 +108,7 @@ class MobilityModel:
     pair: Callable | None
     has_self: bool = False
     table: Callable[[], np.ndarray] | None = None
-    device: bool = True
+    manybody: bool = False
 
 
 MODELS = {
@@ -121,16 +127,15 @@ MODELS = {
         "screening in close triplets and chains", twobody_pair, True, packed_table),
     "stokesian": MobilityModel(
         "stokesian", "Stokesian dynamics: far-field FTS grand mobility inverted, plus exact two-sphere "
-        "lubrication, inverted again (torque-free)", "O(N^3) per evaluation, ~225 N^3 flops in-plane",
-        "within 0.3 % for close triplets, exact for pairs, SPD; HOST ONLY (NumPy reference): "
-        "mobility_matrix, not yet simulate", None, device=False),
+        "lubrication, inverted again (torque-free)", "O(N^3) per evaluation (~150 N^3 flops in-plane) "
+        "plus (6N)^2 scalars of scratch per ensemble", "within 0.3 % for close triplets and chains, exact for "
+        "pairs, SPD down to gaps of 1e-5 a", None, table=stokesian_device.packed_table, manybody=True),
 }
 
 
 def mobility_models() -> list[dict]:
     """Every mobility model with a one-line description, its cost and range of validity."""
     return [
-        {"name": m.name, "description": m.description, "cost": m.cost, "validity": m.validity,
-         "device": m.device}
+        {"name": m.name, "description": m.description, "cost": m.cost, "validity": m.validity}
         for m in MODELS.values()
     ]

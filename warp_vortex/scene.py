@@ -15,7 +15,9 @@ from numbers import Integral, Real
 
 import numpy as np
 
-MOBILITY_MODELS = ("none", "oseen", "rpy", "twobody")
+from .physics import MODELS
+
+MOBILITY_MODELS = tuple(MODELS)
 PRECISIONS = ("float32", "float64")
 
 DEFAULT_CONTACT_GAP = 1.0e-4

@@ -20,6 +20,7 @@ from . import kernels as kmod
 from .evaluate import planar, scene_arguments, scene_kernels
 from .fast import MAX_N, register_rk4
 from .integrators import tableau
+from .physics import MODELS
 from .scene import Scene
 
 DEFAULT_DT = math.pi / 180.0
@@ -128,7 +129,7 @@ class _Workspace:
         e, n = xy.shape[:2]
         self.q = wp.array(xy.astype(np_dtype), dtype=k.vec2, device=dev)
         self.stage_q = wp.empty((e, n), dtype=k.vec2, device=dev)
-        self.force = wp.empty((e, n), dtype=k.vec2, device=dev)
+        self.force = wp.empty((e, k.force_columns(n)), dtype=k.vec2, device=dev)
         self.k = wp.empty((method.stages, e, n), dtype=k.vec2, device=dev)
         self.frames = wp.empty((frames_per_launch, e, n), dtype=k.vec2, device=dev)
         self.status = wp.zeros(e, dtype=wp.int32, device=dev)
@@ -152,7 +153,7 @@ def _slices(count: int, parts: int) -> list[slice]:
 
 def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto"):
     """(kernel, layout name) that runs a fixed-step explicit ``method`` for N = ``n``."""
-    if method.name == "rk4" and n <= MAX_N and kernel_layout != "arrays":
+    if method.name == "rk4" and n <= MAX_N and kernel_layout != "arrays" and not MODELS[scene.mobility].manybody:
         return register_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0.0, n), "registers"
     return scene_kernels(scene).explicit_rk, "arrays"
 
@@ -212,9 +213,10 @@ def simulate(
     adaptive : ``False`` runs an adaptive method (``rk23``, ``rk45``, ``ros2``)
         at the fixed step ``dt`` instead; default: adaptive where the method
         has an error estimate.
-    kernel_layout : ``"auto"`` (default) runs RK4 with N <= 16 in the
-        register-resident kernel of :mod:`warp_vortex.fast`; ``"arrays"``
-        forces the general tableau kernel (same result to rounding).
+    kernel_layout : ``"auto"`` (default) runs RK4 with N <= 16 and a
+        pairwise model in the register-resident kernel of
+        :mod:`warp_vortex.fast`; ``"arrays"`` forces the general tableau
+        kernel (same result to rounding).
 
     Returns
     -------

@@ -187,16 +187,9 @@ def model_accuracy(study: dict, progress=print) -> dict:
         costs = {}
         for n in cfg.get("cost_n", [3, 8, 12]):
             scene = Scene(n, max(10.0, 0.4 * n), 10.0)
-            if MODELS[model].device:
-                run = _Runner(scene.replace(mobility=model), int(cfg.get("cost_ensembles", 1024)), dev, 1)
-                m, times = _time(lambda count: [run.velocity() for _ in range(count)], 5)
-                costs[n] = float(np.median(times)) / (m * run.xy.shape[0])
-            else:  # host reference: one mobility evaluation of one ensemble
-                from . import stokesian
-
-                xy = perturbed_clusters(scene, 1, 0.01, seed=0)[0, :, :2]
-                m, times = _time(lambda count: [stokesian.planar_mobility(xy) for _ in range(count)], 5)
-                costs[n] = float(np.median(times)) / m
+            run = _Runner(scene.replace(mobility=model), int(cfg.get("cost_ensembles", 1024)), dev, 1)
+            m, times = _time(lambda count: [run.velocity() for _ in range(count)], 5)
+            costs[n] = float(np.median(times)) / (m * run.xy.shape[0])
         rows.append({"model": model, "doublet": float(doublet),
                      "error_doublet": abs(doublet - DOUBLET_REFERENCE) / DOUBLET_REFERENCE,
                      "triplet": triplet, "error_triplet": err_triplet, "cost": costs})
