@@ -51,6 +51,8 @@ def test_transition_estimate_comes_from_the_fastest_linear_mode():
     assert runs.transition_estimate(SCENE, 0.01) == pytest.approx(1.5 * np.log(30) / growth)
     with pytest.raises(ValueError, match="linearly stable"):
         runs.transition_estimate(wv.Scene(1, 10.0, 10.0), 0.01)
+    with pytest.raises(ValueError, match="linearly stable or marginal"):  # free draining: all modes neutral
+        runs.transition_estimate(wv.Scene(3, 10.0, 10.0, mobility="none"), 0.01)
 
 
 def test_runs_are_continued_until_every_ensemble_is_in_the_cycle():

@@ -51,3 +51,11 @@ def test_line_speeds_equal_the_numpy_transcription_and_twobody_is_exact_for_the_
         np.testing.assert_allclose(studies.line_speeds("rpy", [g], 3)[0], want, rtol=1e-13)
     doublet = studies.line_speeds("twobody", [1e-6], 2)[0, 0]
     assert doublet == pytest.approx(studies.DOUBLET_REFERENCE, rel=1e-5)
+
+
+def test_ring_radius_for_gap_puts_neighbours_at_that_gap():
+    import warp_vortex as wv
+
+    for n, gap in ((3, 0.1), (6, 1e-3), (12, 0.5)):
+        x = wv.regular_cluster(wv.Scene(n, studies.ring_radius_for_gap(n, gap), 10.0))
+        assert np.linalg.norm(x[0] - x[1]) == pytest.approx(2.0 + gap, rel=1e-13)

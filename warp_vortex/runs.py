@@ -77,9 +77,11 @@ class CycleRun:
 
 def transition_estimate(scene: Scene, amplitude: float) -> float:
     """Reduced time by which perturbations of relative size ``amplitude`` reach ~0.3 (linear theory)."""
-    growth = float(np.max(stability(scene).eigenvalues.real))
-    if growth <= 0:
-        raise ValueError(f"the regular cluster of {scene} is linearly stable: no limit cycle to reach")
+    result = stability(scene)
+    growth = float(np.max(result.eigenvalues.real))
+    if growth <= result.tolerance:
+        raise ValueError(f"the regular cluster of {scene} is linearly stable or marginal (largest growth rate "
+                         f"{growth:.3g} <= tolerance {result.tolerance:.3g}): no limit cycle to reach")
     return 1.5 * math.log(0.3 / amplitude) / growth
 
 

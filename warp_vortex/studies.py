@@ -72,6 +72,9 @@ def stability_map(study: dict, progress=print) -> dict:
                 prep = limit_cycle_run(scene, cycle_window=probe, rtol=1e-7, atol=1e-9)
             if not prep.traj.ok.all():
                 fail_status[a, :, c] = "model: " + Status(prep.traj.status[0]).name
+                if progress:
+                    progress(f"  {model:8s} contact gap {gap:.0e}: the converged reference run itself fails "
+                             f"({Status(prep.traj.status[0]).name}): no step is stable")
                 continue
             start = prep.traj.positions[np.searchsorted(prep.traj.t, prep.start)]
             min_gap[a, c] = prep.traj.min_distance[0] - 2.0
@@ -169,36 +172,80 @@ def line_speeds(model: str, gaps, n: int) -> np.ndarray:
     return np.array(out)
 
 
+def ring_radius_for_gap(n: int, gap: float) -> float:
+    """Ring radius (units a) at which neighbours of the regular N-cluster are ``gap`` apart."""
+    return (2.0 + gap) / (2.0 * np.sin(np.pi / n))
+
+
+def _cost_ensembles(cfg: dict, dev) -> int:
+    value = cfg.get("cost_ensembles", 1024)
+    if isinstance(value, dict):
+        value = value.get(str(dev), value.get("cuda" if dev.is_cuda else "cpu", 1024))
+    return int(value)
+
+
 def model_accuracy(study: dict, progress=print) -> dict:
-    """Relative errors of the doublet and triplet speeds per model, and the cost of a velocity evaluation."""
+    """Errors of the doublet, triplet and ring speeds per model, and the cost of a velocity evaluation.
+
+    ``[accuracy]``: ``models``; ``cost_n`` (N of the cost measurements); ``devices``
+    (those not present here are skipped, with a note); ``cost_ensembles`` (an int, or a
+    table by device name or by "cpu"/"cuda"); ``ring_n`` and ``ring_gap`` (regular
+    clusters whose neighbours are ``ring_gap`` apart: Omega_N is compared with
+    ``ring_reference``, default "stokesian", the most complete model here).
+    """
     from .bench import _Runner, _time
     from . import _warp
+    from .evaluate import regular_frequency
 
     cfg = study["accuracy"]
     models = list(cfg["models"])
     gaps = sorted(TRIPLET_REFERENCE)
-    dev = _warp.device(cfg.get("device", "cpu"))
+    devices = []
+    for name in cfg.get("devices", ["cpu"]):
+        try:
+            devices.append(_warp.device(name))
+        except ValueError:
+            if progress:
+                progress(f"  device {name} is not available here: its costs are not measured")
+    ring_n = [int(n) for n in cfg.get("ring_n", [3, 6, 12])]
+    ring_gap = float(cfg.get("ring_gap", 0.1))
+    ring_reference = cfg.get("ring_reference", "stokesian")
+
+    def ring_frequencies(model):
+        return np.array([regular_frequency(Scene(n, ring_radius_for_gap(n, ring_gap), 10.0, mobility=model))
+                         for n in ring_n])
+
+    reference_rings = ring_frequencies(ring_reference)
     rows = []
     for model in models:
         doublet = line_speeds(model, [float(cfg.get("doublet_gap", 1e-6))], 2)[0, 0]
         triplet = line_speeds(model, gaps, 3)
         want = np.array([TRIPLET_REFERENCE[g] for g in gaps])
         err_triplet = np.abs(triplet[:, :2] - want) / want
+        rings = ring_frequencies(model)
         costs = {}
-        for n in cfg.get("cost_n", [3, 8, 12]):
-            scene = Scene(n, max(10.0, 0.4 * n), 10.0)
-            run = _Runner(scene.replace(mobility=model), int(cfg.get("cost_ensembles", 1024)), dev, 1)
-            m, times = _time(lambda count: [run.velocity() for _ in range(count)], 5)
-            costs[n] = float(np.median(times)) / (m * run.xy.shape[0])
+        for dev in devices:
+            costs[str(dev)] = {}
+            for n in cfg.get("cost_n", [3, 8, 12]):
+                scene = Scene(n, max(10.0, 0.4 * n), 10.0, mobility=model)
+                run = _Runner(scene, _cost_ensembles(cfg, dev), dev, 1)
+                m, times = _time(lambda count: [run.velocity() for _ in range(count)], 5)
+                costs[str(dev)][n] = float(np.median(times)) / (m * run.xy.shape[0])
         rows.append({"model": model, "doublet": float(doublet),
                      "error_doublet": abs(doublet - DOUBLET_REFERENCE) / DOUBLET_REFERENCE,
-                     "triplet": triplet, "error_triplet": err_triplet, "cost": costs})
+                     "triplet": triplet, "error_triplet": err_triplet, "cost": costs,
+                     "ring": rings, "error_ring": np.abs(rings - reference_rings) / reference_rings})
         if progress:
-            progress(f"  {model:8s} doublet {doublet:.4f} (err {rows[-1]['error_doublet']:.2e}); triplet front/middle "
+            progress(f"  {model:9s} doublet {doublet:.4f} (err {rows[-1]['error_doublet']:.2e}); triplet front/middle "
                      + ", ".join(f"g={g:g}: {t[0]:.4f}/{t[1]:.4f}" for g, t in zip(gaps, triplet))
+                     + f"; ring Omega_N (gap {ring_gap:g}) " + ", ".join(f"N={n}: {w:.5f}" for n, w in zip(ring_n, rings))
                      + "; s per velocity evaluation per ensemble: "
-                     + ", ".join(f"N={n}: {c:.2e}" for n, c in costs.items()))
-    return {"rows": rows, "gaps": np.array(gaps), "device": str(dev), "device_name": dev.name}
+                     + "; ".join(f"{d} " + ", ".join(f"N={n}: {c:.2e}" for n, c in per.items())
+                                 for d, per in costs.items()))
+    return {"rows": rows, "gaps": np.array(gaps), "devices": [str(d) for d in devices],
+            "device_names": [d.name for d in devices],
+            "cost_ensembles": [_cost_ensembles(cfg, d) for d in devices],
+            "ring_n": np.array(ring_n), "ring_gap": ring_gap, "ring_reference": ring_reference}
 
 
 def pareto(cost: np.ndarray, error: np.ndarray) -> np.ndarray:
@@ -238,7 +285,8 @@ def write(result: dict, kind: str, study_text: str, path: str) -> None:
         elif kind == "model_accuracy":
             rows = result["rows"]
             f.attrs["models"] = [r["model"] for r in rows]
-            f.attrs["device_name"] = result["device_name"]
+            f.attrs["devices"] = result["devices"]
+            f.attrs["device_names"] = result["device_names"]
             _annotate(f.create_dataset("triplet_gap", data=result["gaps"]), "a", "equal gaps of the triplet")
             _annotate(f.create_dataset("triplet_reference", data=np.array([TRIPLET_REFERENCE[g] for g in result["gaps"]])),
                       "mu_t F", "multipole-converged speeds (front, middle) of the pushed triplet")
@@ -250,10 +298,21 @@ def write(result: dict, kind: str, study_text: str, path: str) -> None:
                       "speed of the pushed touching doublet (gap 1e-6)")
             _annotate(f.create_dataset("doublet_error", data=np.array([r["error_doublet"] for r in rows])), "1",
                       "relative error against Stimson & Jeffery, 1/0.645141")
-            ns = sorted(rows[0]["cost"])
+            _annotate(f.create_dataset("ring_n", data=result["ring_n"]), "none", "N of the regular ring clusters")
+            _annotate(f.create_dataset("ring_frequency", data=np.array([r["ring"] for r in rows])), "Omega_1",
+                      f"Omega_N of the regular cluster with neighbour gap {result['ring_gap']:g} a (models x ring_n)")
+            _annotate(f.create_dataset("ring_error", data=np.array([r["error_ring"] for r in rows])), "1",
+                      f"relative deviation of Omega_N from the {result['ring_reference']} model (models x ring_n)")
+            f.attrs["ring_gap"] = result["ring_gap"]
+            f.attrs["ring_reference"] = result["ring_reference"]
+            ns = sorted(next(iter(rows[0]["cost"].values()), {}))
             _annotate(f.create_dataset("cost_n", data=np.array(ns)), "none", "N of the cost measurements")
-            _annotate(f.create_dataset("cost", data=np.array([[r["cost"][n] for n in ns] for r in rows])), "s",
-                      "wall time of one velocity evaluation per ensemble (E = 1024, one CPU thread; host NumPy for stokesian)")
+            _annotate(f.create_dataset("cost_ensembles", data=np.array(result["cost_ensembles"])), "none",
+                      "ensembles per timed launch, per device")
+            cost = np.array([[[r["cost"][d][n] for n in ns] for d in result["devices"]] for r in rows])
+            _annotate(f.create_dataset("cost", data=cost), "s",
+                      "wall time of one velocity evaluation per ensemble (models x devices x cost_n; "
+                      "CPU: one thread), median of 5 synchronised repetitions")
         else:
             rows = result["rows"]
             for key, units, desc in (("stiffness", "F_phi / R", "reduced trap stiffness K"),
@@ -279,33 +338,49 @@ def plot(result: dict, kind: str, png: str, title: str = "") -> None:
     import matplotlib.pyplot as plt
 
     if kind == "stability_map":
-        fig, axes = plt.subplots(1, len(result["models"]), figsize=(5.5 * len(result["models"]), 4.2), squeeze=False)
+        by_model = len(result["methods"]) == 1  # one panel, a line per model
+        panels = 1 if by_model else len(result["models"])
+        fig, axes = plt.subplots(1, panels, figsize=(5.5 * panels + (1.5 if by_model else 0), 4.2), squeeze=False)
         for a, model in enumerate(result["models"]):
-            ax = axes[0, a]
+            ax = axes[0, 0 if by_model else a]
             for b, method in enumerate(result["methods"]):
                 steps = result["largest"][a, b] / DEFAULT_DT
-                line, = ax.loglog(result["gaps"], steps, "-", label=method)
+                failed = str(result["fail_status"][a, b, 0]).startswith("model:")
+                label = f"{model}: reference run fails" if failed and by_model else (model if by_model else method)
+                line, = ax.loglog(result["gaps"], steps, "-", label=label)
                 capped = np.isnan(result["failing"][a, b])  # the ladder's top step already ran: a lower bound
                 ax.loglog(result["gaps"][~capped], steps[~capped], "o", color=line.get_color())
                 ax.loglog(result["gaps"][capped], steps[capped], "^", color=line.get_color())
+            if by_model and a > 0:
+                continue
             ax.axhline(1.0, color="k", ls=":", lw=1)
             ax.text(result["gaps"][0], 1.1, "paper: 1 degree (triangles: stable at the largest step tried)",
                     fontsize=7)
             ax.set_xlabel("contact gap set by W (units a)")
             ax.set_ylabel("largest stable step (degrees of orbit)")
-            ax.set_title(f"{model}: {title}")
+            ax.set_title(f"{result['methods'][0]}: {title}" if by_model else f"{model}: {title}")
             ax.legend(fontsize=8)
+        if by_model:
+            axes[0, 0].legend(fontsize=8)
     elif kind == "model_accuracy":
         rows = result["rows"]
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-        for r in rows:
-            cost = r["cost"][3]
-            axes[0].loglog(cost, max(r["error_doublet"], 1e-12), "o", label=r["model"])
-            axes[1].loglog(cost, max(r["error_triplet"].max(), 1e-12), "o", label=r["model"])
-        axes[0].set_title("touching doublet along its axis (vs Stimson & Jeffery)")
-        axes[1].set_title("pushed triplet, gaps 0.01-1 (vs multipole), worst sphere")
+        fig, axes = plt.subplots(1, 3, figsize=(16, 4.6))
+        markers = ["o", "s", "^", "D"]
+        for i, r in enumerate(rows):
+            errors = (r["error_doublet"], r["error_triplet"].max(), r["error_ring"].max())
+            for k, dev in enumerate(result["devices"]):
+                label = r["model"] if k == 0 else None
+                for ax, err in zip(axes, errors):
+                    if ax is axes[2] and r["model"] == result["ring_reference"]:
+                        continue
+                    ax.loglog(r["cost"][dev][3], max(err, 1e-12), markers[k % 4], color=f"C{i}", label=label)
+        axes[0].set_title("touching doublet along its axis (vs Stimson & Jeffery)", fontsize=9)
+        axes[1].set_title("pushed triplet, gaps 0.01-1 (vs multipole), worst sphere", fontsize=9)
+        axes[2].set_title(f"ring Omega_N, neighbour gap {result['ring_gap']:g} a, N = "
+                          f"{', '.join(str(n) for n in result['ring_n'])} (vs {result['ring_reference']})", fontsize=9)
+        shapes = ", ".join(f"{markers[k % 4]} {name}" for k, name in enumerate(result["device_names"]))
         for ax in axes:
-            ax.set_xlabel("time per velocity evaluation, N = 3 (s per ensemble, CPU thread; stokesian: NumPy)")
+            ax.set_xlabel(f"s per velocity evaluation per ensemble, N = 3 ({shapes})", fontsize=8)
             ax.set_ylabel("relative error of the speed")
             ax.legend(fontsize=8)
     else:
