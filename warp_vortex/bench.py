@@ -23,7 +23,7 @@ from . import _warp, peers
 from .evaluate import scene_arguments, scene_kernels
 from .integrators import tableau
 from .scene import Scene, perturbed_clusters
-from .simulate import DEFAULT_DT, _fixed_step_kernel, _launch_fixed_step, _slices, _Workspace
+from .simulate import DEFAULT_DT, _fixed_step_kernel, _launch_fixed_step, _preload_fixed_step, _slices, _Workspace
 
 
 def bench_scene(n: int, model: str, precision: str) -> Scene:
@@ -79,8 +79,8 @@ class _Runner:
         self.dt = self.k.scalar(DEFAULT_DT * scene.radius)
         self.pool = concurrent.futures.ThreadPoolExecutor(max_workers=len(self.spaces))
         self.kernel, self.layout = _fixed_step_kernel(scene, self.method, scene.n, layout)
-        for kernel in (self.kernel, self.k.velocity):
-            _warp.preload(kernel, dev)
+        _preload_fixed_step(self.kernel, self.layout, dev)
+        _warp.preload(self.k.velocity, dev)
 
     def _each(self, fn):
         list(self.pool.map(fn, self.spaces))

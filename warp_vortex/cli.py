@@ -214,7 +214,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--no-numpy", action="store_true", help="skip the NumPy peer")
     bench.add_argument("--jax", action="store_true", help="also time the JAX peer (needs JAX installed)")
     bench.add_argument("--layout", default="auto",
-                       help="kernel layouts: auto (registers for RK4 with N <= 16), arrays, or both: auto,arrays")
+                       help="kernel layouts, comma-separated: auto (registers for RK4 with N <= 16), arrays, lanes "
+                            "(one thread per sphere); e.g. auto,lanes")
     bench.add_argument("--config", default=None,
                        help="TOML file with a [bench] table (n, ensembles, precision, mobility, repeats, layout, "
                             "jax) overriding the options, e.g. sweeps/bench.toml")

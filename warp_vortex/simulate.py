@@ -20,11 +20,14 @@ from . import kernels as kmod
 from .evaluate import planar, scene_arguments, scene_kernels
 from .fast import MAX_N, register_rk4
 from .integrators import tableau
+from .lanes import launch_lanes, lanes_rk4, preload_lanes
 from .physics import MODELS
 from .scene import Scene
 
 DEFAULT_DT = math.pi / 180.0
 """Default reduced step ``dtau``: one degree of a lone sphere's orbit per step (as in the paper)."""
+KERNEL_LAYOUTS = ("auto", "arrays", "lanes")
+"""Values of ``simulate(kernel_layout=...)``."""
 
 
 class Status(enum.IntEnum):
@@ -153,14 +156,33 @@ def _slices(count: int, parts: int) -> list[slice]:
 
 def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto"):
     """(kernel, layout name) that runs a fixed-step explicit ``method`` for N = ``n``."""
-    if method.name == "rk4" and n <= MAX_N and kernel_layout != "arrays" and not MODELS[scene.mobility].manybody:
-        return register_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0.0, n), "registers"
+    repulsion = scene.repulsion_strength > 0.0
+    pairwise = not MODELS[scene.mobility].manybody
+    if kernel_layout == "lanes":
+        if method.name != "rk4" or not pairwise:
+            raise ValueError(f"kernel_layout = 'lanes' is invalid for integrator {method.name!r} with mobility "
+                             f"{scene.mobility!r}: it runs RK4 with a pairwise model only")
+        return lanes_rk4(scene.precision, scene.mobility, repulsion, n), "lanes"
+    if method.name == "rk4" and n <= MAX_N and kernel_layout != "arrays" and pairwise:
+        return register_rk4(scene.precision, scene.mobility, repulsion, n), "registers"
     return scene_kernels(scene).explicit_rk, "arrays"
+
+
+def _preload_fixed_step(kernel, layout: str, dev) -> None:
+    """Compile or load a kernel of :func:`_fixed_step_kernel` before host threads launch it."""
+    if layout == "lanes":
+        preload_lanes(kernel, dev)
+    else:
+        _warp.preload(kernel, dev)
 
 
 def _launch_fixed_step(kernel, layout: str, ws: "_Workspace", a, b, dt, steps_per_frame: int, start_time,
                        frames, args: list, dev) -> None:
     """Launch a kernel of :func:`_fixed_step_kernel` on one workspace, writing ``frames``."""
+    if layout == "lanes":
+        launch_lanes(kernel, ws.q, dt, steps_per_frame, start_time, frames, ws.status, ws.fail_time,
+                     ws.min_distance, args, dev)
+        return
     if layout == "registers":
         inputs = [ws.q, dt, steps_per_frame, start_time, frames, ws.status, ws.fail_time, ws.min_distance, *args]
     else:
@@ -216,7 +238,9 @@ def simulate(
     kernel_layout : ``"auto"`` (default) runs RK4 with N <= 16 and a
         pairwise model in the register-resident kernel of
         :mod:`warp_vortex.fast`; ``"arrays"`` forces the general tableau
-        kernel (same result to rounding).
+        kernel; ``"lanes"`` runs RK4 with one thread per sphere
+        (:mod:`warp_vortex.lanes`; for small batches and large N on a
+        GPU).  Same result to rounding.
 
     Returns
     -------
@@ -229,8 +253,9 @@ def simulate(
     if adaptive and not method.adaptive:
         raise ValueError(f"adaptive = True is invalid for integrator {integrator!r}: it has no error estimate")
     fixed = method.adaptive and adaptive is False
-    if kernel_layout not in ("auto", "arrays"):
-        raise ValueError(f"kernel_layout = {kernel_layout!r} is invalid: allowed are 'auto', 'arrays'")
+    if kernel_layout not in KERNEL_LAYOUTS:
+        raise ValueError(f"kernel_layout = {kernel_layout!r} is invalid: allowed are "
+                         + ", ".join(repr(k) for k in KERNEL_LAYOUTS))
     p = np.asarray(initial, dtype=np.float64)
     xy = planar(p[None] if p.ndim == 2 else p, scene.n)
     frames, dtau = _step_plan(t_end, dt, record_every)
@@ -294,7 +319,10 @@ def simulate(
         launch(ws, view, first_step)
         return view.numpy()
 
-    _warp.preload(kernel, dev)
+    if method.adaptive:
+        _warp.preload(kernel, dev)
+    else:
+        _preload_fixed_step(kernel, layout, dev)
     done = 0
     with concurrent.futures.ThreadPoolExecutor(max_workers=len(spaces)) as pool:
         while done < frames:

@@ -34,8 +34,7 @@ import warnings
 import numpy as np
 
 from .runs import limit_cycle_run
-from .physics import MODELS
-from .scene import Scene, default_repulsion_strength, perturbed_clusters
+from .scene import Scene, default_repulsion_strength
 from .simulate import DEFAULT_DT, EnsembleFailureWarning, Status, simulate
 
 
@@ -159,7 +158,7 @@ TRIPLET_REFERENCE = {0.01: (1.9421, 1.9485), 0.1: (1.9092, 1.9571), 1.0: (1.6899
 DOUBLET_REFERENCE = 1.0 / 0.645141
 
 
-def line_speeds(model: str, gaps, n: int) -> np.ndarray:
+def line_speeds(model: str, gaps, n: int, device=None) -> np.ndarray:
     """Speeds along the line of n spheres with equal gaps, all pushed by (1, 0, 0): (len(gaps), n)."""
     from .evaluate import mobility_matrix
 
@@ -167,7 +166,7 @@ def line_speeds(model: str, gaps, n: int) -> np.ndarray:
     for g in gaps:
         pos = np.zeros((n, 3))
         pos[:, 0] = np.arange(n) * (2.0 + g)
-        v = mobility_matrix(pos, model) @ np.tile([1.0, 0.0, 0.0], n)
+        v = mobility_matrix(pos, model, device=device) @ np.tile([1.0, 0.0, 0.0], n)
         out.append(v[0::3])
     return np.array(out)
 
@@ -211,15 +210,19 @@ def model_accuracy(study: dict, progress=print) -> dict:
     ring_gap = float(cfg.get("ring_gap", 0.1))
     ring_reference = cfg.get("ring_reference", "stokesian")
 
+    if not devices:
+        raise ValueError(f"accuracy.devices = {cfg.get('devices')!r} is invalid: none of them is present here")
+    here = devices[0]  # the speeds are evaluated on the first device present
+
     def ring_frequencies(model):
-        return np.array([regular_frequency(Scene(n, ring_radius_for_gap(n, ring_gap), 10.0, mobility=model))
-                         for n in ring_n])
+        return np.array([regular_frequency(Scene(n, ring_radius_for_gap(n, ring_gap), 10.0, mobility=model),
+                                           device=here) for n in ring_n])
 
     reference_rings = ring_frequencies(ring_reference)
     rows = []
     for model in models:
-        doublet = line_speeds(model, [float(cfg.get("doublet_gap", 1e-6))], 2)[0, 0]
-        triplet = line_speeds(model, gaps, 3)
+        doublet = line_speeds(model, [float(cfg.get("doublet_gap", 1e-6))], 2, here)[0, 0]
+        triplet = line_speeds(model, gaps, 3, here)
         want = np.array([TRIPLET_REFERENCE[g] for g in gaps])
         err_triplet = np.abs(triplet[:, :2] - want) / want
         rings = ring_frequencies(model)
@@ -424,14 +427,53 @@ def plot(result: dict, kind: str, png: str, title: str = "") -> None:
 KINDS = {"stability_map": stability_map, "speed_accuracy": speed_accuracy, "model_accuracy": model_accuracy}
 
 
-def run_study(path: str, output: str, png: str | None = None, progress=print) -> dict:
-    """Run the study file at ``path``, write ``output`` (HDF5) and optionally the figure ``png``."""
+def model_accuracy_costs(path: str) -> dict:
+    """Per-device costs of a written model-accuracy file: {"devices", "device_names", "cost_ensembles",
+    "cost": {model: {device: {n: s}}}}."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        if f.attrs.get("study") != "model_accuracy":
+            raise ValueError(f"{path} is not a model_accuracy study file (study = {f.attrs.get('study')!r})")
+        devices = [str(d) for d in f.attrs["devices"]]
+        ns = [int(n) for n in f["cost_n"][()]]
+        cost = f["cost"][()]
+        return {"devices": devices, "device_names": [str(d) for d in f.attrs["device_names"]],
+                "cost_ensembles": [int(c) for c in f["cost_ensembles"][()]],
+                "cost": {str(m): {d: dict(zip(ns, map(float, cost[i, k]))) for k, d in enumerate(devices)}
+                         for i, m in enumerate(f.attrs["models"])}}
+
+
+def _add_costs(result: dict, path: str) -> None:
+    """Add the devices of another model-accuracy file (e.g. measured on a GPU machine) to ``result``."""
+    other = model_accuracy_costs(path)
+    for d, name, count in zip(other["devices"], other["device_names"], other["cost_ensembles"]):
+        if d in result["devices"]:
+            continue
+        result["devices"].append(d)
+        result["device_names"].append(name)
+        result["cost_ensembles"].append(count)
+        for row in result["rows"]:
+            if row["model"] not in other["cost"]:
+                raise ValueError(f"{path} has no costs for model {row['model']!r}")
+            row["cost"][d] = other["cost"][row["model"]][d]
+
+
+def run_study(path: str, output: str, png: str | None = None, progress=print, add_costs: str | None = None) -> dict:
+    """Run the study file at ``path``, write ``output`` (HDF5) and optionally the figure ``png``.
+
+    ``add_costs``: a model-accuracy HDF5 file whose per-device costs join this one's (model_accuracy only).
+    """
     text = open(path).read()
     study = tomllib.loads(text)
     kind = study.get("study", {}).get("kind")
     if kind not in KINDS:
         raise ValueError(f"study.kind = {kind!r} in {path} is invalid: allowed are {', '.join(KINDS)}")
+    if add_costs and kind != "model_accuracy":
+        raise ValueError(f"--add-costs is for model_accuracy studies; {path} is a {kind} study")
     result = KINDS[kind](study, progress=progress)
+    if add_costs:
+        _add_costs(result, add_costs)
     write(result, kind, text, output)
     if png:
         spec = study.get("scene", {})
@@ -441,12 +483,12 @@ def run_study(path: str, output: str, png: str | None = None, progress=print) ->
 
 
 def add_commands(subparsers) -> None:
-    p = subparsers.add_parser("study", help="run an integrator study file (stability map, speed-accuracy chart)",
-                              description="Run sweeps/stability_map.toml or sweeps/speed_accuracy.toml: "
-                                          "HDF5 results and a figure.")
+    p = subparsers.add_parser("study", help="run a study file (stability map, speed-accuracy, model accuracy)",
+                              description="Run a study TOML file (sweeps/stability_map.toml, speed_accuracy.toml, "
+                                          "model_steps.toml, model_accuracy.toml): HDF5 results and a figure.")
     p.add_argument("file", help="study TOML file")
     p.add_argument("-o", "--output", required=True, help="HDF5 output file")
     p.add_argument("--png", default=None, help="write the figure here")
-    p.set_defaults(func=lambda args: (run_study(args.file, args.output, args.png), 0)[1])
-
-
+    p.add_argument("--add-costs", default=None, metavar="H5",
+                   help="model_accuracy only: add the per-device costs of this earlier result (e.g. from a GPU machine)")
+    p.set_defaults(func=lambda args: (run_study(args.file, args.output, args.png, add_costs=args.add_costs), 0)[1])

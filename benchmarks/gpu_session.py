@@ -1,0 +1,80 @@
+"""GPU measurements of one session, in parts small enough for one device call each.
+
+Usage (on the device machine; numpy, warp and, for the peers, jax):
+
+    PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR check
+    PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR accuracy
+    PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR bench N[,N..] E[,E..] PRECISION[,..] LAYOUT[,..]
+
+``check``: the CUDA paths against the NumPy peers (the machine has no CPU
+compiler for Warp): lanes and register RK4 against ``peers.rk4``, the
+stokesian velocities against :func:`warp_vortex.stokesian.planar_mobility`.
+``accuracy``: ``sweeps/model_accuracy_gpu.toml``.  ``bench``: RK4 rows of
+:func:`warp_vortex.bench.run_bench` with the JAX peer, one JSON line per row
+appended to OUTDIR/bench_rows.jsonl as soon as it is measured.
+"""
+
+import json
+import sys
+import time
+
+import numpy as np
+
+import warp_vortex as wv
+from warp_vortex import peers, stokesian
+from warp_vortex.bench import run_bench
+
+
+def check(out: str) -> None:
+    result = {}
+    for precision in ("float64", "float32"):
+        for n, layout in ((3, "lanes"), (8, "lanes"), (40, "lanes"), (8, "auto")):
+            scene = wv.Scene(n, max(10.0, 0.4 * n), 10.0, precision=precision)
+            x0 = wv.perturbed_clusters(scene, 37, 0.05, seed=1)
+            gpu = wv.simulate(scene, x0, 2.0, dt=0.02, record_every=100, device="cuda:0", kernel_layout=layout)
+            ref = peers.rk4(x0[..., :2], 0.02 * scene.radius, 100, scene.radius, scene.trap_constant,
+                            scene.repulsion_strength, scene.repulsion_exponent, scene.mobility)
+            key = f"{precision} N={n} {layout}"
+            result[key] = {"trajectory_max_abs_diff_vs_numpy": float(np.abs(gpu.positions[-1, ..., :2] - ref).max()),
+                           "all_ok": bool(gpu.ok.all())}
+            print(key, result[key], flush=True)
+    for n in (3, 8, 12):
+        scene = wv.Scene(n, max(4.0, 0.4 * n), 10.0, mobility="stokesian")
+        x = wv.perturbed_clusters(scene, 16, 0.05, seed=2)
+        v = wv.velocities(scene, x, device="cuda:0")[..., :2]
+        f = wv.velocities(scene.replace(mobility="none"), x, device="cuda:0")[..., :2]
+        want = np.stack([(stokesian.planar_mobility(x[e, :, :2]) @ f[e].ravel()).reshape(-1, 2) for e in range(16)])
+        m = wv.mobility_matrix(x[0], "stokesian", device="cuda:0")
+        key = f"stokesian N={n}"
+        result[key] = {"velocity_max_rel_diff_vs_numpy": float(np.abs(v - want).max() / np.abs(want).max()),
+                       "mobility_matrix_max_rel_diff_vs_numpy":
+                           float(np.abs(m - stokesian.mobility_matrix(x[0])).max() / np.abs(m).max())}
+        print(key, result[key], flush=True)
+    with open(f"{out}/gpu_check.json", "w") as fh:
+        json.dump(result, fh, indent=1)
+
+
+def accuracy(out: str) -> None:
+    from warp_vortex.studies import run_study
+
+    run_study("sweeps/model_accuracy_gpu.toml", f"{out}/model_accuracy_gpu.h5")
+
+
+def bench(out: str, ns: str, es: str, precisions: str, layouts: str) -> None:
+    for precision in precisions.split(","):
+        for n in (int(v) for v in ns.split(",")):
+            start = time.time()
+            record = run_bench(ns=(n,), es=tuple(int(float(v)) for v in es.split(",")), precisions=(precision,),
+                               models=("rpy",), device="cuda:0", numpy_peer=False, repeats=3,
+                               progress=lambda r: print(r, flush=True), layouts=tuple(layouts.split(",")),
+                               jax_peer=True)
+            with open(f"{out}/bench_rows.jsonl", "a") as fh:
+                for row in record["rows"]:
+                    fh.write(json.dumps({**row, "device_name": record["device_name"], "date": record["date"],
+                                         "warp_version": record["warp_version"]}) + "\n")
+            print(f"# N={n} {precision}: {time.time() - start:.0f} s", flush=True)
+
+
+if __name__ == "__main__":
+    out, part = sys.argv[1], sys.argv[2]
+    {"check": check, "accuracy": accuracy, "bench": bench}[part](out, *sys.argv[3:])

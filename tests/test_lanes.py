@@ -1,0 +1,248 @@
+"""The lane-parallel RK4 kernel (one thread per sphere) against the register kernel and the tableau kernel.
+
+All on the CPU, where Warp runs the lanes of a block as cooperative fibers
+(``wp.config.enable_cpu_blocks``, switched on by ``launch_lanes``).  Every
+compiled kernel is shared between the tests through the caches of
+``lanes_rk4``, ``register_rk4`` and ``kernels``.
+"""
+
+import warnings
+
+import numpy as np
+import pytest
+import warp as wp
+
+import warp_vortex as wv
+from warp_vortex import _warp, lanes
+from warp_vortex.evaluate import scene_arguments, scene_kernels
+from warp_vortex.fast import register_rk4
+from warp_vortex.integrators import tableau
+from warp_vortex.scene import perturbed_clusters
+from warp_vortex.simulate import Status, _launch_fixed_step, _Workspace
+
+E = 9  # a multiple of no G below (G = 16, 10, 6, 4, 7 for N = 2, 3, 5, 8, 17): the last block is partly masked
+DTAU = 0.02
+STEPS_PER_FRAME = 4
+FRAMES = 5
+
+
+def make_scene(n, model, precision="float64", **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wv.TwoBodyWarning)
+        return wv.Scene(n, max(10.0, 0.4 * n), 10.0, mobility=model, precision=precision, **kw)
+
+
+def lane_kernel(scene):
+    return lanes.lanes_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0.0, scene.n)
+
+
+def workspace(scene, xy, frames=FRAMES):
+    """Device arrays as simulate() builds them, after its initial check."""
+    dev = _warp.device("cpu")
+    k = scene_kernels(scene)
+    ws = _Workspace(k, np.asarray(xy), tableau("rk4"), frames, dev, _warp.numpy_dtype(scene.precision))
+    wp.launch(k.initial_check, dim=ws.q.shape[0], inputs=[ws.q, ws.status, ws.fail_time, ws.min_distance],
+              device=dev)
+    return ws
+
+
+def result(ws):
+    return {"frames": ws.frames.numpy().astype(np.float64), "q": ws.q.numpy().astype(np.float64),
+            "status": ws.status.numpy(), "fail_time": ws.fail_time.numpy().astype(np.float64),
+            "min_distance": ws.min_distance.numpy().astype(np.float64)}
+
+
+def run(scene, xy, layout, dtau=DTAU, steps_per_frame=STEPS_PER_FRAME, frames=FRAMES, launches=1):
+    """Integrate xy (E, N, 2) with the lane or register kernel; ``launches`` splits the frames."""
+    dev = _warp.device("cpu")
+    k = scene_kernels(scene)
+    ws = workspace(scene, xy, frames)
+    args = scene_arguments(scene, k, dev)
+    dt = k.scalar(dtau * scene.radius)
+    per = frames // launches
+    for part in range(launches):
+        view = ws.frames[part * per:(part + 1) * per]
+        start = k.scalar(part * per * steps_per_frame * dtau * scene.radius)
+        if layout == "lanes":
+            lanes.launch_lanes(lane_kernel(scene), ws.q, dt, steps_per_frame, start, view, ws.status, ws.fail_time,
+                               ws.min_distance, args, dev)
+        else:
+            kernel = register_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0.0, scene.n)
+            _launch_fixed_step(kernel, "registers", ws, None, None, dt, steps_per_frame, start, view, args, dev)
+    return result(ws)
+
+
+def initial(scene, count=E, amplitude=0.01, seed=0):
+    return perturbed_clusters(scene, count, amplitude, seed=seed)[..., :2]
+
+
+def assert_same(got, want, atol=1e-12, rtol=0.0):
+    np.testing.assert_allclose(got["frames"], want["frames"], atol=atol, rtol=rtol)
+    np.testing.assert_allclose(got["q"], want["q"], atol=atol, rtol=rtol)
+    np.testing.assert_array_equal(got["status"], want["status"])
+    np.testing.assert_allclose(got["min_distance"], want["min_distance"], atol=atol, rtol=rtol)
+    failed = want["status"] != Status.OK
+    np.testing.assert_allclose(got["fail_time"][failed], want["fail_time"][failed], atol=atol, rtol=rtol)
+
+
+CASES = [(2, "none"), (3, "rpy"), (5, "twobody"), (8, "rpy"), (17, "twobody")]
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 5, 8, 16, 17, 33, 64, 100, 1024])
+def test_block_geometry_holds_whole_ensembles_in_whole_warps(n):
+    block, per_block = lanes.block_geometry(n)
+    assert block % 32 == 0 and block <= 1024
+    assert per_block == block // n >= 1
+    if n <= 256:
+        assert block - per_block * n <= block // 8
+
+
+def test_block_geometry_rejects_too_many_spheres():
+    with pytest.raises(ValueError, match="n = 1025"):
+        lanes.block_geometry(1025)
+
+
+@pytest.mark.parametrize("n, model", CASES)
+def test_lanes_equal_the_register_kernel(n, model):
+    scene = make_scene(n, model)
+    xy = initial(scene)
+    got, want = run(scene, xy, "lanes"), run(scene, xy, "registers")
+    assert np.all(got["status"] == Status.OK)
+    assert np.abs(got["frames"][-1] - xy).max() > 0.1  # the spheres moved
+    assert_same(got, want)
+
+
+@pytest.mark.parametrize("n, model", CASES)
+def test_lanes_equal_the_tableau_kernel_of_simulate(n, model):
+    scene = make_scene(n, model)
+    x0 = perturbed_clusters(scene, E, 0.01, seed=0)
+    traj = wv.simulate(scene, x0, t_end=DTAU * STEPS_PER_FRAME * FRAMES, dt=DTAU, record_every=STEPS_PER_FRAME,
+                       threads=1, kernel_layout="arrays")
+    got = run(scene, x0[..., :2], "lanes", dtau=traj.dt)
+    np.testing.assert_allclose(got["frames"], traj.positions[1:, ..., :2], atol=1e-12, rtol=0)
+    np.testing.assert_array_equal(got["status"], traj.status)
+    np.testing.assert_allclose(got["min_distance"], traj.min_distance, atol=1e-12, rtol=0)
+
+
+def test_split_launches_continue_the_state():
+    scene = make_scene(3, "rpy")
+    xy = initial(scene)
+    assert_same(run(scene, xy, "lanes", launches=5), run(scene, xy, "lanes"), atol=0.0)
+
+
+def test_masked_lanes_touch_nothing_outside_the_batch():
+    scene = make_scene(5, "twobody")
+    k, dev = scene_kernels(scene), _warp.device("cpu")
+    info = lane_kernel(scene)
+    xy = initial(scene, count=E + 3, seed=3)
+    q = wp.array(xy, dtype=k.vec2, device=dev)
+    frames = wp.full((FRAMES, E + 3, scene.n), k.vec2(7.0, 7.0), dtype=k.vec2, device=dev)
+    status = wp.full(E + 3, 5, dtype=wp.int32, device=dev)
+    fail_time = wp.full(E + 3, 7.0, dtype=k.scalar, device=dev)
+    status.assign(np.r_[np.zeros(E, np.int32), np.full(3, 5, np.int32)])
+    min_distance = wp.full(E + 3, 7.0, dtype=k.scalar, device=dev)
+    min_distance.assign(np.r_[np.full(E, 1e30), np.full(3, 7.0)])
+    assert info.blocks(E) * info.ensembles_per_block > E
+    lanes.launch_lanes(info, q[:E], k.scalar(DTAU * scene.radius), STEPS_PER_FRAME, k.scalar(0.0),
+                       frames[:, :E], status[:E], fail_time[:E], min_distance[:E], scene_arguments(scene, k, dev),
+                       dev)
+    np.testing.assert_array_equal(q.numpy()[E:], xy[E:])
+    assert np.all(frames.numpy()[:, E:] == 7.0)
+    assert np.all(status.numpy()[E:] == 5) and np.all(fail_time.numpy()[E:] == 7.0)
+    assert np.all(min_distance.numpy()[E:] == 7.0)
+    assert np.all(status.numpy()[:E] == Status.OK) and np.all(min_distance.numpy()[:E] < 1e30)
+
+
+def test_float32_agrees_with_the_register_kernel_and_with_float64():
+    scene = make_scene(5, "rpy", "float32")
+    xy = initial(scene)
+    got = run(scene, xy, "lanes")
+    assert_same(got, run(scene, xy, "registers"), atol=1e-5, rtol=1e-5)
+    exact = run(scene.replace(precision="float64"), xy, "lanes")
+    np.testing.assert_allclose(got["frames"], exact["frames"], rtol=1e-4, atol=1e-4 * scene.radius)
+    np.testing.assert_allclose(got["min_distance"], exact["min_distance"], rtol=1e-4)
+
+
+def overlapping_batch(scene):
+    """Regular clusters; in ensembles 1 and 4 spheres 0 and 1 start on one ray, 3 a apart radially."""
+    xy = initial(scene, count=E, amplitude=0.0)
+    for e in (1, 4):
+        phi = np.arctan2(xy[e, 0, 1], xy[e, 0, 0])
+        for i, r in ((0, scene.radius + 1.5), (1, scene.radius - 1.5)):
+            xy[e, i] = r * np.cos(phi), r * np.sin(phi)
+    return xy
+
+
+def test_overlap_freezes_only_its_ensemble_at_the_register_kernels_fail_time():
+    scene = make_scene(3, "rpy", repulsion_strength=0.0)
+    xy = overlapping_batch(scene)
+    got, want = run(scene, xy, "lanes"), run(scene, xy, "registers")
+    failed = np.zeros(E, bool)
+    failed[[1, 4]] = True
+    np.testing.assert_array_equal(got["status"], np.where(failed, Status.OVERLAP, Status.OK))
+    assert np.all((got["fail_time"][failed] > 0) & (got["fail_time"][failed] < DTAU * STEPS_PER_FRAME * FRAMES
+                                                    * scene.radius))
+    assert np.all(got["min_distance"][failed] >= 2.0)
+    assert_same(got, want)
+    # a frozen ensemble keeps its last valid state in every later frame
+    stop = int(round(got["fail_time"][1] / (DTAU * scene.radius))) // STEPS_PER_FRAME
+    np.testing.assert_array_equal(got["frames"][stop:, 1], np.broadcast_to(got["q"][1], got["frames"][stop:, 1].shape))
+
+
+def test_nonfinite_state_fails_at_the_first_step_like_the_register_kernel():
+    scene = make_scene(3, "rpy", repulsion_strength=0.0)
+    xy = overlapping_batch(scene)
+    xy[2, 0] = 0.0  # the trap force at the ring centre is 0/0
+    got, want = run(scene, xy, "lanes"), run(scene, xy, "registers")
+    assert got["status"][2] == Status.NONFINITE and got["fail_time"][2] == 0.0
+    np.testing.assert_array_equal(got["frames"][:, 2], np.broadcast_to(xy[2], got["frames"][:, 2].shape))
+    assert_same(got, want)
+
+
+def test_wrong_n_is_refused():
+    scene = make_scene(3, "rpy")
+    ws = workspace(make_scene(5, "rpy"), initial(make_scene(5, "rpy")))
+    k, dev = scene_kernels(scene), _warp.device("cpu")
+    with pytest.raises(ValueError, match="N = 5"):
+        lanes.launch_lanes(lane_kernel(scene), ws.q, k.scalar(0.1), 1, k.scalar(0.0), ws.frames, ws.status,
+                           ws.fail_time, ws.min_distance, scene_arguments(scene, k, dev), dev)
+
+
+def test_cpu_blocks_setting_is_restored():
+    before = wp.config.enable_cpu_blocks
+    with lanes.cpu_blocks(_warp.device("cpu")):
+        with lanes.cpu_blocks(_warp.device("cpu")):
+            assert wp.config.enable_cpu_blocks is True
+        assert wp.config.enable_cpu_blocks is True
+    assert wp.config.enable_cpu_blocks is before
+
+
+def test_launches_from_several_host_threads_equal_one_launch():
+    """simulate() splits the ensembles over host threads on the CPU; the lane kernel must survive that."""
+    import concurrent.futures
+
+    scene = make_scene(3, "rpy")
+    xy = initial(scene, count=2 * E)
+    k, dev = scene_kernels(scene), _warp.device("cpu")
+    args = scene_arguments(scene, k, dev)
+    halves = [workspace(scene, xy[:E]), workspace(scene, xy[E:])]
+
+    def go(ws):
+        lanes.launch_lanes(lane_kernel(scene), ws.q, k.scalar(DTAU * scene.radius), STEPS_PER_FRAME,
+                           k.scalar(0.0), ws.frames, ws.status, ws.fail_time, ws.min_distance, args, dev)
+
+    with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
+        for _ in range(3):
+            list(pool.map(go, halves))
+    whole = run(scene, xy, "lanes", frames=FRAMES * 3)
+    np.testing.assert_array_equal(np.concatenate([ws.q.numpy() for ws in halves]), whole["q"])
+
+
+def test_a_block_whose_ensembles_all_failed_skips_its_frames_and_keeps_the_last_state():
+    scene = make_scene(3, "rpy", repulsion_strength=0.0)
+    xy = overlapping_batch(scene)
+    xy[:, 0] = 0.0  # every ensemble goes non-finite at its first step
+    got, want = run(scene, xy, "lanes", launches=5), run(scene, xy, "registers")
+    assert np.all(got["status"] == Status.NONFINITE) and np.all(got["fail_time"] == 0.0)
+    np.testing.assert_array_equal(got["frames"], np.broadcast_to(xy, got["frames"].shape))
+    assert_same(got, want, atol=0.0)

@@ -1,0 +1,380 @@
+"""Lane-parallel RK4: one thread per sphere, the threads of an ensemble cooperating through shared memory.
+
+The register kernel of :mod:`warp_vortex.fast` gives each ensemble one
+thread; a batch of E = 1e3 ensembles is then only 1e3 threads, far too few to
+fill a GPU, and its unrolled O(N^2) pair loops stop at N = 16.  This module
+compiles, per (precision, model, repulsion, N), a fused RK4 kernel in which
+the N threads ("lanes") of one ensemble integrate it together: lane i owns
+sphere i, keeps its position and the four RK4 stage velocities in registers,
+and reads the other spheres' positions and forces from shared memory.  Same
+physics, same status semantics, same result to rounding as
+:func:`warp_vortex.fast.register_rk4` and the general tableau kernel (in
+the tested float64 cases bit for bit equal to the register kernel: lane i
+sums its forces and velocities over j in the same order).
+
+Layout
+------
+Launched with ``wp.launch_tiled(kernel, dim=[blocks], block_dim=BLOCK)``
+(:func:`launch_lanes`).  One block of ``BLOCK`` threads holds
+``G = BLOCK // N`` whole ensembles; lane ``l`` of block ``b`` is sphere
+``i = l % N`` of ensemble ``e = b G + l // N``.  ``BLOCK`` is the smallest of
+32, 64, ..., 1024 that wastes at most 1/8 of its lanes on the remainder
+``BLOCK - G N`` (else the least wasteful), e.g. N = 3 -> 32 (G = 10),
+N = 8 -> 32 (G = 4), N = 17 -> 128 (G = 7), N = 64 -> 64 (G = 1).  Lanes past
+``G N`` and the lanes of the ensembles past E in the last block are *masked*:
+they load and store nothing and compute nothing, but they run the same block-
+uniform loops as every other lane and take part in every barrier.  Global
+memory is coalesced: consecutive lanes touch consecutive ``vec2`` of the
+(E, N) state and of each recorded frame.
+
+Threads per ensemble: N (one per sphere).  Per-lane work per velocity
+evaluation is O(N): the N - 1 pair repulsions and N - 1 mobility blocks of
+its own sphere.  Each pair's mobility functions are therefore evaluated
+twice, once by each of its lanes (the register kernel uses every pair once
+for both spheres): twice the pair flops, in exchange for N times the
+threads, no atomics and no cross-lane reductions.  Code size is kept down
+(it matters for the instruction cache and the compile time): the four RK4
+stages run in one rolled loop, and for ``twobody`` (:data:`ROLLED_MODELS`)
+the loop over the other spheres is rolled too; for oseen/rpy and the
+repulsion it is unrolled (static N, up to Warp's ``max_unroll``).
+
+Shared memory per block: three ``BLOCK``-long tiles, ``P`` (``vec2``: the
+stage positions), ``PF`` (``vec4``: positions and forces of the stage) and
+``C`` (``vec2``: each lane's nearest-neighbour distance and non-finite flag
+for the step check): 8 scalars per lane, i.e. ``64 BLOCK`` bytes in float64
+(2 KiB at BLOCK = 32, 16 KiB at 256) and ``32 BLOCK`` in float32
+(:attr:`LaneKernel.shared_bytes`), as Warp's dynamic shared memory; the
+sm_90 cubin (built ahead of time with NVRTC) also has 1152 bytes of static
+shared scratch (tile reductions and extracts).  Far below the 228 KiB of an
+H100 SM: occupancy is bound by registers and threads, not shared memory.
+One RK4 step takes ten block barriers: per stage, lane i publishes its stage
+position in ``P`` (barrier), computes its force from ``P``, publishes
+position and force in ``PF`` (barrier) and computes its velocity from
+``PF``; the step check publishes the trial positions in ``P`` and the lane
+results in ``C``.  Each shared tile is written only after a barrier that
+every reader of its previous contents has passed, so no extra barriers are
+needed; that is why positions are published twice per stage (``P`` for the
+forces, ``PF`` for the velocities) rather than one tile being reused.
+
+Per-ensemble device memory: the state ``q_io`` (N ``vec2``), the recorded
+frames (frames x N ``vec2``) and ``status``, ``fail_time``, ``min_distance``;
+no scratch arrays (the tableau kernel needs 6 N ``vec2`` of stage scratch).
+
+The check after each step is exact: lane i takes ``min_j |q_i - q_j|`` and
+its own finiteness, and every lane of the ensemble reduces the N published
+values, so all lanes reach the same decision (non-finite first, then a centre
+distance below 2 a).  A failing step is not taken, ``fail_time[e] =
+start_time + (step index) dt`` and the ensemble freezes; its lanes go on
+through the barriers without computing.  A block whose ensembles are all
+frozen when a frame starts skips that frame's steps (one block reduction per
+frame).
+
+CPU: Warp runs tiles on the CPU with a block width of 1 unless
+``wp.config.enable_cpu_blocks`` is set, in which case the lanes of a block
+run as cooperative fibers.  :func:`launch_lanes` and :func:`preload_lanes`
+switch it on around their own calls (ref-counted, thread-safe) so the CPU
+runs the same cooperative code as the GPU; it is slow there (a fiber switch
+per lane per barrier; ~7x below the register kernel at N = 3) and meant for
+tests, not production.  CPU launches from several host threads are
+serialised by a lock: Warp keeps the CPU tile arena behind a process-wide
+static pointer (concurrent launches abort with "tile shared-memory allocation
+exceeds the 256 KiB arena"), so splitting ensembles over host threads gains
+nothing here.
+"""
+
+import contextlib
+import dataclasses
+import functools
+import threading
+
+import warp as wp
+
+from . import physics
+from .kernels import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, kernels
+
+BLOCK_SIZES = (32, 64, 128, 256, 512, 1024)
+"""Candidate threads per block (whole warps; 1024 is the CUDA limit)."""
+MAX_WASTE = 0.125
+"""Largest fraction of masked lanes (``BLOCK - G N``) accepted before trying a larger block."""
+MAX_N = BLOCK_SIZES[-1]
+"""Largest N: one ensemble must fit one block."""
+ROLLED_MODELS = ("twobody",)
+"""Models whose pair function is long (~250 flops and a table walk): their mobility loop over the other
+spheres is kept rolled, so the kernel holds one copy of it instead of N (oseen and rpy are unrolled)."""
+
+
+def block_geometry(n: int) -> tuple[int, int]:
+    """(BLOCK, G): threads per block and whole ensembles per block for N = ``n`` spheres."""
+    if not 1 <= n <= MAX_N:
+        raise ValueError(f"n = {n!r} is invalid for the lane kernel: must be 1 <= n <= {MAX_N}")
+    fits = [b for b in BLOCK_SIZES if b >= n]
+    for b in fits:
+        if (b - (b // n) * n) / b <= MAX_WASTE:
+            return b, b // n
+    b = min(fits, key=lambda b: ((b - (b // n) * n) / b, b))
+    return b, b // n
+
+
+@dataclasses.dataclass(frozen=True)
+class LaneKernel:
+    """A compiled lane-parallel RK4 kernel and its launch geometry."""
+
+    kernel: object
+    """The ``wp.Kernel``; launch with :func:`launch_lanes` (or ``wp.launch_tiled(..., block_dim=block_dim)``)."""
+    precision: str
+    model: str
+    repulsion: bool
+    n: int
+    block_dim: int
+    """Threads per block (BLOCK)."""
+    ensembles_per_block: int
+    """Whole ensembles per block, G = BLOCK // N."""
+    shared_bytes: int
+    """Dynamic shared memory of the three exchange tiles per block, bytes (Warp adds ~1 KiB static scratch)."""
+
+    @property
+    def threads_per_ensemble(self) -> int:
+        return self.n
+
+    def blocks(self, ensembles: int) -> int:
+        """Blocks to launch for ``ensembles`` ensembles (the last one may be partly masked)."""
+        return -(-ensembles // self.ensembles_per_block)
+
+
+_cpu_blocks_lock = threading.Lock()
+_cpu_launch_lock = threading.Lock()
+_cpu_blocks_users = 0
+_cpu_blocks_saved = False
+
+
+@contextlib.contextmanager
+def cpu_blocks(dev):
+    """Enable ``wp.config.enable_cpu_blocks`` while inside (CPU devices only; nested and threaded use is safe)."""
+    global _cpu_blocks_users, _cpu_blocks_saved
+    if not dev.is_cpu:
+        yield
+        return
+    with _cpu_blocks_lock:
+        if _cpu_blocks_users == 0:
+            _cpu_blocks_saved = wp.config.enable_cpu_blocks
+            wp.config.enable_cpu_blocks = True
+        _cpu_blocks_users += 1
+    try:
+        yield
+    finally:
+        with _cpu_blocks_lock:
+            _cpu_blocks_users -= 1
+            if _cpu_blocks_users == 0:
+                wp.config.enable_cpu_blocks = _cpu_blocks_saved
+
+
+@functools.cache
+def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel:
+    """The lane-parallel fused RK4 kernel for static N = ``n``.
+
+    Kernel arguments: ``(q_io, dt, steps_per_frame, start_time, frames,
+    status, fail_time, min_distance, R, K_r, W, m, table)``, as
+    :func:`warp_vortex.fast.register_rk4`.
+    """
+    block, per_block = block_geometry(n)
+    base_ns = kernels(precision, model, repulsion)
+    scalar, vec2 = base_ns.scalar, base_ns.vec2
+    vec4 = wp.types.vector(length=4, dtype=scalar)
+    pair_repulsion, pair_mobility, hydro = base_ns.pair_repulsion, base_ns.pair_mobility, base_ns.hydro
+    self_terms = physics.MODELS[model].has_self
+    N = n
+    G = per_block
+    roll_pairs = model in ROLLED_MODELS
+    BLOCK = block
+
+    @wp.func
+    def pair_velocity(x: vec2, f: vec2, other: vec4, table: wp.array(dtype=scalar)):
+        """Velocity of sphere i (at x, force f) from sphere j (position and force packed in ``other``)."""
+        d = x - vec2(other[0], other[1])
+        fj = vec2(other[2], other[3])
+        r = wp.length(d)
+        u = d / r
+        A, B, As, Bs = pair_mobility(r, table)
+        vi = A * fj + (B * wp.dot(u, fj)) * u
+        if wp.static(self_terms):
+            vi = vi + As * f + (Bs * wp.dot(u, f)) * u
+        return vi
+
+    @wp.func
+    def stage_velocity(
+        x: vec2,
+        lane: int,
+        first: int,
+        i: int,
+        active: bool,
+        P: wp.tile[vec2, BLOCK],
+        PF: wp.tile[vec4, BLOCK],
+        ring_radius: scalar,
+        trap_constant: scalar,
+        strength: scalar,
+        exponent: int,
+        table: wp.array(dtype=scalar),
+    ):
+        """Velocity of sphere i at stage positions x (of every lane); every lane of the block must call it."""
+        P[lane] = x  # publish the stage position; barrier
+        f = vec2(scalar(0.0), scalar(0.0))
+        if active:
+            f = physics.trap_force(x, ring_radius, trap_constant)
+            if wp.static(repulsion):
+                for j in range(wp.static(N)):
+                    if j != i:
+                        f = f + pair_repulsion(x - P[first + j], strength, exponent)
+        PF[lane] = vec4(x[0], x[1], f[0], f[1])  # publish position and force; barrier
+        pairs_rolled = int(N)  # a run-time bound: Warp keeps the loop rolled
+        v = f
+        if wp.static(hydro):
+            if active:
+                if wp.static(roll_pairs):
+                    for j in range(pairs_rolled):
+                        if j != i:
+                            v = v + pair_velocity(x, f, PF[first + j], table)
+                else:
+                    for j in range(wp.static(N)):
+                        if j != i:
+                            v = v + pair_velocity(x, f, PF[first + j], table)
+        return v
+
+    @wp.kernel(enable_backward=False, module="unique", module_options={"block_dim": BLOCK})
+    def rk4(
+        q_io: wp.array2d(dtype=vec2),
+        dt: scalar,
+        steps_per_frame: int,
+        start_time: scalar,
+        frames: wp.array3d(dtype=vec2),
+        status: wp.array(dtype=wp.int32),
+        fail_time: wp.array(dtype=scalar),
+        min_distance: wp.array(dtype=scalar),
+        ring_radius: scalar,
+        trap_constant: scalar,
+        strength: scalar,
+        exponent: int,
+        table: wp.array(dtype=scalar),
+    ):
+        blk, lane = wp.tid()
+        g = lane // wp.static(N)
+        i = lane - g * wp.static(N)
+        first = g * wp.static(N)
+        e = blk * wp.static(G) + g
+        valid = g < wp.static(G) and e < q_io.shape[0]
+
+        P = wp.tile_zeros(shape=BLOCK, dtype=vec2, storage="shared")
+        PF = wp.tile_zeros(shape=BLOCK, dtype=vec4, storage="shared")
+        C = wp.tile_zeros(shape=BLOCK, dtype=vec2, storage="shared")
+
+        q = vec2(scalar(0.0), scalar(0.0))
+        code = int(-1)  # masked lanes: never active, never stored
+        closest = scalar(0.0)
+        if valid:
+            q = q_io[e, i]
+            code = int(status[e])
+            closest = min_distance[e]
+        half = dt * scalar(0.5)
+        sixth = dt / scalar(6.0)
+        stages = int(4)  # a run-time bound, so that Warp keeps the stage loop rolled
+        for frame in range(frames.shape[0]):
+            running = int(0)
+            if code == STATUS_OK:
+                running = 1
+            alive = wp.tile_max(wp.tile(running))
+            if alive[0] > 0:  # block-uniform: every lane takes the same branch
+                for s in range(steps_per_frame):
+                    active = code == STATUS_OK
+                    # the four stages in one loop that is not unrolled: one copy of the pair loops in the code
+                    k1 = vec2(scalar(0.0), scalar(0.0))
+                    k2 = vec2(scalar(0.0), scalar(0.0))
+                    k3 = vec2(scalar(0.0), scalar(0.0))
+                    k = vec2(scalar(0.0), scalar(0.0))
+                    for st in range(stages):
+                        x = q
+                        if st == 3:
+                            x = q + dt * k
+                        elif st > 0:
+                            x = q + half * k
+                        k = stage_velocity(x, lane, first, i, active, P, PF, ring_radius, trap_constant, strength,
+                                           exponent, table)
+                        if st == 0:
+                            k1 = k
+                        elif st == 1:
+                            k2 = k
+                        elif st == 2:
+                            k3 = k
+                    trial = q + sixth * (k1 + scalar(2.0) * (k2 + k3) + k)
+                    P[lane] = trial  # barrier
+                    nearest = scalar(1.0e30)
+                    bad = scalar(0.0)
+                    if active:
+                        if not (wp.isfinite(trial[0]) and wp.isfinite(trial[1])):
+                            bad = scalar(1.0)
+                        for j in range(wp.static(N)):
+                            if j != i:
+                                nearest = wp.min(nearest, wp.length(trial - P[first + j]))
+                    C[lane] = vec2(nearest, bad)  # barrier
+                    if active:
+                        r_min = scalar(1.0e30)
+                        nonfinite = bool(False)
+                        for j in range(wp.static(N)):
+                            cj = C[first + j]
+                            r_min = wp.min(r_min, cj[0])
+                            if cj[1] != scalar(0.0):
+                                nonfinite = True
+                        c = int(STATUS_OK)
+                        if nonfinite:
+                            c = STATUS_NONFINITE
+                        elif r_min < scalar(2.0):
+                            c = STATUS_OVERLAP
+                        if c != STATUS_OK:
+                            code = c
+                            if i == 0:
+                                fail_time[e] = start_time + scalar(frame * steps_per_frame + s) * dt
+                        else:
+                            closest = wp.min(closest, r_min)
+                            q = trial
+            if valid:
+                frames[frame, e, i] = q
+        if valid:
+            q_io[e, i] = q
+            if i == 0:
+                status[e] = code
+                min_distance[e] = closest
+
+    scalar_bytes = 8 if precision == "float64" else 4
+    return LaneKernel(kernel=rk4, precision=precision, model=model, repulsion=repulsion, n=n, block_dim=block,
+                      ensembles_per_block=per_block, shared_bytes=8 * scalar_bytes * block)
+
+
+def preload_lanes(info: LaneKernel, device) -> None:
+    """Compile or load the kernel's module for its block size on ``device`` (before threads launch it)."""
+    dev = wp.get_device(device)
+    with cpu_blocks(dev):
+        wp.load_module(info.kernel.module, device=dev, block_dim=info.block_dim)
+
+
+def launch_lanes(info: LaneKernel, q, dt, steps_per_frame: int, start_time, frames, status, fail_time,
+                 min_distance, args: list, device) -> None:
+    """Advance the ensembles of ``q`` (E, N) by ``frames.shape[0] * steps_per_frame`` RK4 steps.
+
+    Same arrays and semantics as :func:`warp_vortex.fast.register_rk4`;
+    ``args`` is ``[R, K_r, W, m, table]`` of
+    :func:`warp_vortex.evaluate.scene_arguments`.  Any E works: the last
+    block is partly masked.
+    """
+    e, n = q.shape
+    if n != info.n:
+        raise ValueError(f"state has N = {n} spheres, the kernel was compiled for N = {info.n}")
+    if e == 0:
+        return
+    dev = wp.get_device(device)
+    inputs = [q, dt, steps_per_frame, start_time, frames, status, fail_time, min_distance, *args]
+    if dev.is_cpu:
+        # CPU tile kernels keep their shared-memory arena behind a process-wide static pointer (Warp's
+        # tile.h: no thread-local storage under its LLVM JIT), so two host threads must not run one at a
+        # time; CPU launches are synchronous, and the lock serialises them.
+        with _cpu_launch_lock, cpu_blocks(dev):
+            wp.launch_tiled(info.kernel, dim=[info.blocks(e)], inputs=inputs, block_dim=info.block_dim, device=dev)
+    else:
+        wp.launch_tiled(info.kernel, dim=[info.blocks(e)], inputs=inputs, block_dim=info.block_dim, device=dev)
