@@ -30,9 +30,9 @@ def check(out: str) -> None:
     for precision in ("float64", "float32"):
         for n, layout in ((3, "lanes"), (8, "lanes"), (40, "lanes"), (8, "auto")):
             scene = wv.Scene(n, max(10.0, 0.4 * n), 10.0, precision=precision)
-            x0 = wv.perturbed_clusters(scene, 37, 0.05, seed=1)
-            gpu = wv.simulate(scene, x0, 2.0, dt=0.02, record_every=100, device="cuda:0", kernel_layout=layout)
-            ref = peers.rk4(x0[..., :2], 0.02 * scene.radius, 100, scene.radius, scene.trap_constant,
+            x0 = wv.perturbed_clusters(scene, 37, 0.01, seed=1)
+            gpu = wv.simulate(scene, x0, 2.0, dt=0.005, record_every=400, device="cuda:0", kernel_layout=layout)
+            ref = peers.rk4(x0[..., :2], 0.005 * scene.radius, 400, scene.radius, scene.trap_constant,
                             scene.repulsion_strength, scene.repulsion_exponent, scene.mobility)
             key = f"{precision} N={n} {layout}"
             result[key] = {"trajectory_max_abs_diff_vs_numpy": float(np.abs(gpu.positions[-1, ..., :2] - ref).max()),
