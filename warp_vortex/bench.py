@@ -78,7 +78,8 @@ class _Runner:
         self.args = scene_arguments(scene, self.k, dev)
         self.dt = self.k.scalar(DEFAULT_DT * scene.radius)
         self.pool = concurrent.futures.ThreadPoolExecutor(max_workers=len(self.spaces))
-        self.kernel, self.layout = _fixed_step_kernel(scene, self.method, scene.n, layout)
+        self.kernel, self.layout = _fixed_step_kernel(scene, self.method, scene.n, layout, dev,
+                                                      max(ws.q.shape[0] for ws in self.spaces))
         _preload_fixed_step(self.kernel, self.layout, dev)
         _warp.preload(self.k.velocity, dev)
 

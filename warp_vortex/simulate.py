@@ -154,10 +154,29 @@ def _slices(count: int, parts: int) -> list[slice]:
     return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
 
 
-def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto"):
-    """(kernel, layout name) that runs a fixed-step explicit ``method`` for N = ``n``."""
+def lanes_preferred(n: int, ensembles: int) -> bool:
+    """Whether ``kernel_layout="auto"`` picks the lane layout for RK4 on a CUDA device.
+
+    Measured on an H100 (2026-12-13, RPY, float64, ``benchmarks/bench_gpu_h100_lanes_2026-12-13.jsonl``):
+    lanes beat the register kernel for every E at N = 16 (1.2-7.8x) and the arrays kernel
+    at N = 32, 64 (4.5-130x); at N = 8 for E <= 1e4 (3.0x at 1e3, 1.2x at 1e4) but not at
+    E = 1e5 (0.44x); never at N = 3 (0.4-0.85x).
+    """
+    return n > 8 or (n == 8 and ensembles <= 10_000)
+
+
+def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto", dev=None,
+                       ensembles: int | None = None):
+    """(kernel, layout name) that runs a fixed-step explicit ``method`` for N = ``n``.
+
+    ``auto`` on a CUDA device ``dev`` with ``ensembles`` per launch picks lanes where
+    :func:`lanes_preferred`, else registers for N <= 16, else the tableau kernel.
+    """
     repulsion = scene.repulsion_strength > 0.0
     pairwise = not MODELS[scene.mobility].manybody
+    if (kernel_layout == "auto" and method.name == "rk4" and pairwise and dev is not None and dev.is_cuda
+            and ensembles is not None and lanes_preferred(n, ensembles)):
+        kernel_layout = "lanes"
     if kernel_layout == "lanes":
         if method.name != "rk4" or not pairwise:
             raise ValueError(f"kernel_layout = 'lanes' is invalid for integrator {method.name!r} with mobility "
@@ -235,12 +254,13 @@ def simulate(
     adaptive : ``False`` runs an adaptive method (``rk23``, ``rk45``, ``ros2``)
         at the fixed step ``dt`` instead; default: adaptive where the method
         has an error estimate.
-    kernel_layout : ``"auto"`` (default) runs RK4 with N <= 16 and a
-        pairwise model in the register-resident kernel of
+    kernel_layout : ``"auto"`` (default) runs RK4 with a pairwise model
+        in the lane-parallel kernel of :mod:`warp_vortex.lanes` on CUDA
+        where it is faster (:func:`lanes_preferred`: N > 8, or N = 8 with
+        E <= 1e4), else with N <= 16 in the register-resident kernel of
         :mod:`warp_vortex.fast`; ``"arrays"`` forces the general tableau
-        kernel; ``"lanes"`` runs RK4 with one thread per sphere
-        (:mod:`warp_vortex.lanes`; for small batches and large N on a
-        GPU).  Same result to rounding.
+        kernel, ``"lanes"`` the lane kernel (one thread per sphere).  Same
+        result to rounding.
 
     Returns
     -------
@@ -302,7 +322,7 @@ def simulate(
                 ws.step, view, ws.status, ws.fail_time, ws.min_distance, ws.accepted, ws.rejected,
                 *control, *args])
     else:
-        kernel, layout = _fixed_step_kernel(scene, method, n, kernel_layout)
+        kernel, layout = _fixed_step_kernel(scene, method, n, kernel_layout, dev, max(ws.q.shape[0] for ws in spaces))
 
         def launch(ws, view, first_step):
             _launch_fixed_step(kernel, layout, ws, a, b, dt_phys, record_every,
