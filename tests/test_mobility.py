@@ -76,4 +76,4 @@ def test_repulsion_slope_is_the_derivative_of_the_repulsion(gap, exponent):
 
     fd = (8 * (magnitude(r + h) - magnitude(r - h)) - (magnitude(r + 2 * h) - magnitude(r - 2 * h))) / (12 * h)
     assert physics.repulsion_slope(r, w, exponent) == pytest.approx(fd, rel=1e-6)
-    assert physics.repulsion_magnitude(r, w, exponent) == pytest.approx(magnitude(r), rel=1e-10)
+    assert physics.repulsion_over_r(r, w, exponent) * r == pytest.approx(magnitude(r), rel=1e-10)

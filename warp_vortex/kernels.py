@@ -64,14 +64,13 @@ def kernels(precision: str, model: str, repulsion: bool):
     @wp.func
     def pair_repulsion(d: vec2, strength: scalar, exponent: int):
         """Repulsive force on sphere i from sphere j, d = r_i - r_j."""
-        r = wp.length(d)
-        return physics.repulsion_magnitude(r, strength, exponent) / r * d
+        return physics.repulsion_over_r(wp.length(d), strength, exponent) * d
 
     @wp.func
     def pair_velocities(d: vec2, fi: vec2, fj: vec2, table: wp.array(dtype=scalar)):
         """Velocity contributions (v_i, v_j) of one pair, d = r_i - r_j: cross blocks and self corrections."""
         r = wp.length(d)
-        u = d / r
+        u = (scalar(1.0) / r) * d
         A, B, As, Bs = pair_mobility(r, table)
         vi = A * fj + (B * wp.dot(u, fj)) * u
         vj = A * fi + (B * wp.dot(u, fi)) * u

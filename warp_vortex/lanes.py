@@ -193,7 +193,7 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
         d = x - vec2(other[0], other[1])
         fj = vec2(other[2], other[3])
         r = wp.length(d)
-        u = d / r
+        u = (scalar(1.0) / r) * d
         A, B, As, Bs = pair_mobility(r, table)
         vi = A * fj + (B * wp.dot(u, fj)) * u
         if wp.static(self_terms):

@@ -47,8 +47,9 @@ def rpy_pair(r: Any, table: wp.array(dtype=Any)):
     one = type(r)(1.0)
     zero = type(r)(0.0)
     if r >= type(r)(2.0):
-        c = type(r)(0.75) / r
-        inv_r2 = one / (r * r)
+        inv_r = one / r
+        c = type(r)(0.75) * inv_r
+        inv_r2 = inv_r * inv_r
         return c * (one + type(r)(2.0) / type(r)(3.0) * inv_r2), c * (one - type(r)(2.0) * inv_r2), zero, zero
     return one - type(r)(0.28125) * r, type(r)(0.09375) * r, zero, zero
 
@@ -60,25 +61,28 @@ def trap_force(p: Any, ring_radius: Any, trap_constant: Any):
     ``F = e_phi - K_r (|p| - R) e_r`` in units of ``F_phi``.
     """
     r = wp.length(p)
-    e_r = p / r
+    e_r = (type(r)(1.0) / r) * p
     e_phi = type(p)(-e_r[1], e_r[0])
     return e_phi - trap_constant * (r - ring_radius) * e_r
 
 
 @wp.func
-def repulsion_magnitude(r: Any, strength: Any, exponent: int):
-    """``-dV/dr`` of ``V = W [(r/2)^m - 1]^-1`` (positive: repulsive), units ``F_phi``."""
+def repulsion_over_r(r: Any, strength: Any, exponent: int):
+    """``-(dV/dr) / r`` of ``V = W [(r/2)^m - 1]^-1`` (positive: repulsive), units ``F_phi / a``.
+
+    The repulsive force on sphere i from j is this times ``r_i - r_j``; one division.
+    """
     x = r * type(r)(0.5)
     x_m1 = type(r)(1.0)
     for _ in range(exponent - 1):
         x_m1 = x_m1 * x
     den = x_m1 * x - type(r)(1.0)
-    return strength * type(r)(exponent) * x_m1 / (type(r)(2.0) * den * den)
+    return strength * type(r)(exponent) * x_m1 / (type(r)(2.0) * den * den * r)
 
 
 @wp.func
 def repulsion_slope(r: Any, strength: Any, exponent: int):
-    """d/dr of :func:`repulsion_magnitude` (negative), units ``F_phi / a``.
+    """d/dr of the repulsion magnitude ``-dV/dr`` (negative), units ``F_phi / a``.
 
     With x = r/2: ``-(W m / 4) x^(m-2) [(m+1) x^m + (m-1)] / (x^m - 1)^3``.
     """
