@@ -3,7 +3,8 @@
 NumPy reference implementation (dense small matrices, explicit loops over pairs,
 no SciPy on the evaluation path) of the method of Durlofsky, Brady & Bossis
 (1987) and Brady & Bossis (1988), for rigid, torque-free spheres with no imposed
-flow, to be ported to Warp kernels.
+flow.  The device kernels (:mod:`warp_vortex.stokesian_device`) port it, FTS
+level, following the plan of "Porting to Warp" below.
 
 Units
 -----
