@@ -54,6 +54,8 @@ import sys
 import numpy as np
 import warp as wp
 
+from .twobody_device import chebyshev_sum
+
 TABLE_FILE = pathlib.Path(__file__).with_name("data") / "stokesian_tables.npz"
 SCALARS = ("xi_min", "v0", "inv_dv", "s_join", "u_scale")
 NSEG = 8
@@ -105,7 +107,8 @@ def scratch_columns(n: int, layout: str = "planar") -> int:
 
 @functools.cache
 def functions(precision: str, layout: str):
-    """Device functions of one precision and layout: ``solve_velocity`` and ``mobility_inverse``."""
+    """Device code of one precision and layout: the function ``solve_velocity`` (planar layout, used by the
+    velocity kernels), the one-thread kernel ``mobility`` and the types ``scalar``, ``vec2``, ``vec3``."""
     from ._warp import scalar_type
 
     scalar = scalar_type(precision)
@@ -203,18 +206,6 @@ def functions(precision: str, layout: str):
         return m
 
     @wp.func
-    def clenshaw(table: wp.array(dtype=scalar), seg: int, row: int, x: scalar):
-        base = COEF + (seg * ROWS + row) * (DEGREE + 1)
-        x2 = x + x
-        b1 = zero
-        b2 = zero
-        for kk in range(DEGREE):
-            b0 = table[base + DEGREE - kk] + x2 * b1 - b2
-            b2 = b1
-            b1 = b0
-        return table[base] + x * b1 - b2
-
-    @wp.func
     def lubrication(s: scalar, table: wp.array(dtype=scalar)):
         """The ``ROWS`` combinations of ``R2_exact - R2_ff`` at centre distance ``s`` (JO normalisation)."""
         rows = rows_type()
@@ -232,7 +223,7 @@ def functions(precision: str, layout: str):
             seg = wp.min(int(t), NSEG - 1)
             x = scalar(2.0) * (t - scalar(seg)) - one
         for r in range(wp.static(lubrication_rows)):
-            rows[r] = clenshaw(table, seg, r, x)
+            rows[r] = chebyshev_sum(table, COEF + (seg * ROWS + r) * (DEGREE + 1), DEGREE, x)
         if seg < NSEG:
             rows[0] = rows[0] / xi
         return rows
@@ -308,6 +299,13 @@ def functions(precision: str, layout: str):
         return n_s * i + c - nf
 
     @wp.func
+    def pair_slot(off: int, i: int, j: int, a: int):
+        """(row in G, index in the 12 x 12 pair correction) of component a (0..2 nf-1, sphere i then j)."""
+        if a < nf:
+            return off + nf * i + a, wp.static(pair_index)[a]
+        return off + nf * j + a - nf, 6 + wp.static(pair_index)[a - nf]
+
+    @wp.func
     def resistance(q: wp.array2d(dtype=pos_type), e: int, n: int, w: wp.array2d(dtype=vec2), base: int,
                    table: wp.array(dtype=scalar)):
         """Lower triangle of the (F, T) resistance R in the trailing (nf n)^2 block of G (leading dim ncomp n)."""
@@ -348,17 +346,9 @@ def functions(precision: str, layout: str):
                 s = wp.length(d)
                 corr = pair_correction(d / s, s, table)
                 for a in range(wp.static(2 * nf)):
-                    ra = off + nf * i + a
-                    ca = wp.static(pair_index)[a % nf]
-                    if a >= nf:
-                        ra = off + nf * j + a - nf
-                        ca = 6 + wp.static(pair_index)[a - nf]
+                    ra, ca = pair_slot(off, i, j, a)
                     for b in range(wp.static(2 * nf)):
-                        rb = off + nf * i + b
-                        cb = wp.static(pair_index)[b % nf]
-                        if b >= nf:
-                            rb = off + nf * j + b - nf
-                            cb = 6 + wp.static(pair_index)[b - nf]
+                        rb, cb = pair_slot(off, i, j, b)
                         if ra >= rb:
                             idx = ra * m + rb
                             put(w, e, base, idx, get(w, e, base, idx) + corr[ca, cb])
@@ -462,8 +452,7 @@ def functions(precision: str, layout: str):
         pass
 
     fn = Functions()
-    fn.solve_velocity, fn.resistance, fn.mobility = solve_velocity, resistance, mobility
-    fn.far_block, fn.pair_correction, fn.lubrication = far_block, pair_correction, lubrication
+    fn.solve_velocity, fn.mobility = solve_velocity, mobility
     fn.scalar, fn.vec2, fn.vec3 = scalar, vec2, vec3
     return fn
 

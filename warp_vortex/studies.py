@@ -354,17 +354,15 @@ def plot(result: dict, kind: str, png: str, title: str = "") -> None:
                 capped = np.isnan(result["failing"][a, b])  # the ladder's top step already ran: a lower bound
                 ax.loglog(result["gaps"][~capped], steps[~capped], "o", color=line.get_color())
                 ax.loglog(result["gaps"][capped], steps[capped], "^", color=line.get_color())
-            if by_model and a > 0:
-                continue
+        names = [result["methods"][0]] if by_model else result["models"]
+        for ax, name in zip(axes[0], names):
             ax.axhline(1.0, color="k", ls=":", lw=1)
             ax.text(result["gaps"][0], 1.1, "paper: 1 degree (triangles: stable at the largest step tried)",
                     fontsize=7)
             ax.set_xlabel("contact gap set by W (units a)")
             ax.set_ylabel("largest stable step (degrees of orbit)")
-            ax.set_title(f"{result['methods'][0]}: {title}" if by_model else f"{model}: {title}")
+            ax.set_title(f"{name}: {title}")
             ax.legend(fontsize=8)
-        if by_model:
-            axes[0, 0].legend(fontsize=8)
     elif kind == "model_accuracy":
         rows = result["rows"]
         fig, axes = plt.subplots(1, 3, figsize=(16, 4.6))

@@ -47,16 +47,21 @@ def write_table(path=TABLE_FILE) -> None:
 
 
 @wp.func
-def _clenshaw(table: wp.array(dtype=Any), seg: int, row: int, x: Any):
-    base = OFFSET + (seg * 4 + row) * (DEGREE + 1)
+def chebyshev_sum(table: wp.array(dtype=Any), base: int, degree: int, x: Any):
+    """``sum_k c_k T_k(x)`` (Clenshaw) of the ``degree + 1`` coefficients at ``table[base:]``."""
     x2 = x + x
     b1 = type(x)(0.0)
     b2 = type(x)(0.0)
-    for kk in range(DEGREE):
-        b0 = table[base + DEGREE - kk] + x2 * b1 - b2
+    for kk in range(degree):
+        b0 = table[base + degree - kk] + x2 * b1 - b2
         b2 = b1
         b1 = b0
     return table[base] + x * b1 - b2
+
+
+@wp.func
+def _clenshaw(table: wp.array(dtype=Any), seg: int, row: int, x: Any):
+    return chebyshev_sum(table, OFFSET + (seg * 4 + row) * (DEGREE + 1), DEGREE, x)
 
 
 @wp.func
