@@ -5,16 +5,19 @@ Usage (on the device machine; numpy, warp and, for the peers, jax):
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR check
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR accuracy
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR bench N[,N..] E[,E..] PRECISION[,..] LAYOUT[,..]
+    PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR ab N[,N..] E[,E..] PRECISION[,..] [BLOCK,..]
 
 ``check``: the CUDA paths against the NumPy peers (the machine has no CPU
 compiler for Warp): lanes and register RK4 against ``peers.rk4``, the
 stokesian velocities against :func:`warp_vortex.stokesian.planar_mobility`.
 ``accuracy``: ``sweeps/model_accuracy_gpu.toml``.  ``bench``: RK4 rows of
 :func:`warp_vortex.bench.run_bench` with the JAX peer, one JSON line per row
-appended to OUTDIR/bench_rows.jsonl as soon as it is measured.
+appended to OUTDIR/bench_rows.jsonl as soon as it is measured.  ``ab``: the register kernel of an
+earlier commit against this one, same run (:func:`ab`).
 """
 
 import json
+import os
 import sys
 import time
 
@@ -24,11 +27,14 @@ import warp_vortex as wv
 from warp_vortex import peers, stokesian
 from warp_vortex.bench import run_bench
 
+DEVICE = os.environ.get("GPU_SESSION_DEVICE", "cuda:0")
+"""Where the parts run (``cpu`` for a dry run of ``bench`` and ``ab`` here)."""
+
 
 def check(out: str) -> None:
     result = {}
     for precision in ("float64", "float32"):
-        for n, layout in ((3, "lanes"), (8, "lanes"), (40, "lanes"), (8, "auto")):
+        for n, layout in ((3, "lanes"), (3, "auto"), (8, "lanes"), (8, "arrays"), (40, "lanes")):
             scene = wv.Scene(n, max(10.0, 0.4 * n), 10.0, precision=precision)
             x0 = wv.perturbed_clusters(scene, 37, 0.01, seed=1)
             gpu = wv.simulate(scene, x0, 2.0, dt=0.005, record_every=400, device="cuda:0", kernel_layout=layout)
@@ -65,7 +71,7 @@ def bench(out: str, ns: str, es: str, precisions: str, layouts: str) -> None:
         for n in (int(v) for v in ns.split(",")):
             start = time.time()
             record = run_bench(ns=(n,), es=tuple(int(float(v)) for v in es.split(",")), precisions=(precision,),
-                               models=("rpy",), device="cuda:0", numpy_peer=False, repeats=3,
+                               models=("rpy",), device=DEVICE, numpy_peer=False, repeats=3,
                                progress=lambda r: print(r, flush=True), layouts=tuple(layouts.split(",")),
                                jax_peer=True)
             with open(f"{out}/bench_rows.jsonl", "a") as fh:
@@ -75,6 +81,41 @@ def bench(out: str, ns: str, es: str, precisions: str, layouts: str) -> None:
             print(f"# N={n} {precision}: {time.time() - start:.0f} s", flush=True)
 
 
+def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "") -> None:
+    """A baseline copy of the package (``ab_base/warp_vortex_base``: an earlier commit, untracked) against
+    this one in the same run, register RK4, interleaved per configuration; ``blocks`` (e.g. "32,256") adds
+    this package with each forced threads-per-block.  Rows go to OUTDIR/ab_rows.jsonl with a "variant"."""
+    import importlib
+
+    from warp_vortex import bench as new_bench
+
+    sim = importlib.import_module("warp_vortex.simulate")  # the module, not the function of that name
+
+    sys.path.insert(0, "ab_base")
+    from warp_vortex_base import bench as base_bench
+
+    chosen = sim.ensemble_block_dim
+    for precision in precisions.split(","):
+        for n in (int(v) for v in ns.split(",")):
+            for e in (int(float(v)) for v in es.split(",")):
+                variants = [("base", base_bench, None), ("new", new_bench, None)]
+                variants += [(f"new-block{b}", new_bench, int(b)) for b in blocks.split(",") if b]
+                for variant, module, block in variants:
+                    sim.ensemble_block_dim = chosen if block is None else (lambda count, dev, b=block: b)
+                    start = time.time()
+                    record = module.run_bench(ns=(n,), es=(e,), precisions=(precision,), models=("rpy",),
+                                              device=DEVICE, numpy_peer=False, repeats=3, progress=None,
+                                              layouts=("registers",))
+                    row = {**record["rows"][0], "variant": variant, "device_name": record["device_name"],
+                           "date": record["date"], "warp_version": record["warp_version"]}
+                    if module is new_bench:
+                        row["block_dim"] = sim.ensemble_block_dim(e, __import__("warp").get_device(DEVICE))
+                    with open(f"{out}/ab_rows.jsonl", "a") as fh:
+                        fh.write(json.dumps(row) + "\n")
+                    print(f"{variant:14s} {new_bench.format_row(row)} ({time.time() - start:.0f} s)", flush=True)
+    sim.ensemble_block_dim = chosen
+
+
 if __name__ == "__main__":
     out, part = sys.argv[1], sys.argv[2]
-    {"check": check, "accuracy": accuracy, "bench": bench}[part](out, *sys.argv[3:])
+    {"check": check, "accuracy": accuracy, "bench": bench, "ab": ab}[part](out, *sys.argv[3:])

@@ -77,3 +77,11 @@ def test_repulsion_slope_is_the_derivative_of_the_repulsion(gap, exponent):
     fd = (8 * (magnitude(r + h) - magnitude(r - h)) - (magnitude(r + 2 * h) - magnitude(r - 2 * h))) / (12 * h)
     assert physics.repulsion_slope(r, w, exponent) == pytest.approx(fd, rel=1e-6)
     assert physics.repulsion_over_r(r, w, exponent) * r == pytest.approx(magnitude(r), rel=1e-10)
+
+
+@pytest.mark.parametrize("m", range(26))
+def test_integer_power_by_squaring_equals_numpy_power(m):
+    from warp_vortex import physics
+
+    for x in (0.5, 1.0, 1.0005, 1.7, 3.25):
+        assert physics.integer_power(x, m) == pytest.approx(np.power(x, m), rel=1e-14)

@@ -130,3 +130,14 @@ def test_register_kernel_equals_the_general_tableau_kernel(model, n):
     np.testing.assert_allclose(fast.positions, general.positions, rtol=0, atol=1e-12)
     np.testing.assert_array_equal(fast.status, general.status)
     np.testing.assert_allclose(fast.min_distance, general.min_distance, rtol=1e-13)
+
+
+def test_small_batches_are_spread_over_every_sm_of_a_card():
+    from types import SimpleNamespace
+
+    from warp_vortex.simulate import ensemble_block_dim
+
+    card = SimpleNamespace(is_cuda=True, sm_count=132)
+    sizes = (1, 1000, 132 * 64 - 1, 132 * 64, 10**4, 132 * 128, 10**5, 10**6)
+    assert [ensemble_block_dim(e, card) for e in sizes] == [32, 32, 32, 64, 64, 128, 256, 256]
+    assert ensemble_block_dim(1000, SimpleNamespace(is_cuda=False, sm_count=0)) == 256

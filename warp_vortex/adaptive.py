@@ -102,17 +102,17 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
                         z = z + u
                     elif wp.static(hydro):
                         ds = q[e, s] - q[e, i]
-                        rs = wp.length(ds)
-                        us = ds / rs
-                        A, B, As, Bs = pair_mobility(rs, table)
+                        rs, inv_rs = physics.separation(ds)
+                        us = inv_rs * ds
+                        A, B, As, Bs = pair_mobility(rs, inv_rs, table)
                         z = z + A * u + (B * wp.dot(us, u)) * us
                     if s == j:
                         z = z - u
                     elif wp.static(hydro):
                         ds = q[e, s] - q[e, j]
-                        rs = wp.length(ds)
-                        us = ds / rs
-                        A, B, As, Bs = pair_mobility(rs, table)
+                        rs, inv_rs = physics.separation(ds)
+                        us = inv_rs * ds
+                        A, B, As, Bs = pair_mobility(rs, inv_rs, table)
                         z = z - A * u - (B * wp.dot(us, u)) * us
                     for c1 in range(2):
                         for c2 in range(2):

@@ -23,7 +23,7 @@ from . import _warp, peers
 from .evaluate import scene_arguments, scene_kernels
 from .integrators import tableau
 from .scene import Scene, perturbed_clusters
-from .simulate import DEFAULT_DT, _fixed_step_kernel, _launch_fixed_step, _preload_fixed_step, _slices, _Workspace
+from .simulate import DEFAULT_DT, _fixed_step_kernel, _launch_fixed_step, _preload, _slices, _Workspace
 
 
 def bench_scene(n: int, model: str, precision: str) -> Scene:
@@ -33,16 +33,22 @@ def bench_scene(n: int, model: str, precision: str) -> Scene:
 
 PAIR_MOBILITY_FLOPS = {"none": 0, "oseen": 38, "rpy": 43, "twobody": 290}
 """Floating-point operations of one pair's velocity contributions (both spheres), counting
-+, -, *, /, sqrt and compare as one each: distance and unit vector (9), the pair block
-(oseen 4, rpy 9, twobody ~256 for the Chebyshev tables and a log), two block-vector
-products with accumulation (25+)."""
-TRAP_FLOPS = 12
-"""Drive plus radial trap of one sphere: |p|, e_r, e_phi, K_r (r - R) e_r."""
++, -, *, /, sqrt, 1/sqrt and compare as one each: distance and unit vector (9: two differences,
+dot product, reciprocal square root, r = r^2 / r, u = d / r), the pair block (oseen 4, rpy 9,
+twobody ~256 for the Chebyshev tables and a log), two block-vector products with accumulation (25+)."""
+TRAP_FLOPS = 13
+"""Drive plus radial trap of one sphere: |p| and 1/|p| (5), e_r, e_phi, K_r (r - R) e_r."""
+
+
+def power_multiplications(k: int) -> int:
+    """Multiplications of :func:`warp_vortex.physics.integer_power` for ``x^k`` (repeated squaring)."""
+    return bin(k).count("1") + max(k.bit_length() - 1, 0)
 
 
 def repulsion_flops(exponent: int) -> int:
-    """One pair's soft repulsion: distance (6), x^(m-1) by m-2 multiplications, magnitude (6), direction (5)."""
-    return 17 + exponent - 2
+    """One pair's soft repulsion: distance (7), x = r/2 and x^(m-1) by repeated squaring, x^m - 1 (2),
+    magnitude over r (5 and one division), direction and accumulation onto both spheres (6)."""
+    return 7 + 1 + power_multiplications(exponent - 1) + 2 + 6 + 6
 
 
 def rk4_flops(scene: Scene) -> int:
@@ -53,7 +59,7 @@ def rk4_flops(scene: Scene) -> int:
                                          + (repulsion_flops(scene.repulsion_exponent)
                                             if scene.repulsion_strength > 0 else 0))
     combine = 3 * 4 * n + 6 * 2 * n
-    check = pairs * 7 + 2 * n
+    check = pairs * 6 + 2 * n + 1
     return 4 * per_eval + combine + check
 
 
@@ -80,7 +86,7 @@ class _Runner:
         self.pool = concurrent.futures.ThreadPoolExecutor(max_workers=len(self.spaces))
         self.kernel, self.layout = _fixed_step_kernel(scene, self.method, scene.n, layout, dev,
                                                       max(ws.q.shape[0] for ws in self.spaces))
-        _preload_fixed_step(self.kernel, self.layout, dev)
+        _preload(self.kernel, self.layout, dev, max(ws.q.shape[0] for ws in self.spaces))
         _warp.preload(self.k.velocity, dev)
 
     def _each(self, fn):

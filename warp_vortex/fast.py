@@ -42,7 +42,9 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int):
             for i in range(wp.static(n)):
                 for j in range(wp.static(n)):
                     if j > i:
-                        fr = pair_repulsion(vec2(q[2 * i] - q[2 * j], q[2 * i + 1] - q[2 * j + 1]), strength, exponent)
+                        d = vec2(q[2 * i] - q[2 * j], q[2 * i + 1] - q[2 * j + 1])
+                        r, inv_r = physics.separation(d)
+                        fr = pair_repulsion(d, r, strength, exponent)
                         f[2 * i] = f[2 * i] + fr[0]
                         f[2 * i + 1] = f[2 * i + 1] + fr[1]
                         f[2 * j] = f[2 * j] - fr[0]
@@ -52,8 +54,10 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int):
             for i in range(wp.static(n)):
                 for j in range(wp.static(n)):
                     if j > i:
-                        vi, vj = pair_velocities(vec2(q[2 * i] - q[2 * j], q[2 * i + 1] - q[2 * j + 1]),
-                                                 vec2(f[2 * i], f[2 * i + 1]), vec2(f[2 * j], f[2 * j + 1]), table)
+                        d = vec2(q[2 * i] - q[2 * j], q[2 * i + 1] - q[2 * j + 1])
+                        r, inv_r = physics.separation(d)
+                        vi, vj = pair_velocities(d, r, inv_r, vec2(f[2 * i], f[2 * i + 1]),
+                                                 vec2(f[2 * j], f[2 * j + 1]), table)
                         v[2 * i] = v[2 * i] + vi[0]
                         v[2 * i + 1] = v[2 * i + 1] + vi[1]
                         v[2 * j] = v[2 * j] + vj[0]
@@ -65,12 +69,13 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int):
         for c in range(wp.static(2 * n)):
             if not wp.isfinite(q[c]):
                 return STATUS_NONFINITE, scalar(0.0)
-        r_min = scalar(1.0e30)
+        r2_min = scalar(1.0e30)
         for i in range(wp.static(n)):
             for j in range(wp.static(n)):
                 if j > i:
                     d = vec2(q[2 * i] - q[2 * j], q[2 * i + 1] - q[2 * j + 1])
-                    r_min = wp.min(r_min, wp.length(d))
+                    r2_min = wp.min(r2_min, wp.dot(d, d))
+        r_min = wp.sqrt(r2_min)
         if r_min < scalar(2.0):
             return STATUS_OVERLAP, r_min
         return STATUS_OK, r_min
@@ -104,11 +109,15 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int):
         for frame in range(frames.shape[0]):
             if code == STATUS_OK:
                 for s in range(steps_per_frame):
-                    k1 = velocity(q, ring_radius, trap_constant, strength, exponent, table)
-                    k2 = velocity(q + half * k1, ring_radius, trap_constant, strength, exponent, table)
-                    k3 = velocity(q + half * k2, ring_radius, trap_constant, strength, exponent, table)
-                    k4 = velocity(q + dt * k3, ring_radius, trap_constant, strength, exponent, table)
-                    trial = q + sixth * (k1 + scalar(2.0) * (k2 + k3) + k4)
+                    # the stage sum accumulates as it goes: three state vectors live, not five
+                    k = velocity(q, ring_radius, trap_constant, strength, exponent, table)
+                    total = k
+                    k = velocity(q + half * k, ring_radius, trap_constant, strength, exponent, table)
+                    total = total + scalar(2.0) * k
+                    k = velocity(q + half * k, ring_radius, trap_constant, strength, exponent, table)
+                    total = total + scalar(2.0) * k
+                    k = velocity(q + dt * k, ring_radius, trap_constant, strength, exponent, table)
+                    trial = q + sixth * (total + k)
                     c, r_min = check(trial)
                     if c != STATUS_OK:
                         code = c

@@ -36,8 +36,11 @@ def kernels(precision: str, model: str, repulsion: bool):
     ``mobility_blocks`` (3x3 blocks of the mobility matrix of one 3D
     configuration); the device functions shared with :mod:`warp_vortex.fast`
     and :mod:`warp_vortex.adaptive` (``velocity_into``, ``rk_stages``,
-    ``check_state``, ``pair_mobility``, ``pair_repulsion``,
-    ``pair_velocities``); and the types ``scalar``, ``vec2``, ``vec3``,
+    ``check_state``, ``pair_mobility(r, inv_r, table)``,
+    ``pair_repulsion(d, r, W, m)``,
+    ``pair_velocities(d, r, inv_r, f_i, f_j, table)``,
+    with ``(r, inv_r) = physics.separation(d)`` computed once per pair);
+    and the types ``scalar``, ``vec2``, ``vec3``,
     ``mat33``.  Every kernel that evaluates velocities takes the scene as
     ``(R, K_r, W, m, table)`` (:func:`warp_vortex.evaluate.scene_arguments`).
     """
@@ -56,22 +59,22 @@ def kernels(precision: str, model: str, repulsion: bool):
         return n + (stokesian_device.scratch_columns(n) if manybody else 0)
 
     @wp.func
-    def pair_mobility(r: scalar, table: wp.array(dtype=scalar)):
+    def pair_mobility(r: scalar, inv_r: scalar, table: wp.array(dtype=scalar)):
         if wp.static(hydro):
-            return wp.static(pair)(r, table)
+            return wp.static(pair)(r, inv_r, table)
         return scalar(0.0), scalar(0.0), scalar(0.0), scalar(0.0)
 
     @wp.func
-    def pair_repulsion(d: vec2, strength: scalar, exponent: int):
-        """Repulsive force on sphere i from sphere j, d = r_i - r_j."""
-        return physics.repulsion_over_r(wp.length(d), strength, exponent) * d
+    def pair_repulsion(d: vec2, r: scalar, strength: scalar, exponent: int):
+        """Repulsive force on sphere i from sphere j, d = r_i - r_j at distance r."""
+        return physics.repulsion_over_r(r, strength, exponent) * d
 
     @wp.func
-    def pair_velocities(d: vec2, fi: vec2, fj: vec2, table: wp.array(dtype=scalar)):
-        """Velocity contributions (v_i, v_j) of one pair, d = r_i - r_j: cross blocks and self corrections."""
-        r = wp.length(d)
-        u = (scalar(1.0) / r) * d
-        A, B, As, Bs = pair_mobility(r, table)
+    def pair_velocities(d: vec2, r: scalar, inv_r: scalar, fi: vec2, fj: vec2, table: wp.array(dtype=scalar)):
+        """Velocity contributions (v_i, v_j) of one pair, d = r_i - r_j, (r, inv_r) = separation(d):
+        cross blocks and self corrections."""
+        u = inv_r * d
+        A, B, As, Bs = pair_mobility(r, inv_r, table)
         vi = A * fj + (B * wp.dot(u, fj)) * u
         vj = A * fi + (B * wp.dot(u, fi)) * u
         if wp.static(self_terms):
@@ -99,7 +102,9 @@ def kernels(precision: str, model: str, repulsion: bool):
         if wp.static(repulsion):
             for i in range(n):
                 for j in range(i + 1, n):
-                    fr = pair_repulsion(q[e, i] - q[e, j], strength, exponent)
+                    d = q[e, i] - q[e, j]
+                    r, inv_r = physics.separation(d)
+                    fr = pair_repulsion(d, r, strength, exponent)
                     force[e, i] = force[e, i] + fr
                     force[e, j] = force[e, j] - fr
         if wp.static(manybody):
@@ -110,7 +115,9 @@ def kernels(precision: str, model: str, repulsion: bool):
             if wp.static(hydro):
                 for i in range(n):
                     for j in range(i + 1, n):
-                        vi, vj = pair_velocities(q[e, i] - q[e, j], force[e, i], force[e, j], table)
+                        d = q[e, i] - q[e, j]
+                        r, inv_r = physics.separation(d)
+                        vi, vj = pair_velocities(d, r, inv_r, force[e, i], force[e, j], table)
                         out[stage, e, i] = out[stage, e, i] + vi
                         out[stage, e, j] = out[stage, e, j] + vj
 
@@ -137,10 +144,12 @@ def kernels(precision: str, model: str, repulsion: bool):
             p = q[e, i]
             if not (wp.isfinite(p[0]) and wp.isfinite(p[1])):
                 return STATUS_NONFINITE, scalar(0.0)
-        r_min = scalar(1.0e30)
+        r2_min = scalar(1.0e30)
         for i in range(n):
             for j in range(i + 1, n):
-                r_min = wp.min(r_min, wp.length(q[e, i] - q[e, j]))
+                d = q[e, i] - q[e, j]
+                r2_min = wp.min(r2_min, wp.dot(d, d))
+        r_min = wp.sqrt(r2_min)
         if r_min < scalar(2.0):
             return STATUS_OVERLAP, r_min
         return STATUS_OK, r_min
@@ -248,16 +257,16 @@ def kernels(precision: str, model: str, repulsion: bool):
                 for k in range(p.shape[0]):
                     if k != i:
                         d = p[i] - p[k]
-                        r = wp.length(d)
-                        u = d / r
-                        A, B, As, Bs = pair_mobility(r, table)
+                        r, inv_r = physics.separation(d)
+                        A, B, As, Bs = pair_mobility(r, inv_r, table)
+                        u = inv_r * d
                         block = block + As * wp.identity(n=3, dtype=scalar) + Bs * wp.outer(u, u)
             out[i, j] = block
         else:
             d = p[i] - p[j]
-            r = wp.length(d)
-            u = d / r
-            A, B, As, Bs = pair_mobility(r, table)
+            r, inv_r = physics.separation(d)
+            A, B, As, Bs = pair_mobility(r, inv_r, table)
+            u = inv_r * d
             out[i, j] = A * wp.identity(n=3, dtype=scalar) + B * wp.outer(u, u)
 
     class Kernels:

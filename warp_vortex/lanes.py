@@ -192,9 +192,9 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
         """Velocity of sphere i (at x, force f) from sphere j (position and force packed in ``other``)."""
         d = x - vec2(other[0], other[1])
         fj = vec2(other[2], other[3])
-        r = wp.length(d)
-        u = (scalar(1.0) / r) * d
-        A, B, As, Bs = pair_mobility(r, table)
+        r, inv_r = physics.separation(d)
+        u = inv_r * d
+        A, B, As, Bs = pair_mobility(r, inv_r, table)
         vi = A * fj + (B * wp.dot(u, fj)) * u
         if wp.static(self_terms):
             vi = vi + As * f + (Bs * wp.dot(u, f)) * u
@@ -223,7 +223,9 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
             if wp.static(repulsion):
                 for j in range(wp.static(N)):
                     if j != i:
-                        f = f + pair_repulsion(x - P[first + j], strength, exponent)
+                        d = x - P[first + j]
+                        r, inv_r = physics.separation(d)
+                        f = f + pair_repulsion(d, r, strength, exponent)
         PF[lane] = vec4(x[0], x[1], f[0], f[1])  # publish position and force; barrier
         pairs_rolled = int(N)  # a run-time bound: Warp keeps the loop rolled
         v = f
@@ -285,9 +287,7 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
                 for s in range(steps_per_frame):
                     active = code == STATUS_OK
                     # the four stages in one loop that is not unrolled: one copy of the pair loops in the code
-                    k1 = vec2(scalar(0.0), scalar(0.0))
-                    k2 = vec2(scalar(0.0), scalar(0.0))
-                    k3 = vec2(scalar(0.0), scalar(0.0))
+                    total = vec2(scalar(0.0), scalar(0.0))  # k1 + 2 k2 + 2 k3, summed as the stages come
                     k = vec2(scalar(0.0), scalar(0.0))
                     for st in range(stages):
                         x = q
@@ -298,21 +298,22 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
                         k = stage_velocity(x, lane, first, i, active, P, PF, ring_radius, trap_constant, strength,
                                            exponent, table)
                         if st == 0:
-                            k1 = k
-                        elif st == 1:
-                            k2 = k
-                        elif st == 2:
-                            k3 = k
-                    trial = q + sixth * (k1 + scalar(2.0) * (k2 + k3) + k)
+                            total = k
+                        elif st < 3:
+                            total = total + scalar(2.0) * k
+                    trial = q + sixth * (total + k)
                     P[lane] = trial  # barrier
                     nearest = scalar(1.0e30)
                     bad = scalar(0.0)
                     if active:
                         if not (wp.isfinite(trial[0]) and wp.isfinite(trial[1])):
                             bad = scalar(1.0)
+                        nearest2 = scalar(1.0e30)
                         for j in range(wp.static(N)):
                             if j != i:
-                                nearest = wp.min(nearest, wp.length(trial - P[first + j]))
+                                d = trial - P[first + j]
+                                nearest2 = wp.min(nearest2, wp.dot(d, d))
+                        nearest = wp.sqrt(nearest2)
                     C[lane] = vec2(nearest, bad)  # barrier
                     if active:
                         r_min = scalar(1.0e30)

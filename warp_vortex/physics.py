@@ -2,9 +2,10 @@
 
 Every pairwise mobility model has the same signature::
 
-    pair(r, table) -> (A, B, A_s, B_s)
+    pair(r, inv_r, table) -> (A, B, A_s, B_s)
 
-for the centre distance ``r`` (units ``a``): the pair block is
+for the centre distance ``r`` (units ``a``) and its reciprocal ``inv_r``
+(both from one :func:`separation`): the pair block is
 ``mu_ij = A(r) 1 + B(r) rhat rhat`` and the self block
 ``mu_ii = 1 + sum_j [A_s(r_ij) 1 + B_s(r_ij) rhat rhat]``, in units of the
 Stokes mobility ``mu_t``.  ``table`` is the model's coefficient array on the
@@ -30,15 +31,42 @@ from . import stokesian_device
 from .twobody_device import packed_table, twobody_pair
 
 
+_INVERSE_SQRT = """#if defined(__CUDA_ARCH__)
+return rsqrt(x);
+#else
+return decltype(x)(1.0) / wp::sqrt(x);
+#endif
+"""
+
+
+@wp.func_native(_INVERSE_SQRT)
+def inverse_sqrt(x: wp.float64) -> wp.float64:
+    """``1 / sqrt(x)``: CUDA's ``rsqrt`` (within 1 ulp, no division) on the GPU, ``1 / sqrt`` on the CPU."""
+    ...
+
+
+@wp.func_native(_INVERSE_SQRT)
+def inverse_sqrt(x: wp.float32) -> wp.float32:  # noqa: F811 (the float32 overload)
+    ...
+
+
 @wp.func
-def oseen_pair(r: Any, table: wp.array(dtype=Any)):
+def separation(d: Any):
+    """``(|d|, 1 / |d|)`` of a separation vector from one reciprocal square root (no division)."""
+    r2 = wp.dot(d, d)
+    inv_r = inverse_sqrt(r2)
+    return r2 * inv_r, inv_r
+
+
+@wp.func
+def oseen_pair(r: Any, inv_r: Any, table: wp.array(dtype=Any)):
     """Oseen tensor ``(3 / 4r) (1 + rhat rhat)``: A = B = 3/(4r)."""
-    c = type(r)(0.75) / r
+    c = type(r)(0.75) * inv_r
     return c, c, type(r)(0.0), type(r)(0.0)
 
 
 @wp.func
-def rpy_pair(r: Any, table: wp.array(dtype=Any)):
+def rpy_pair(r: Any, inv_r: Any, table: wp.array(dtype=Any)):
     """Rotne-Prager-Yamakawa block, with the overlap form for ``r < 2a``.
 
     ``r >= 2``: A = 3/(4r) (1 + 2/(3 r^2)), B = 3/(4r) (1 - 2/r^2);
@@ -47,7 +75,6 @@ def rpy_pair(r: Any, table: wp.array(dtype=Any)):
     one = type(r)(1.0)
     zero = type(r)(0.0)
     if r >= type(r)(2.0):
-        inv_r = one / r
         c = type(r)(0.75) * inv_r
         inv_r2 = inv_r * inv_r
         return c * (one + type(r)(2.0) / type(r)(3.0) * inv_r2), c * (one - type(r)(2.0) * inv_r2), zero, zero
@@ -60,10 +87,25 @@ def trap_force(p: Any, ring_radius: Any, trap_constant: Any):
 
     ``F = e_phi - K_r (|p| - R) e_r`` in units of ``F_phi``.
     """
-    r = wp.length(p)
-    e_r = (type(r)(1.0) / r) * p
+    r, inv_r = separation(p)
+    e_r = inv_r * p
     e_phi = type(p)(-e_r[1], e_r[0])
     return e_phi - trap_constant * (r - ring_radius) * e_r
+
+
+@wp.func
+def integer_power(x: Any, m: int):
+    """``x^m`` for an integer ``m >= 0`` by repeated squaring: about 2 log2(m) multiplications."""
+    result = type(x)(1.0)
+    base = x
+    k = m
+    while k > 0:
+        if k % 2 == 1:
+            result = result * base
+        k = k // 2
+        if k > 0:
+            base = base * base
+    return result
 
 
 @wp.func
@@ -73,9 +115,7 @@ def repulsion_over_r(r: Any, strength: Any, exponent: int):
     The repulsive force on sphere i from j is this times ``r_i - r_j``; one division.
     """
     x = r * type(r)(0.5)
-    x_m1 = type(r)(1.0)
-    for _ in range(exponent - 1):
-        x_m1 = x_m1 * x
+    x_m1 = integer_power(x, exponent - 1)
     den = x_m1 * x - type(r)(1.0)
     return strength * type(r)(exponent) * x_m1 / (type(r)(2.0) * den * den * r)
 
@@ -87,9 +127,7 @@ def repulsion_slope(r: Any, strength: Any, exponent: int):
     With x = r/2: ``-(W m / 4) x^(m-2) [(m+1) x^m + (m-1)] / (x^m - 1)^3``.
     """
     x = r * type(r)(0.5)
-    x_m2 = type(r)(1.0)
-    for _ in range(exponent - 2):
-        x_m2 = x_m2 * x
+    x_m2 = integer_power(x, exponent - 2)
     x_m = x_m2 * x * x
     den = x_m - type(r)(1.0)
     m = type(r)(exponent)

@@ -187,12 +187,30 @@ def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto"
     return scene_kernels(scene).explicit_rk, "arrays"
 
 
-def _preload_fixed_step(kernel, layout: str, dev) -> None:
-    """Compile or load a kernel of :func:`_fixed_step_kernel` before host threads launch it."""
+THREAD_BLOCKS = (32, 64, 128, 256)
+"""Threads per block of the one-thread-per-ensemble kernels on CUDA (a compiled variant each)."""
+
+
+def ensemble_block_dim(ensembles: int, dev) -> int:
+    """Threads per block for a one-thread-per-ensemble launch of ``ensembles`` threads on ``dev``.
+
+    A small batch in blocks of 256 would sit on a few SMs (E = 1e3: 4 of the
+    H100's 132); the largest of :data:`THREAD_BLOCKS` that still gives every
+    SM a block spreads it over the whole card.  256 (Warp's default) on the CPU.
+    """
+    if not dev.is_cuda:
+        return THREAD_BLOCKS[-1]
+    fits = [b for b in THREAD_BLOCKS if ensembles >= b * dev.sm_count]
+    return fits[-1] if fits else THREAD_BLOCKS[0]
+
+
+def _preload(kernel, layout: str, dev, ensembles: int) -> None:
+    """Compile or load a simulate kernel (``layout`` of :func:`_fixed_step_kernel`, or ``"arrays"``
+    for the adaptive ones) for launches over ``ensembles``, before host threads launch it."""
     if layout == "lanes":
         preload_lanes(kernel, dev)
     else:
-        _warp.preload(kernel, dev)
+        wp.load_module(kernel.module, device=dev, block_dim=ensemble_block_dim(ensembles, dev))
 
 
 def _launch_fixed_step(kernel, layout: str, ws: "_Workspace", a, b, dt, steps_per_frame: int, start_time,
@@ -207,7 +225,8 @@ def _launch_fixed_step(kernel, layout: str, ws: "_Workspace", a, b, dt, steps_pe
     else:
         inputs = [ws.q, ws.stage_q, ws.force, ws.k, a, b, dt, steps_per_frame, start_time, frames,
                   ws.status, ws.fail_time, ws.min_distance, *args]
-    wp.launch(kernel, dim=ws.q.shape[0], device=dev, inputs=inputs)
+    e = ws.q.shape[0]
+    wp.launch(kernel, dim=e, device=dev, inputs=inputs, block_dim=ensemble_block_dim(e, dev))
 
 
 def simulate(
@@ -316,7 +335,8 @@ def simulate(
         control = [k.scalar(rtol), k.scalar(atol), h_min_phys, int(min(max_steps, 2**31 - 1)), int(fixed)]
 
         def launch(ws, view, first_step):
-            wp.launch(kernel, dim=ws.q.shape[0], device=dev, inputs=[
+            e = ws.q.shape[0]
+            wp.launch(kernel, dim=e, device=dev, block_dim=ensemble_block_dim(e, dev), inputs=[
                 ws.q, ws.stage_q, ws.force, ws.k, ws.work, ws.mat, ws.piv, a, b, b_err,
                 k.scalar(-1.0 / (method.error_order + 1)), frame_time, k.scalar(first_step * dtau * time_scale),
                 ws.step, view, ws.status, ws.fail_time, ws.min_distance, ws.accepted, ws.rejected,
@@ -339,10 +359,7 @@ def simulate(
         launch(ws, view, first_step)
         return view.numpy()
 
-    if method.adaptive:
-        _warp.preload(kernel, dev)
-    else:
-        _preload_fixed_step(kernel, layout, dev)
+    _preload(kernel, "arrays" if method.adaptive else layout, dev, max(ws.q.shape[0] for ws in spaces))
     done = 0
     with concurrent.futures.ThreadPoolExecutor(max_workers=len(spaces)) as pool:
         while done < frames:

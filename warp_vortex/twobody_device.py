@@ -1,4 +1,4 @@
-"""The exact two-sphere mobility functions on the device: ``twobody_pair(r, table)``.
+"""The exact two-sphere mobility functions on the device: ``twobody_pair(r, inv_r, table)``.
 
 A transcription of :func:`warp_vortex.twobody.evaluate_tables` (piecewise
 Chebyshev tables in log(s - 2) near contact and 1/s far away, closed forms
@@ -101,7 +101,7 @@ def twobody_functions(s: Any, table: wp.array(dtype=Any)):
 
 
 @wp.func
-def twobody_pair(r: Any, table: wp.array(dtype=Any)):
+def twobody_pair(r: Any, inv_r: Any, table: wp.array(dtype=Any)):
     """Pair and self blocks ``(A, B, A_s, B_s)`` of the exact two-sphere mobility."""
     x11, x12, y11, y12 = twobody_functions(r, table)
     return y12, x12 - y12, y11 - type(r)(1.0), x11 - y11
