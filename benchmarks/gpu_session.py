@@ -82,23 +82,25 @@ def bench(out: str, ns: str, es: str, precisions: str, layouts: str) -> None:
 
 
 def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "") -> None:
-    """A baseline copy of the package (``ab_base/warp_vortex_base``: an earlier commit, untracked) against
-    this one in the same run, register RK4, interleaved per configuration; ``blocks`` (e.g. "32,256") adds
-    this package with each forced threads-per-block.  Rows go to OUTDIR/ab_rows.jsonl with a "variant"."""
+    """Copies of the package from earlier commits (``ab_base/warp_vortex_<label>``, untracked) against this
+    one in the same run, register RK4, interleaved per configuration; ``blocks`` (e.g. "32,256") adds this
+    package with each forced threads-per-block.  Rows go to OUTDIR/ab_rows.jsonl with a "variant"."""
+    import glob
     import importlib
+
+    import warp as wp
 
     from warp_vortex import bench as new_bench
 
     sim = importlib.import_module("warp_vortex.simulate")  # the module, not the function of that name
-
     sys.path.insert(0, "ab_base")
-    from warp_vortex_base import bench as base_bench
-
+    bases = [(path.split("warp_vortex_")[-1], importlib.import_module(path.split("/")[-1] + ".bench"))
+             for path in sorted(glob.glob("ab_base/warp_vortex_*"))]
     chosen = sim.ensemble_block_dim
     for precision in precisions.split(","):
         for n in (int(v) for v in ns.split(",")):
             for e in (int(float(v)) for v in es.split(",")):
-                variants = [("base", base_bench, None), ("new", new_bench, None)]
+                variants = [(label, module, None) for label, module in bases] + [("new", new_bench, None)]
                 variants += [(f"new-block{b}", new_bench, int(b)) for b in blocks.split(",") if b]
                 for variant, module, block in variants:
                     sim.ensemble_block_dim = chosen if block is None else (lambda count, dev, b=block: b)
@@ -109,7 +111,7 @@ def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "") -> None:
                     row = {**record["rows"][0], "variant": variant, "device_name": record["device_name"],
                            "date": record["date"], "warp_version": record["warp_version"]}
                     if module is new_bench:
-                        row["block_dim"] = sim.ensemble_block_dim(e, __import__("warp").get_device(DEVICE))
+                        row["block_dim"] = sim.ensemble_block_dim(e, wp.get_device(DEVICE))
                     with open(f"{out}/ab_rows.jsonl", "a") as fh:
                         fh.write(json.dumps(row) + "\n")
                     print(f"{variant:14s} {new_bench.format_row(row)} ({time.time() - start:.0f} s)", flush=True)

@@ -106,17 +106,25 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int):
         closest = min_distance[e]
         half = dt * scalar(0.5)
         sixth = dt / scalar(6.0)
+        stages = int(4)  # a run-time bound: Warp keeps the stage loop rolled
         for frame in range(frames.shape[0]):
             if code == STATUS_OK:
                 for s in range(steps_per_frame):
-                    # the stage sum accumulates as it goes: three state vectors live, not five
-                    k = velocity(q, ring_radius, trap_constant, strength, exponent, table)
-                    total = k
-                    k = velocity(q + half * k, ring_radius, trap_constant, strength, exponent, table)
-                    total = total + scalar(2.0) * k
-                    k = velocity(q + half * k, ring_radius, trap_constant, strength, exponent, table)
-                    total = total + scalar(2.0) * k
-                    k = velocity(q + dt * k, ring_radius, trap_constant, strength, exponent, table)
+                    # one rolled stage loop: one inlined copy of the pair loops (code that fits the
+                    # instruction cache), and the stage sum accumulated as it goes (three state vectors live)
+                    k = state()
+                    total = state()
+                    for st in range(stages):
+                        x = q
+                        if st == 3:
+                            x = q + dt * k
+                        elif st > 0:
+                            x = q + half * k
+                        k = velocity(x, ring_radius, trap_constant, strength, exponent, table)
+                        if st == 0:
+                            total = k
+                        elif st < 3:
+                            total = total + scalar(2.0) * k
                     trial = q + sixth * (total + k)
                     c, r_min = check(trial)
                     if c != STATUS_OK:

@@ -100,9 +100,9 @@ def integer_power(x: Any, m: int):
     base = x
     k = m
     while k > 0:
-        if k % 2 == 1:
+        if k & 1:
             result = result * base
-        k = k // 2
+        k = k >> 1
         if k > 0:
             base = base * base
     return result
