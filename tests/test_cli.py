@@ -56,3 +56,23 @@ def test_bench_config_file_is_read_and_checked(tmp_path, capsys):
     cfg.write_text('[bench]\nsizes = [2]\n')
     assert cli.main(["bench", "--config", str(cfg)]) == 2
     assert "bench.sizes" in capsys.readouterr().err
+
+
+def test_card_peaks_match_the_datasheets():
+    """Vector peaks from SM count x FMA rate x boost clock against NVIDIA's datasheet figures."""
+    from types import SimpleNamespace
+
+    from warp_vortex.bench import peak_gflops
+
+    def card(name, sms, arch=90):
+        return SimpleNamespace(is_cuda=True, name=name, sm_count=sms, arch=arch)
+
+    h100_sxm, h100_pcie, a100 = card("NVIDIA H100 80GB HBM3", 132), card("NVIDIA H100 PCIe", 114), card(
+        "NVIDIA A100-SXM4-80GB", 108, 80)
+    assert peak_gflops(h100_sxm, "float64") == pytest.approx(34e3, rel=0.02)
+    assert peak_gflops(h100_sxm, "float32") == pytest.approx(67e3, rel=0.02)
+    assert peak_gflops(h100_pcie, "float64") == pytest.approx(26e3, rel=0.02)
+    assert peak_gflops(a100, "float64") == pytest.approx(9.7e3, rel=0.02)
+    assert peak_gflops(card("NVIDIA H200", 132), "float64") == pytest.approx(34e3, rel=0.02)
+    assert peak_gflops(card("Some future card", 200), "float64") is None
+    assert peak_gflops(SimpleNamespace(is_cuda=False), "float64") is None

@@ -63,6 +63,28 @@ def rk4_flops(scene: Scene) -> int:
     return 4 * per_eval + combine + check
 
 
+BOOST_CLOCKS_GHZ = (("H100 PCIe", 1.755), ("H100 NVL", 1.785), ("H100", 1.98), ("H200", 1.98), ("A100", 1.41))
+"""Datasheet boost clocks, matched in this order as substrings of the CUDA device name
+("NVIDIA H100 80GB HBM3" is the SXM card)."""
+FMA_PER_SM_CLOCK = {80: {"float64": 32, "float32": 64}, 90: {"float64": 64, "float32": 128}}
+"""Vector (CUDA-core, not tensor-core) fused multiply-adds per SM per clock, by compute capability."""
+
+
+def peak_gflops(dev, precision: str) -> float | None:
+    """Vector FP64/FP32 peak of a CUDA card in GFLOP/s: 2 x FMA per SM per clock x SMs x boost clock.
+
+    H100 SXM: 33.5 TFLOP/s float64, 66.9 float32 (datasheet: 34 and 67).  The
+    kernels use no tensor cores, so the tensor-core FP64 rate (67 TFLOP/s) is
+    not the reference.  None for the CPU and for cards not in the tables.
+    """
+    if not dev.is_cuda or dev.arch not in FMA_PER_SM_CLOCK:
+        return None
+    clock = next((ghz for key, ghz in BOOST_CLOCKS_GHZ if key in dev.name), None)
+    if clock is None:
+        return None
+    return 2.0 * FMA_PER_SM_CLOCK[dev.arch][precision] * dev.sm_count * clock
+
+
 def _median_spread(times):
     t = np.asarray(times)
     return float(np.median(t)), float(t.min()), float(t.max())
@@ -169,6 +191,10 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                         "velocity_max": e * v / vlo,
                     }
                     row["rk4_gflops"] = row["rk4_steps_per_s"] * row["flops_per_step"] * 1e-9
+                    peak = peak_gflops(dev, precision)
+                    if peak is not None:
+                        row["peak_gflops"] = peak
+                        row["peak_fraction"] = row["rk4_gflops"] / peak
                     if jax_peer and layout == layouts[0]:
                         row.update(_jax_rate(scene, run, e, repeats))
                         row["speedup_vs_jax"] = row["rk4_steps_per_s"] / row["jax_rk4_steps_per_s"]
@@ -212,7 +238,9 @@ def _jax_rate(scene: Scene, run: "_Runner", e: int, repeats: int) -> dict:
 def format_row(row: dict) -> str:
     text = (f"N={row['n']:3d} E={row['ensembles']:8d} {row['precision']} {row['model']:5s} "
             f"{row.get('layout', 'arrays'):9s} threads={row['threads']}: RK4 {row['rk4_steps_per_s']:.3g} ens-steps/s "
-            f"[{row['rk4_min']:.3g}, {row['rk4_max']:.3g}] ({row.get('rk4_gflops', float('nan')):.3g} GFLOP/s), velocity {row['velocity_evals_per_s']:.3g}/s")
+            f"[{row['rk4_min']:.3g}, {row['rk4_max']:.3g}] ({row.get('rk4_gflops', float('nan')):.3g} GFLOP/s"
+            + (f", {100 * row['peak_fraction']:.1f} % of peak" if "peak_fraction" in row else "")
+            + f"), velocity {row['velocity_evals_per_s']:.3g}/s")
     if "jax_rk4_steps_per_s" in row:
         text += f", JAX RK4 {row['jax_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_jax']:.1f})"
     if "numpy_rk4_steps_per_s" in row:
