@@ -141,3 +141,17 @@ def test_small_batches_are_spread_over_every_sm_of_a_card():
     sizes = (1, 1000, 132 * 64 - 1, 132 * 64, 10**4, 132 * 128, 10**5, 10**6)
     assert [ensemble_block_dim(e, card) for e in sizes] == [32, 32, 32, 64, 64, 128, 256, 256]
     assert ensemble_block_dim(1000, SimpleNamespace(is_cuda=False, sm_count=0)) == 256
+
+
+@pytest.mark.parametrize("layout, scratch_vectors", [("auto", 0), ("arrays", 6)])
+def test_device_memory_per_ensemble_is_stated_and_linear_in_e(layout, scratch_vectors):
+    """float64, N = 5, one frame per launch: the state and a frame (2 N vec2 of 16 B), status (4 B),
+    fail time and closest distance (8 B each); the tableau kernel adds its RK4 scratch: stage
+    positions, forces and four stage velocities (6 N vec2).  Register kernel: nothing else."""
+    n, scene = 5, wv.Scene(5, 10.0, 10.0)
+    want = (2 * n + scratch_vectors * n) * 16 + 4 + 8 + 8
+    for e in (3, 30):
+        traj = wv.simulate(scene, wv.perturbed_clusters(scene, e, 0.01, seed=0), 0.1, dt=0.01, record_every=10,
+                           kernel_layout=layout)
+        assert traj.provenance["kernel_layout"] == ("registers" if layout == "auto" else "arrays")
+        assert traj.provenance["device_bytes_per_ensemble"] == want

@@ -126,14 +126,24 @@ class _Progress:
 
 
 class _Workspace:
-    """Device arrays for one slice of ensembles, allocated once per run."""
+    """Device arrays for one slice of ensembles, allocated once per run.
 
-    def __init__(self, k, xy: np.ndarray, method, frames_per_launch: int, dev, np_dtype, first_step=0.0):
+    ``scratch``: the stage arrays ``stage_q``, ``force`` and ``k`` of the general
+    tableau and adaptive kernels (12 N scalars per ensemble for RK4, plus a
+    many-body model's solver scratch); the register and lane kernels keep their
+    stages on chip and run without them (None).
+    """
+
+    def __init__(self, k, xy: np.ndarray, method, frames_per_launch: int, dev, np_dtype, first_step=0.0,
+                 scratch: bool = True):
         e, n = xy.shape[:2]
+        self.ensembles = e
         self.q = wp.array(xy.astype(np_dtype), dtype=k.vec2, device=dev)
-        self.stage_q = wp.empty((e, n), dtype=k.vec2, device=dev)
-        self.force = wp.empty((e, k.force_columns(n)), dtype=k.vec2, device=dev)
-        self.k = wp.empty((method.stages, e, n), dtype=k.vec2, device=dev)
+        self.stage_q = self.force = self.k = None
+        if scratch or method.adaptive:
+            self.stage_q = wp.empty((e, n), dtype=k.vec2, device=dev)
+            self.force = wp.empty((e, k.force_columns(n)), dtype=k.vec2, device=dev)
+            self.k = wp.empty((method.stages, e, n), dtype=k.vec2, device=dev)
         self.frames = wp.empty((frames_per_launch, e, n), dtype=k.vec2, device=dev)
         self.status = wp.zeros(e, dtype=wp.int32, device=dev)
         self.fail_time = wp.zeros(e, dtype=k.scalar, device=dev)
@@ -146,6 +156,11 @@ class _Workspace:
             self.step = wp.full(e, first_step, dtype=k.scalar, device=dev)
             self.accepted = wp.zeros(e, dtype=wp.int32, device=dev)
             self.rejected = wp.zeros(e, dtype=wp.int32, device=dev)
+
+    @property
+    def nbytes(self) -> int:
+        """Device bytes of every array of this workspace (all of them per ensemble: linear in E)."""
+        return sum(a.capacity for a in vars(self).values() if isinstance(a, wp.array))
 
 
 def _slices(count: int, parts: int) -> list[slice]:
@@ -314,8 +329,11 @@ def simulate(
     pair_steps = max(1, n * n) * record_every * max(1, e_total // threads)
     frames_per_launch = int(min(frames, max(1, 2.0e6 // pair_steps), max(1, math.ceil(frames / 100))))
     slices = _slices(e_total, threads)
-    spaces = [_Workspace(k, xy[s], method, frames_per_launch, dev, np_dtype, dtau * time_scale)
-              for s in slices]
+    largest = max(s.stop - s.start for s in slices)
+    kernel, layout = (None, "arrays") if method.adaptive else _fixed_step_kernel(scene, method, n, kernel_layout,
+                                                                                  dev, largest)
+    spaces = [_Workspace(k, xy[s], method, frames_per_launch, dev, np_dtype, dtau * time_scale,
+                         scratch=layout == "arrays") for s in slices]
     a = wp.array(method.a.astype(np_dtype), dtype=k.scalar, device=dev)
     b = wp.array(method.b.astype(np_dtype), dtype=k.scalar, device=dev)
     args = scene_arguments(scene, k, dev)
@@ -342,8 +360,6 @@ def simulate(
                 ws.step, view, ws.status, ws.fail_time, ws.min_distance, ws.accepted, ws.rejected,
                 *control, *args])
     else:
-        kernel, layout = _fixed_step_kernel(scene, method, n, kernel_layout, dev, max(ws.q.shape[0] for ws in spaces))
-
         def launch(ws, view, first_step):
             _launch_fixed_step(kernel, layout, ws, a, b, dt_phys, record_every,
                                k.scalar(first_step * dtau * time_scale), view, args, dev)
@@ -359,7 +375,7 @@ def simulate(
         launch(ws, view, first_step)
         return view.numpy()
 
-    _preload(kernel, "arrays" if method.adaptive else layout, dev, max(ws.q.shape[0] for ws in spaces))
+    _preload(kernel, layout, dev, largest)
     done = 0
     with concurrent.futures.ThreadPoolExecutor(max_workers=len(spaces)) as pool:
         while done < frames:
@@ -392,7 +408,8 @@ def simulate(
         min_distance=gather("min_distance", np.float64),
         dt=dtau,
         integrator=method.name + (" (fixed step)" if fixed else ""),
-        provenance=provenance(dev, wall_time=wall, steps=int(steps.sum()), threads=len(spaces),
+        provenance=provenance(dev, wall_time=wall, steps=int(steps.sum()), threads=len(spaces), kernel_layout=layout,
+                              device_bytes_per_ensemble=sum(ws.nbytes for ws in spaces) / e_total,
                               rtol=rtol if method.adaptive and not fixed else None,
                               atol=atol if method.adaptive and not fixed else None),
         steps=steps,
