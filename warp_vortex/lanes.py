@@ -5,12 +5,12 @@ thread; a batch of E = 1e3 ensembles is then only 1e3 threads, far too few to
 fill a GPU, and its unrolled O(N^2) pair loops stop at N = 16.  This module
 compiles, per (precision, model, repulsion, N), a fused RK4 kernel in which
 the N threads ("lanes") of one ensemble integrate it together: lane i owns
-sphere i, keeps its position and the four RK4 stage velocities in registers,
+sphere i, keeps its position and its running RK4 stage sum in registers,
 and reads the other spheres' positions and forces from shared memory.  Same
 physics, same status semantics, same result to rounding as
-:func:`warp_vortex.fast.register_rk4` and the general tableau kernel (in
-the tested float64 cases bit for bit equal to the register kernel: lane i
-sums its forces and velocities over j in the same order).
+:func:`warp_vortex.fast.register_rk4` and the general tableau kernel (1e-12
+in the float64 tests: lane i sums over the other spheres in the cyclic order
+i+1, ..., N-1, 0, ..., i-1, which needs no divergent ``j != i`` test).
 
 Layout
 ------
@@ -188,6 +188,15 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
     BLOCK = block
 
     @wp.func
+    def other(first: int, i: int, offset: int):
+        """Lane of sphere (i + offset) mod N of the ensemble starting at lane ``first``, 0 < offset < N:
+        the other spheres in a fixed cyclic order, with no test for j == i (no divergent branch)."""
+        j = i + offset
+        if j >= wp.static(N):
+            j = j - wp.static(N)
+        return first + j
+
+    @wp.func
     def pair_velocity(x: vec2, f: vec2, other: vec4, table: wp.array(dtype=scalar)):
         """Velocity of sphere i (at x, force f) from sphere j (position and force packed in ``other``)."""
         d = x - vec2(other[0], other[1])
@@ -221,24 +230,21 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
         if active:
             f = physics.trap_force(x, ring_radius, trap_constant)
             if wp.static(repulsion):
-                for j in range(wp.static(N)):
-                    if j != i:
-                        d = x - P[first + j]
-                        r, inv_r = physics.separation(d)
-                        f = f + pair_repulsion(d, r, strength, exponent)
+                for o in range(1, wp.static(N)):
+                    d = x - P[other(first, i, o)]
+                    r, inv_r = physics.separation(d)
+                    f = f + pair_repulsion(d, r, strength, exponent)
         PF[lane] = vec4(x[0], x[1], f[0], f[1])  # publish position and force; barrier
         pairs_rolled = int(N)  # a run-time bound: Warp keeps the loop rolled
         v = f
         if wp.static(hydro):
             if active:
                 if wp.static(roll_pairs):
-                    for j in range(pairs_rolled):
-                        if j != i:
-                            v = v + pair_velocity(x, f, PF[first + j], table)
+                    for o in range(1, pairs_rolled):
+                        v = v + pair_velocity(x, f, PF[other(first, i, o)], table)
                 else:
-                    for j in range(wp.static(N)):
-                        if j != i:
-                            v = v + pair_velocity(x, f, PF[first + j], table)
+                    for o in range(1, wp.static(N)):
+                        v = v + pair_velocity(x, f, PF[other(first, i, o)], table)
         return v
 
     @wp.kernel(enable_backward=False, module="unique", module_options={"block_dim": BLOCK})
@@ -309,10 +315,9 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
                         if not (wp.isfinite(trial[0]) and wp.isfinite(trial[1])):
                             bad = scalar(1.0)
                         nearest2 = scalar(1.0e30)
-                        for j in range(wp.static(N)):
-                            if j != i:
-                                d = trial - P[first + j]
-                                nearest2 = wp.min(nearest2, wp.dot(d, d))
+                        for o in range(1, wp.static(N)):
+                            d = trial - P[other(first, i, o)]
+                            nearest2 = wp.min(nearest2, wp.dot(d, d))
                         nearest = wp.sqrt(nearest2)
                     C[lane] = vec2(nearest, bad)  # barrier
                     if active:
