@@ -5,7 +5,7 @@ Usage (on the device machine; numpy, warp and, for the peers, jax):
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR check
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR accuracy
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR bench N[,N..] E[,E..] PRECISION[,..] LAYOUT[,..]
-    PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR ab N[,N..] E[,E..] PRECISION[,..] [BLOCK,..]
+    PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR ab N[,N..] E[,E..] PRECISION[,..] [BLOCK,..] [LAYOUT]
 
 ``check``: the CUDA paths against the NumPy peers (the machine has no CPU
 compiler for Warp): lanes and register RK4 against ``peers.rk4``, the
@@ -81,10 +81,10 @@ def bench(out: str, ns: str, es: str, precisions: str, layouts: str) -> None:
             print(f"# N={n} {precision}: {time.time() - start:.0f} s", flush=True)
 
 
-def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "") -> None:
+def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "", layout: str = "registers") -> None:
     """Copies of the package from earlier commits (``ab_base/warp_vortex_<label>``, untracked) against this
-    one in the same run, register RK4, interleaved per configuration; ``blocks`` (e.g. "32,256") adds this
-    package with each forced threads-per-block.  Rows go to OUTDIR/ab_rows.jsonl with a "variant"."""
+    one in the same run, RK4 in ``layout``, interleaved per configuration; ``blocks`` (e.g. "32,256") adds
+    this package with each forced threads-per-block.  Rows go to OUTDIR/ab_rows.jsonl with a "variant"."""
     import glob
     import importlib
 
@@ -107,7 +107,7 @@ def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "") -> None:
                     start = time.time()
                     record = module.run_bench(ns=(n,), es=(e,), precisions=(precision,), models=("rpy",),
                                               device=DEVICE, numpy_peer=False, repeats=3, progress=None,
-                                              layouts=("registers",))
+                                              layouts=(layout,))
                     row = {**record["rows"][0], "variant": variant, "device_name": record["device_name"],
                            "date": record["date"], "warp_version": record["warp_version"]}
                     if module is new_bench:
