@@ -18,6 +18,11 @@ from .kernels import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, kernels
 
 MAX_N = 16
 """Largest N compiled with register-resident state (pair loops unrolled up to Warp's max_unroll)."""
+UNROLLED_STAGES_MAX_N = 6
+"""Largest N whose four RK4 stages are inlined one after the other.  Up to here the straight-line
+code needs fewer registers (float64 sm_90, N = 3: 120 against 151 rolled; no spills to N = 6) and
+runs faster (H200, N = 3, E = 1e6: 1.05e10 against 6.9e9 ensemble-steps/s); beyond, both spill
+and the rolled loop, with a quarter of the code, is faster (N = 8, E = 1e5: 8.1e8 against 6.8e8)."""
 
 
 @functools.cache
@@ -110,21 +115,29 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int):
         for frame in range(frames.shape[0]):
             if code == STATUS_OK:
                 for s in range(steps_per_frame):
-                    # one rolled stage loop: one inlined copy of the pair loops (code that fits the
-                    # instruction cache), and the stage sum accumulated as it goes (three state vectors live)
-                    k = state()
-                    total = state()
-                    for st in range(stages):
-                        x = q
-                        if st == 3:
-                            x = q + dt * k
-                        elif st > 0:
-                            x = q + half * k
-                        k = velocity(x, ring_radius, trap_constant, strength, exponent, table)
-                        if st == 0:
-                            total = k
-                        elif st < 3:
-                            total = total + scalar(2.0) * k
+                    # the stage sum accumulates as it goes: three state vectors live, not five
+                    if wp.static(n <= UNROLLED_STAGES_MAX_N):
+                        k = velocity(q, ring_radius, trap_constant, strength, exponent, table)
+                        total = k
+                        k = velocity(q + half * k, ring_radius, trap_constant, strength, exponent, table)
+                        total = total + scalar(2.0) * k
+                        k = velocity(q + half * k, ring_radius, trap_constant, strength, exponent, table)
+                        total = total + scalar(2.0) * k
+                        k = velocity(q + dt * k, ring_radius, trap_constant, strength, exponent, table)
+                    else:  # rolled: one inlined copy of the pair loops, not four
+                        k = state()
+                        total = state()
+                        for st in range(stages):
+                            x = q
+                            if st == 3:
+                                x = q + dt * k
+                            elif st > 0:
+                                x = q + half * k
+                            k = velocity(x, ring_radius, trap_constant, strength, exponent, table)
+                            if st == 0:
+                                total = k
+                            elif st < 3:
+                                total = total + scalar(2.0) * k
                     trial = q + sixth * (total + k)
                     c, r_min = check(trial)
                     if c != STATUS_OK:
