@@ -76,3 +76,25 @@ def test_card_peaks_match_the_datasheets():
     assert peak_gflops(card("NVIDIA H200", 132), "float64") == pytest.approx(34e3, rel=0.02)
     assert peak_gflops(card("Some future card", 200), "float64") is None
     assert peak_gflops(SimpleNamespace(is_cuda=False), "float64") is None
+
+
+def test_bench_flags_rows_whose_ensembles_froze():
+    """Spheres closer than contact fail the first step's check and freeze: the runner must see it."""
+    import numpy as np
+
+    import warp_vortex as wv
+    from warp_vortex import _warp
+    from warp_vortex.bench import _Runner, format_row
+
+    scene = wv.Scene(3, 10.0, 10.0)
+    run = _Runner(scene, 4, _warp.device("cpu"), 1)
+    run.rk4(3)
+    assert run.running_fraction() == 1.0
+    xy = run.spaces[0].q.numpy()
+    xy[1, 1] = xy[1, 0] + np.array([1.0, 0.0])  # ensemble 1: two centres 1 a apart
+    run.spaces[0].q.assign(xy)
+    run.rk4(1)
+    assert run.running_fraction() == 0.75
+    row = {"n": 3, "ensembles": 4, "precision": "float64", "model": "rpy", "threads": 1, "rk4_steps_per_s": 1.0,
+           "rk4_min": 1.0, "rk4_max": 1.0, "velocity_evals_per_s": 1.0, "running_fraction": 0.75}
+    assert "25.0% of the ensembles failed" in format_row(row)

@@ -22,6 +22,7 @@ import warp as wp
 from . import _warp, peers
 from .evaluate import scene_arguments, scene_kernels
 from .integrators import tableau
+from .kernels import STATUS_OK
 from .scene import Scene, perturbed_clusters
 from .simulate import DEFAULT_DT, _fixed_step_kernel, _launch_fixed_step, _preload, _slices, _Workspace
 
@@ -127,6 +128,11 @@ class _Runner:
                       inputs=[ws.q, ws.force, ws.k, *self.args])
         self._each(go)
 
+    def running_fraction(self) -> float:
+        """Fraction of the ensembles not frozen by a failed step (a frozen ensemble costs nothing)."""
+        status = np.concatenate([ws.status.numpy() for ws in self.spaces])
+        return float(np.mean(status == STATUS_OK))
+
     def state(self):
         return np.concatenate([ws.q.numpy() for ws in self.spaces]).astype(np.float64)
 
@@ -162,8 +168,11 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
 
     ``threads``: CPU host threads splitting the ensembles (default: all cores).
     Rows carry ``rk4_steps_per_s`` and ``velocity_evals_per_s`` (ensemble-steps
-    per second, median over ``repeats``) with their min/max, and the NumPy
-    peer's RK4 rate where measured.
+    per second, median over ``repeats``) with their min/max, the NumPy
+    peer's RK4 rate where measured, the fraction of the card's peak
+    (``peak_fraction``, CUDA) and ``running_fraction``: the ensembles still
+    integrating after the timed steps (below 1: failed ensembles froze and the
+    rate is overstated; the row text says so).
     """
     dev = _warp.device(device)
     threads = (threads or os.cpu_count() or 1) if dev.is_cpu else 1
@@ -190,6 +199,7 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                         "velocity_evals_per_s": e * v / vmed, "velocity_min": e * v / vhi,
                         "velocity_max": e * v / vlo,
                     }
+                    row["running_fraction"] = run.running_fraction()
                     row["rk4_gflops"] = row["rk4_steps_per_s"] * row["flops_per_step"] * 1e-9
                     peak = peak_gflops(dev, precision)
                     if peak is not None:
@@ -245,6 +255,9 @@ def format_row(row: dict) -> str:
         text += f", JAX RK4 {row['jax_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_jax']:.1f})"
     if "numpy_rk4_steps_per_s" in row:
         text += f", NumPy RK4 {row['numpy_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_numpy']:.1f})"
+    if row.get("running_fraction", 1.0) < 1.0:
+        text += (f"  WARNING: {1 - row['running_fraction']:.1%} of the ensembles failed while timed; "
+                 "frozen ensembles cost nothing, so this rate is overstated")
     return text
 
 
