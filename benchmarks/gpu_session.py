@@ -82,9 +82,12 @@ def bench(out: str, ns: str, es: str, precisions: str, layouts: str) -> None:
 
 
 def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "", layout: str = "registers") -> None:
-    """Copies of the package from earlier commits (``ab_base/warp_vortex_<label>``, untracked) against this
-    one in the same run, RK4 in ``layout``, interleaved per configuration; ``blocks`` (e.g. "32,256") adds
-    this package with each forced threads-per-block.  Rows go to OUTDIR/ab_rows.jsonl with a "variant"."""
+    """Copies of the package from earlier commits against this one in the same run, RK4 in ``layout``, interleaved per configuration; ``blocks`` (e.g. "32,256") adds
+    this package with each forced threads-per-block.  Rows go to OUTDIR/ab_rows.jsonl with a "variant".
+
+    A copy: ``mkdir -p ab_base/tmp && git archive COMMIT warp_vortex | tar -x -C ab_base/tmp &&
+    mv ab_base/tmp/warp_vortex ab_base/warp_vortex_LABEL`` (``ab_base`` is git-ignored: name it in the
+    device call's ``carry``)."""
     import glob
     import importlib
 
