@@ -174,8 +174,10 @@ def lanes_preferred(n: int, ensembles: int) -> bool:
 
     Measured on an H100 (2026-12-13, RPY, float64, ``benchmarks/bench_gpu_h100_lanes_2026-12-13.jsonl``):
     lanes beat the register kernel for every E at N = 16 (1.2-7.8x) and the arrays kernel
-    at N = 32, 64 (4.5-130x); at N = 8 for E <= 1e4 (3.0x at 1e3, 1.2x at 1e4) but not at
-    E = 1e5 (0.44x); never at N = 3 (0.4-0.85x).
+    at N = 32, 64 (4.5-130x); never at N = 3 (0.4-0.85x).  At N = 8, re-measured on an
+    H200 after the register kernel's stage loop was rolled (2026-12-14,
+    ``benchmarks/bench_gpu_h200_rsqrt_2026-12-14.jsonl``): lanes 3.3x at E = 1e3 and 1.5x
+    (float64; 1.3x float32) at 1e4; registers ahead from E = 1e5 (lanes 0.44x on the H100).
     """
     return n > 8 or (n == 8 and ensembles <= 10_000)
 
