@@ -8,7 +8,7 @@ per thread) and ``EIATTR_FRAME_SIZE`` (per-thread stack frame (non-zero: registe
 spilled to local memory).  Static counts after unrolling, not a profile: a
 proxy to compare kernel variants before spending GPU time.
 
-    python3 benchmarks/cubin_stats.py [N ...]          # register RK4, RPY + repulsion, float64/float32
+    python3 benchmarks/cubin_stats.py [N ...]          # register RK4, RPY + repulsion (m = 12 compiled in)
 """
 
 import struct
@@ -79,6 +79,6 @@ if __name__ == "__main__":
 
     for n in [int(a) for a in sys.argv[1:]] or [3, 8]:
         for precision in ("float64", "float32"):
-            for name, s in kernel_stats(register_rk4(precision, "rpy", True, n)).items():
+            for name, s in kernel_stats(register_rk4(precision, "rpy", True, n, 12)).items():
                 print(f"N={n:2d} {precision}: {s['instructions']} SASS instructions, {s['registers']} registers, "
                       f"{s['frame_bytes']} B stack frame  ({name[:40]})")

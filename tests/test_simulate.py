@@ -155,3 +155,18 @@ def test_device_memory_per_ensemble_is_stated_and_linear_in_e(layout, scratch_ve
                            kernel_layout=layout)
         assert traj.provenance["kernel_layout"] == ("registers" if layout == "auto" else "arrays")
         assert traj.provenance["device_bytes_per_ensemble"] == want
+
+
+@pytest.mark.parametrize("exponent", [2, 5, 12, 24])
+def test_register_kernel_with_its_exponent_compiled_in_matches_the_numpy_peer(exponent):
+    """Neighbours 0.26 a apart, so that the repulsion (x^(m-1) unrolled at compile time) matters."""
+    from warp_vortex import peers
+
+    scene = wv.Scene(4, 1.6, 10.0, repulsion_strength=1e-3, repulsion_exponent=exponent)
+    x0 = wv.perturbed_clusters(scene, 5, 0.02, seed=3)
+    traj = wv.simulate(scene, x0, 0.5, dt=0.01, record_every=50)
+    want = peers.rk4(x0[..., :2], 0.01 * scene.radius, 50, scene.radius, scene.trap_constant, 1e-3, exponent, "rpy")
+    without = peers.rk4(x0[..., :2], 0.01 * scene.radius, 50, scene.radius, scene.trap_constant, 0.0, exponent, "rpy")
+    assert traj.provenance["kernel_layout"] == "registers"
+    assert np.abs(want - without).max() > 1e-6  # the repulsion moved the spheres
+    np.testing.assert_allclose(traj.positions[-1, ..., :2], want, atol=1e-12, rtol=0)

@@ -26,13 +26,21 @@ and the rolled loop, with a quarter of the code, is faster (N = 8, E = 1e5: 8.1e
 
 
 @functools.cache
-def register_rk4(precision: str, model: str, repulsion: bool, n: int):
-    """The fused RK4 kernel with static N; same arguments as ``kernels(...).explicit_rk`` less the scratch."""
+def register_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: int | None = None):
+    """The fused RK4 kernel with static N; same arguments as ``kernels(...).explicit_rk`` less the scratch.
+
+    ``exponent``: the repulsion exponent m compiled in (x^(m-1) unrolled:
+    no loop and no branch in the pair chain); the kernel then ignores its
+    run-time ``exponent`` argument, so launch it only for scenes with this m.
+    None: m is read at run time.
+    """
     base = kernels(precision, model, repulsion)
     if base.manybody:
         raise ValueError(f"model = {model!r} is many-body: it has no register-resident kernel (use the arrays layout)")
     scalar, vec2 = base.scalar, base.vec2
     pair_repulsion, pair_velocities, hydro = base.pair_repulsion, base.pair_velocities, base.hydro
+    compiled_in = exponent is not None
+    fixed_repulsion = physics.static_repulsion_over_r(exponent if compiled_in else 2)
     state = wp.types.vector(length=2 * n, dtype=scalar)
 
     @wp.func
@@ -49,7 +57,10 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int):
                     if j > i:
                         d = vec2(q[2 * i] - q[2 * j], q[2 * i + 1] - q[2 * j + 1])
                         r, inv_r = physics.separation(d)
-                        fr = pair_repulsion(d, r, strength, exponent)
+                        if wp.static(compiled_in):
+                            fr = wp.static(fixed_repulsion)(r, strength) * d
+                        else:
+                            fr = pair_repulsion(d, r, strength, exponent)
                         f[2 * i] = f[2 * i] + fr[0]
                         f[2 * i + 1] = f[2 * i + 1] + fr[1]
                         f[2 * j] = f[2 * j] - fr[0]

@@ -22,6 +22,7 @@ constant leaks into a float64 kernel.
 
 
 import dataclasses
+import functools
 from typing import Any, Callable
 
 import numpy as np
@@ -106,6 +107,50 @@ def integer_power(x: Any, m: int):
         if k > 0:
             base = base * base
     return result
+
+
+@functools.cache
+def static_power(k: int):
+    """A ``wp.func`` ``x -> x^k`` for a fixed integer ``k >= 0``: the repeated squaring of
+    :func:`integer_power` unrolled at compile time (no loop, no branch; 2 log2(k) multiplications)."""
+    if k < 0:
+        raise ValueError(f"k = {k!r} is invalid: the power must be an integer >= 0")
+    if k == 0:
+        @wp.func
+        def power(x: Any):
+            return type(x)(1.0)
+    elif k == 1:
+        @wp.func
+        def power(x: Any):
+            return x
+    else:
+        half = static_power(k // 2)
+        if k % 2:
+            @wp.func
+            def power(x: Any):
+                h = wp.static(half)(x)
+                return h * h * x
+        else:
+            @wp.func
+            def power(x: Any):
+                h = wp.static(half)(x)
+                return h * h
+    return power
+
+
+@functools.cache
+def static_repulsion_over_r(exponent: int):
+    """:func:`repulsion_over_r` for a fixed exponent ``m``, with x^(m-1) from :func:`static_power`."""
+    power = static_power(exponent - 1)
+
+    @wp.func
+    def repulsion(r: Any, strength: Any):
+        x = r * type(r)(0.5)
+        x_m1 = wp.static(power)(x)
+        den = x_m1 * x - type(r)(1.0)
+        return strength * type(r)(exponent) * x_m1 / (type(r)(2.0) * den * den * r)
+
+    return repulsion
 
 
 @wp.func

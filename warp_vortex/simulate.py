@@ -200,7 +200,8 @@ def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto"
                              f"{scene.mobility!r}: it runs RK4 with a pairwise model only")
         return lanes_rk4(scene.precision, scene.mobility, repulsion, n), "lanes"
     if method.name == "rk4" and n <= MAX_N and kernel_layout != "arrays" and pairwise:
-        return register_rk4(scene.precision, scene.mobility, repulsion, n), "registers"
+        return register_rk4(scene.precision, scene.mobility, repulsion, n,
+                            scene.repulsion_exponent if repulsion else None), "registers"
     return scene_kernels(scene).explicit_rk, "arrays"
 
 
