@@ -98,3 +98,20 @@ def test_bench_flags_rows_whose_ensembles_froze():
     row = {"n": 3, "ensembles": 4, "precision": "float64", "model": "rpy", "threads": 1, "rk4_steps_per_s": 1.0,
            "rk4_min": 1.0, "rk4_max": 1.0, "velocity_evals_per_s": 1.0, "running_fraction": 0.75}
     assert "25.0% of the ensembles failed" in format_row(row)
+
+
+def test_bench_times_the_models_without_a_peer_and_skips_the_peer():
+    """twobody and stokesian have no NumPy peer: their rows carry no peer rate (they used to abort the run)."""
+    import warnings
+
+    from warp_vortex.bench import run_bench, stokesian_flops
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        record = run_bench(ns=(3,), es=(4,), models=("twobody", "stokesian", "rpy"), threads=1, repeats=1,
+                           progress=None)
+    rows = {r["model"]: r for r in record["rows"]}
+    assert "numpy_rk4_steps_per_s" not in rows["twobody"] and "numpy_rk4_steps_per_s" not in rows["stokesian"]
+    assert rows["rpy"]["numpy_rk4_steps_per_s"] > 0
+    assert all(r["rk4_steps_per_s"] > 0 and r["running_fraction"] == 1.0 for r in rows.values())
+    assert stokesian_flops(3) == 2 * (18**3 // 3 + 2 * 9**3) + 1300 * 3  # the docstring's formula by hand

@@ -52,13 +52,21 @@ def repulsion_flops(exponent: int) -> int:
     return 7 + 1 + power_multiplications(exponent - 1) + 2 + 6 + 6
 
 
+def stokesian_flops(n: int) -> int:
+    """Estimated operations of one ``stokesian`` mobility solve (:mod:`warp_vortex.stokesian_device`):
+    (6N)^3/3 + 2 (3N)^3 multiply-adds (Cholesky of the grand mobility, in-place inverse of the
+    far-field factor, Cholesky of the resistance), two flops each, plus ~1300 a pair for the
+    lubrication tables."""
+    return int(2 * ((6 * n) ** 3 / 3 + 2 * (3 * n) ** 3)) + 1300 * (n * (n - 1) // 2)
+
+
 def rk4_flops(scene: Scene) -> int:
     """Documented operation count of one fused RK4 step of one ensemble (4 velocity evaluations,
     the stage combinations and the overlap check); float32 and float64 alike."""
     n, pairs = scene.n, scene.n * (scene.n - 1) // 2
-    per_eval = n * TRAP_FLOPS + pairs * (PAIR_MOBILITY_FLOPS[scene.mobility]
-                                         + (repulsion_flops(scene.repulsion_exponent)
-                                            if scene.repulsion_strength > 0 else 0))
+    mobility = stokesian_flops(n) if scene.mobility == "stokesian" else pairs * PAIR_MOBILITY_FLOPS[scene.mobility]
+    per_eval = n * TRAP_FLOPS + mobility + pairs * (repulsion_flops(scene.repulsion_exponent)
+                                                    if scene.repulsion_strength > 0 else 0)
     combine = 3 * 4 * n + 6 * 2 * n
     check = pairs * 6 + 2 * n + 1
     return 4 * per_eval + combine + check
@@ -182,7 +190,8 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
             for n in ns:
                 scene = bench_scene(n, model, precision)
                 for layout, e in [(lay, e) for lay in layouts for e in es]:
-                    if precision == "float64" and numpy_peer and e == es[0]:
+                    peer = numpy_peer and model in peers.PEER_MODELS
+                    if precision == "float64" and peer and e == es[0]:
                         err = check_against_numpy(scene, device=device, layout=layout)
                         if not err <= 1e-10:  # NaN fails too
                             raise RuntimeError(f"Warp and NumPy RK4 disagree by {err:.3g} for {scene}")
@@ -205,10 +214,10 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                     if peak is not None:
                         row["peak_gflops"] = peak
                         row["peak_fraction"] = row["rk4_gflops"] / peak
-                    if jax_peer and layout == layouts[0]:
+                    if jax_peer and layout == layouts[0] and model in peers.PEER_MODELS:
                         row.update(_jax_rate(scene, run, e, repeats))
                         row["speedup_vs_jax"] = row["rk4_steps_per_s"] / row["jax_rk4_steps_per_s"]
-                    if numpy_peer:
+                    if peer:
                         q = run.xy.astype(np.float64)
                         args = (DEFAULT_DT * scene.radius, scene.radius, scene.trap_constant,
                                 scene.repulsion_strength, scene.repulsion_exponent, model)

@@ -7,6 +7,10 @@ Warp kernels before any timing.  State is (E, N, 2) in-plane positions.
 import numpy as np
 
 
+PEER_MODELS = ("none", "oseen", "rpy")
+"""The models the NumPy (and JAX) peers implement."""
+
+
 def _pair_coefficients(r, model):
     if model == "oseen":
         c = 0.75 / r
@@ -17,7 +21,7 @@ def _pair_coefficients(r, model):
         a = np.where(far, c * (1 + 2.0 / (3.0 * r * r)), 1 - 9.0 * r / 32.0)
         b = np.where(far, c * (1 - 2.0 / (r * r)), 3.0 * r / 32.0)
         return a, b
-    raise ValueError(model)
+    raise ValueError(f"model = {model!r} has no NumPy peer: allowed are {', '.join(PEER_MODELS)}")
 
 
 def velocities(q, radius, trap_constant, strength, exponent, model):
