@@ -18,7 +18,7 @@ import warp as wp
 from . import _warp
 from . import kernels as kmod
 from .evaluate import planar, scene_arguments, scene_kernels
-from .fast import MAX_N, register_rk4
+from .fast import MAX_N, UNROLLED_STAGES_MAX_N, register_rk4
 from .integrators import tableau
 from .lanes import launch_lanes, lanes_rk4, preload_lanes
 from .physics import MODELS
@@ -200,8 +200,11 @@ def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto"
                              f"{scene.mobility!r}: it runs RK4 with a pairwise model only")
         return lanes_rk4(scene.precision, scene.mobility, repulsion, n), "lanes"
     if method.name == "rk4" and n <= MAX_N and kernel_layout != "arrays" and pairwise:
+        # the exponent is compiled in where the stages are inlined; in the rolled kernels it would grow
+        # the float64 spill stack (sm_90, N = 8: 568 -> 808 B, benchmarks/cubin_stats.py)
+        compiled_in = repulsion and n <= UNROLLED_STAGES_MAX_N
         return register_rk4(scene.precision, scene.mobility, repulsion, n,
-                            scene.repulsion_exponent if repulsion else None), "registers"
+                            scene.repulsion_exponent if compiled_in else None), "registers"
     return scene_kernels(scene).explicit_rk, "arrays"
 
 
