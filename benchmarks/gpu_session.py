@@ -5,6 +5,7 @@ Usage (on the device machine; numpy, warp and, for the peers, jax):
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR check
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR accuracy
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR bench N[,N..] E[,E..] PRECISION[,..] LAYOUT[,..]
+    PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR readme
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR ab N[,N..] E[,E..] PRECISION[,..] [BLOCK,..] [LAYOUT]
 
 ``check``: the CUDA paths against the NumPy peers (the machine has no CPU
@@ -12,8 +13,9 @@ compiler for Warp): lanes and register RK4 against ``peers.rk4``, the
 stokesian velocities against :func:`warp_vortex.stokesian.planar_mobility`.
 ``accuracy``: ``sweeps/model_accuracy_gpu.toml``.  ``bench``: RK4 rows of
 :func:`warp_vortex.bench.run_bench` with the JAX peer, one JSON line per row
-appended to OUTDIR/bench_rows.jsonl as soon as it is measured.  ``ab``: the register kernel of an
-earlier commit against this one, same run (:func:`ab`).
+appended to OUTDIR/bench_rows.jsonl as soon as it is measured.  ``readme``: every row of the README's
+GPU table (:data:`README_TABLE`).  ``ab``: the kernels of earlier commits against this one, same
+run (:func:`ab`).
 """
 
 import json
@@ -121,6 +123,23 @@ def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "", layout: st
     sim.ensemble_block_dim = chosen
 
 
+README_TABLE = (
+    ("3", "1,100,1000,10000,100000,1000000", "float64", "auto"),
+    ("3", "1000,10000,100000,1000000", "float32", "auto"),
+    ("8", "1,100,1000,10000,100000,1000000", "float64", "auto,registers"),
+    ("8", "1000,10000,100000,1000000", "float32", "auto,registers"),
+    ("16,32,64", "1000,10000,100000", "float64", "lanes"),
+    ("16,32,64", "1000,100000", "float32", "lanes"),
+)
+"""The ``bench`` calls behind the README's GPU table (rows to OUTDIR/bench_rows.jsonl)."""
+
+
+def readme(out: str) -> None:
+    """Every row of the README's GPU table in one command (the same calls took about three minutes on an H200)."""
+    for args in README_TABLE:
+        bench(out, *args)
+
+
 if __name__ == "__main__":
     out, part = sys.argv[1], sys.argv[2]
-    {"check": check, "accuracy": accuracy, "bench": bench, "ab": ab}[part](out, *sys.argv[3:])
+    {"check": check, "accuracy": accuracy, "bench": bench, "ab": ab, "readme": readme}[part](out, *sys.argv[3:])
