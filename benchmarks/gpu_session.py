@@ -12,7 +12,7 @@ Usage (on the device machine; numpy, warp and, for the peers, jax):
 compiler for Warp): lanes and register RK4 against ``peers.rk4``, the
 stokesian velocities against :func:`warp_vortex.stokesian.planar_mobility`.
 ``accuracy``: ``sweeps/model_accuracy_gpu.toml``.  ``bench``: RK4 rows of
-:func:`warp_vortex.bench.run_bench` with the JAX peer, one JSON line per row
+:func:`warp_vortex.bench.run_bench` with the JAX peer (and the CuPy peer where CuPy imports), one JSON line per row
 appended to OUTDIR/bench_rows.jsonl as soon as it is measured.  ``readme``: every row of the README's
 GPU table (:data:`README_TABLE`).  ``ab``: the kernels of earlier commits against this one, same
 run (:func:`ab`).
@@ -68,6 +68,14 @@ def accuracy(out: str) -> None:
     run_study("sweeps/model_accuracy_gpu.toml", f"{out}/model_accuracy_gpu.h5")
 
 
+def _has_cupy() -> bool:
+    try:
+        import cupy  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 def bench(out: str, ns: str, es: str, precisions: str, layouts: str) -> None:
     for precision in precisions.split(","):
         for n in (int(v) for v in ns.split(",")):
@@ -75,7 +83,7 @@ def bench(out: str, ns: str, es: str, precisions: str, layouts: str) -> None:
             record = run_bench(ns=(n,), es=tuple(int(float(v)) for v in es.split(",")), precisions=(precision,),
                                models=("rpy",), device=DEVICE, numpy_peer=False, repeats=3,
                                progress=lambda r: print(r, flush=True), layouts=tuple(layouts.split(",")),
-                               jax_peer=True)
+                               jax_peer=True, cupy_peer=_has_cupy())
             with open(f"{out}/bench_rows.jsonl", "a") as fh:
                 for row in record["rows"]:
                     fh.write(json.dumps({**row, "device_name": record["device_name"], "date": record["date"],

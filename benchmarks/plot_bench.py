@@ -6,7 +6,7 @@ A record is a ``warp-vortex bench -o`` JSON file (its rows carry the device
 name at the top level) or a JSON-lines file of rows each with ``device_name``
 (``benchmarks/gpu_session.py``).  Left: RK4 ensemble-steps/s against E for
 N = 3 and 8; right: against N at the largest E measured per device and N.
-Warp layouts are solid lines, the JAX and NumPy peers dashed and dotted.
+Warp layouts are solid lines, the JAX, CuPy and NumPy peers dashed, dash-dotted and dotted.
 """
 
 import json
@@ -36,6 +36,8 @@ def series(rows: list[dict]) -> dict:
         out.setdefault((f"{base} Warp {r['layout']}", "-"), []).append(r)
         if "jax_rk4_steps_per_s" in r:
             out.setdefault((f"{base} JAX", "--"), []).append({**r, "rk4_steps_per_s": r["jax_rk4_steps_per_s"]})
+        if "cupy_rk4_steps_per_s" in r:
+            out.setdefault((f"{base} CuPy", "-."), []).append({**r, "rk4_steps_per_s": r["cupy_rk4_steps_per_s"]})
         if "numpy_rk4_steps_per_s" in r:
             out.setdefault((f"{base} NumPy", ":"), []).append({**r, "rk4_steps_per_s": r["numpy_rk4_steps_per_s"]})
     return out

@@ -115,3 +115,22 @@ def test_bench_times_the_models_without_a_peer_and_skips_the_peer():
     assert rows["rpy"]["numpy_rk4_steps_per_s"] > 0
     assert all(r["rk4_steps_per_s"] > 0 and r["running_fraction"] == 1.0 for r in rows.values())
     assert stokesian_flops(3) == 2 * (18**3 // 3 + 2 * 9**3) + 1300 * 3  # the docstring's formula by hand
+
+
+def test_array_module_peer_runs_the_numpy_code_on_another_module():
+    """The CuPy peer is the NumPy peer's code with ``xp = cupy``; with ``xp = numpy`` and identity transfers
+    the same plumbing must reproduce the NumPy peer and refuse a wrong result."""
+    import numpy as np
+
+    import warp_vortex as wv
+    from warp_vortex import _warp, peers
+    from warp_vortex.bench import _array_peer_rate, _Runner
+
+    scene = wv.Scene(3, 10.0, 10.0)
+    run = _Runner(scene, 8, _warp.device("cpu"), 1)
+    row = _array_peer_rate(scene, run, 8, 1, np, np.asarray, np.asarray, lambda: None, "fake")
+    assert row["fake_rk4_steps_per_s"] > 0
+    with pytest.raises(RuntimeError, match="fake and NumPy RK4 disagree"):
+        _array_peer_rate(scene, run, 8, 1, np, np.asarray, lambda a: np.asarray(a) + 1e-9, lambda: None, "fake")
+    with pytest.raises(ValueError, match="model = 'stokesian' has no NumPy peer"):
+        peers.velocities(np.zeros((1, 3, 2)), 10.0, 10.0, 0.0, 12, "stokesian")

@@ -171,7 +171,7 @@ def check_against_numpy(scene: Scene, steps: int = 5, device=None, layout: str =
 
 def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",), device=None,
               threads=None, repeats=5, numpy_peer=True, progress=print, layouts=("auto",),
-              jax_peer=False) -> dict:
+              jax_peer=False, cupy_peer=False) -> dict:
     """Measure every (N, E, precision, model) and return a JSON-ready record.
 
     ``threads``: CPU host threads splitting the ensembles (default: all cores).
@@ -217,6 +217,9 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                     if jax_peer and layout == layouts[0] and model in peers.PEER_MODELS:
                         row.update(_jax_rate(scene, run, e, repeats))
                         row["speedup_vs_jax"] = row["rk4_steps_per_s"] / row["jax_rk4_steps_per_s"]
+                    if cupy_peer and layout == layouts[0] and model in peers.PEER_MODELS:
+                        row.update(_cupy_rate(scene, run, e, repeats))
+                        row["speedup_vs_cupy"] = row["rk4_steps_per_s"] / row["cupy_rk4_steps_per_s"]
                     if peer:
                         q = run.xy.astype(np.float64)
                         args = (DEFAULT_DT * scene.radius, scene.radius, scene.trap_constant,
@@ -254,6 +257,38 @@ def _jax_rate(scene: Scene, run: "_Runner", e: int, repeats: int) -> dict:
     return {"jax_rk4_steps_per_s": e * m / _median_spread(times)[0]}
 
 
+def _cupy_rate(scene: Scene, run: "_Runner", e: int, repeats: int) -> dict:
+    """The CuPy peer's RK4 rate: :func:`warp_vortex.peers.rk4` on CuPy arrays of the same states."""
+    try:
+        import cupy
+    except ImportError as err:
+        raise ValueError(f"the CuPy peer needs CuPy and a CUDA device ({err}); drop --cupy") from err
+
+    return _array_peer_rate(scene, run, e, repeats, cupy, cupy.asarray, cupy.asnumpy,
+                            cupy.cuda.Device().synchronize, "cupy")
+
+
+def _array_peer_rate(scene: Scene, run: "_Runner", e: int, repeats: int, xp, to_device, to_host, synchronize,
+                     name: str) -> dict:
+    """RK4 rate of :func:`warp_vortex.peers.rk4` with array module ``xp`` (checked against NumPy in float64)."""
+    dt = DEFAULT_DT * scene.radius
+    args = (scene.radius, scene.trap_constant, scene.repulsion_strength, scene.repulsion_exponent, scene.mobility)
+    q = run.xy.astype(np.float64)
+    if scene.precision == "float64":
+        want = peers.rk4(q[:8], dt, 5, *args)
+        err = float(np.abs(to_host(peers.rk4(to_device(q[:8]), dt, 5, *args, xp=xp)) - want).max())
+        if not err <= 1e-10:
+            raise RuntimeError(f"{name} and NumPy RK4 disagree by {err:.3g} for {scene}")
+    state = to_device(q.astype(_warp.numpy_dtype(scene.precision)))
+
+    def steps(count):
+        peers.rk4(state, dt, count, *args, xp=xp)
+        synchronize()
+
+    m, times = _time(steps, repeats)
+    return {f"{name}_rk4_steps_per_s": e * m / _median_spread(times)[0]}
+
+
 def format_row(row: dict) -> str:
     text = (f"N={row['n']:3d} E={row['ensembles']:8d} {row['precision']} {row['model']:5s} "
             f"{row.get('layout', 'arrays'):9s} threads={row['threads']}: RK4 {row['rk4_steps_per_s']:.3g} ens-steps/s "
@@ -262,6 +297,8 @@ def format_row(row: dict) -> str:
             + f"), velocity {row['velocity_evals_per_s']:.3g}/s")
     if "jax_rk4_steps_per_s" in row:
         text += f", JAX RK4 {row['jax_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_jax']:.1f})"
+    if "cupy_rk4_steps_per_s" in row:
+        text += f", CuPy RK4 {row['cupy_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_cupy']:.1f})"
     if "numpy_rk4_steps_per_s" in row:
         text += f", NumPy RK4 {row['numpy_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_numpy']:.1f})"
     if row.get("running_fraction", 1.0) < 1.0:

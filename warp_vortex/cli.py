@@ -119,14 +119,14 @@ def _bench(args) -> int:
 
     options = dict(ns=_ints(args.n), es=_ints(args.ensembles), precisions=args.precision.split(","),
                    models=args.mobility.split(","), repeats=args.repeats, layouts=args.layout.split(","),
-                   jax_peer=args.jax)
+                   jax_peer=args.jax, cupy_peer=args.cupy)
     if args.config:
         import tomllib
 
         with open(args.config, "rb") as fh:
             table = tomllib.load(fh).get("bench", {})
         names = {"n": "ns", "ensembles": "es", "precision": "precisions", "mobility": "models",
-                 "repeats": "repeats", "layout": "layouts", "jax": "jax_peer"}
+                 "repeats": "repeats", "layout": "layouts", "jax": "jax_peer", "cupy": "cupy_peer"}
         unknown = sorted(set(table) - set(names))
         if unknown:
             raise ValueError(f"bench.{unknown[0]} in {args.config} is unknown; allowed keys: {', '.join(names)}")
@@ -213,12 +213,14 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--repeats", type=int, default=5, help="timed repetitions per row (default 5)")
     bench.add_argument("--no-numpy", action="store_true", help="skip the NumPy peer")
     bench.add_argument("--jax", action="store_true", help="also time the JAX peer (needs JAX installed)")
+    bench.add_argument("--cupy", action="store_true",
+                       help="also time the CuPy peer: the NumPy peer's code on CuPy arrays (needs CuPy and a GPU)")
     bench.add_argument("--layout", default="auto",
                        help="kernel layouts, comma-separated: auto (registers for RK4 with N <= 16), arrays, lanes "
                             "(one thread per sphere); e.g. auto,lanes")
     bench.add_argument("--config", default=None,
                        help="TOML file with a [bench] table (n, ensembles, precision, mobility, repeats, layout, "
-                            "jax) overriding the options, e.g. sweeps/bench.toml")
+                            "jax, cupy) overriding the options, e.g. sweeps/bench.toml")
     bench.add_argument("-o", "--output", default=None, help="write the JSON record here")
     bench.set_defaults(func=_bench)
     return parser

@@ -2,6 +2,8 @@
 
 Used by ``warp-vortex bench`` as the CPU peer, and checked there against the
 Warp kernels before any timing.  State is (E, N, 2) in-plane positions.
+Every function takes the array module ``xp``: ``numpy`` (default) or ``cupy``
+for the CuPy peer on a GPU, the same math on device arrays.
 """
 
 import numpy as np
@@ -11,49 +13,49 @@ PEER_MODELS = ("none", "oseen", "rpy")
 """The models the NumPy (and JAX) peers implement."""
 
 
-def _pair_coefficients(r, model):
+def _pair_coefficients(r, model, xp=np):
+    """(A, B) of the oseen or rpy pair block at distances r."""
+    c = 0.75 / r
     if model == "oseen":
-        c = 0.75 / r
         return c, c
-    if model == "rpy":
-        c = 0.75 / r
-        far = r >= 2.0
-        a = np.where(far, c * (1 + 2.0 / (3.0 * r * r)), 1 - 9.0 * r / 32.0)
-        b = np.where(far, c * (1 - 2.0 / (r * r)), 3.0 * r / 32.0)
-        return a, b
-    raise ValueError(f"model = {model!r} has no NumPy peer: allowed are {', '.join(PEER_MODELS)}")
+    far = r >= 2.0
+    a = xp.where(far, c * (1 + 2.0 / (3.0 * r * r)), 1 - 9.0 * r / 32.0)
+    b = xp.where(far, c * (1 - 2.0 / (r * r)), 3.0 * r / 32.0)
+    return a, b
 
 
-def velocities(q, radius, trap_constant, strength, exponent, model):
+def velocities(q, radius, trap_constant, strength, exponent, model, xp=np):
     """dr/dt for positions q (E, N, 2), in units mu_t F_phi."""
-    r = np.linalg.norm(q, axis=-1, keepdims=True)
+    if model not in PEER_MODELS:
+        raise ValueError(f"model = {model!r} has no NumPy peer: allowed are {', '.join(PEER_MODELS)}")
+    r = xp.linalg.norm(q, axis=-1, keepdims=True)
     e_r = q / r
-    e_phi = np.stack([-e_r[..., 1], e_r[..., 0]], axis=-1)
+    e_phi = xp.stack([-e_r[..., 1], e_r[..., 0]], axis=-1)
     f = e_phi - trap_constant * (r - radius) * e_r
     n = q.shape[1]
     if n == 1:
         return f
     d = q[:, :, None, :] - q[:, None, :, :]                   # (E, N, N, 2)
-    dist = np.linalg.norm(d, axis=-1)
-    self_pair = np.eye(n, dtype=bool)
+    dist = xp.linalg.norm(d, axis=-1)
+    self_pair = xp.eye(n, dtype=bool)
     dist[:, self_pair] = 4.0  # any finite distance: self terms are masked out below
     if strength > 0:
         x = 0.5 * dist
         xm1 = x ** (exponent - 1)
-        mag = np.where(self_pair, 0.0, strength * exponent * xm1 / (2.0 * (xm1 * x - 1.0) ** 2))
-        f = f + np.sum((mag / dist)[..., None] * d, axis=2)
+        mag = xp.where(self_pair, 0.0, strength * exponent * xm1 / (2.0 * (xm1 * x - 1.0) ** 2))
+        f = f + xp.sum((mag / dist)[..., None] * d, axis=2)
     if model == "none":
         return f
-    a, b = _pair_coefficients(dist, model)
-    a, b = np.where(self_pair, 0.0, a), np.where(self_pair, 0.0, b)
+    a, b = _pair_coefficients(dist, model, xp)
+    a, b = xp.where(self_pair, 0.0, a), xp.where(self_pair, 0.0, b)
     u = d / dist[..., None]
     fj = f[:, None, :, :]
-    return f + np.sum(a[..., None] * fj + (b * np.sum(u * fj, axis=-1))[..., None] * u, axis=2)
+    return f + xp.sum(a[..., None] * fj + (b * xp.sum(u * fj, axis=-1))[..., None] * u, axis=2)
 
 
-def rk4(q, dt, steps, radius, trap_constant, strength, exponent, model):
+def rk4(q, dt, steps, radius, trap_constant, strength, exponent, model, xp=np):
     """``steps`` classical RK4 steps of physical size dt from q (E, N, 2)."""
-    v = lambda x: velocities(x, radius, trap_constant, strength, exponent, model)  # noqa: E731
+    v = lambda x: velocities(x, radius, trap_constant, strength, exponent, model, xp)  # noqa: E731
     for _ in range(steps):
         k1 = v(q)
         k2 = v(q + 0.5 * dt * k1)
