@@ -77,6 +77,8 @@ def _fixed_step(scene, x0, t_end, steps, integrator):
     ("rk45", wv.Scene(3, 10.0, 10.0)),
     # close spheres and a strong repulsion, so that the W-method's matrix matters
     ("ros2", wv.Scene(3, 2.0, 3.0, repulsion_strength=0.05)),
+    # stokesian: the W-matrix uses the free-draining mobility, which a W-method allows at full order
+    ("ros2", wv.Scene(3, 2.0, 3.0, repulsion_strength=0.05, mobility="stokesian")),
 ])
 def test_measured_convergence_order_matches_the_tableau(name, scene):
     x0 = wv.perturbed_clusters(scene, 1, 0.05, seed=7)
