@@ -137,7 +137,6 @@ class _Workspace:
     def __init__(self, k, xy: np.ndarray, method, frames_per_launch: int, dev, np_dtype, first_step=0.0,
                  scratch: bool = True):
         e, n = xy.shape[:2]
-        self.ensembles = e
         self.q = wp.array(xy.astype(np_dtype), dtype=k.vec2, device=dev)
         self.stage_q = self.force = self.k = None
         if scratch or method.adaptive:
