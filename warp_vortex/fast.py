@@ -39,8 +39,15 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: 
         raise ValueError(f"model = {model!r} is many-body: it has no register-resident kernel (use the arrays layout)")
     scalar, vec2 = base.scalar, base.vec2
     pair_repulsion, pair_velocities, hydro = base.pair_repulsion, base.pair_velocities, base.hydro
-    compiled_in = exponent is not None
-    fixed_repulsion = physics.static_repulsion_over_r(exponent if compiled_in else 2)
+    if exponent is None:
+        repel = pair_repulsion
+    else:
+        over_r = physics.static_repulsion_over_r(exponent)
+
+        @wp.func
+        def repel(d: vec2, strength: scalar, unused_exponent: int):
+            r, inv_r = physics.separation(d)
+            return wp.static(over_r)(r, strength) * d
     state = wp.types.vector(length=2 * n, dtype=scalar)
 
     @wp.func
@@ -55,12 +62,7 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: 
             for i in range(wp.static(n)):
                 for j in range(wp.static(n)):
                     if j > i:
-                        d = vec2(q[2 * i] - q[2 * j], q[2 * i + 1] - q[2 * j + 1])
-                        r, inv_r = physics.separation(d)
-                        if wp.static(compiled_in):
-                            fr = wp.static(fixed_repulsion)(r, strength) * d
-                        else:
-                            fr = pair_repulsion(d, r, strength, exponent)
+                        fr = repel(vec2(q[2 * i] - q[2 * j], q[2 * i + 1] - q[2 * j + 1]), strength, exponent)
                         f[2 * i] = f[2 * i] + fr[0]
                         f[2 * i + 1] = f[2 * i + 1] + fr[1]
                         f[2 * j] = f[2 * j] - fr[0]
@@ -139,16 +141,9 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: 
                         k = state()
                         total = state()
                         for st in range(stages):
-                            x = q
-                            if st == 3:
-                                x = q + dt * k
-                            elif st > 0:
-                                x = q + half * k
-                            k = velocity(x, ring_radius, trap_constant, strength, exponent, table)
-                            if st == 0:
-                                total = k
-                            elif st < 3:
-                                total = total + scalar(2.0) * k
+                            k = velocity(physics.rk4_stage_input(q, k, st, half, dt), ring_radius, trap_constant,
+                                         strength, exponent, table)
+                            total = physics.rk4_stage_sum(total, k, st)
                     trial = q + sixth * (total + k)
                     c, r_min = check(trial)
                     if c != STATUS_OK:

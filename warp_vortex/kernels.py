@@ -37,9 +37,9 @@ def kernels(precision: str, model: str, repulsion: bool):
     configuration); the device functions shared with :mod:`warp_vortex.fast`
     and :mod:`warp_vortex.adaptive` (``velocity_into``, ``rk_stages``,
     ``check_state``, ``pair_mobility(r, inv_r, table)``,
-    ``pair_repulsion(d, r, W, m)``,
+    ``pair_repulsion(d, W, m)``,
     ``pair_velocities(d, r, inv_r, f_i, f_j, table)``,
-    with ``(r, inv_r) = physics.separation(d)`` computed once per pair);
+    with ``(r, inv_r) = physics.separation(d)``);
     and the types ``scalar``, ``vec2``, ``vec3``,
     ``mat33``.  Every kernel that evaluates velocities takes the scene as
     ``(R, K_r, W, m, table)`` (:func:`warp_vortex.evaluate.scene_arguments`).
@@ -65,8 +65,9 @@ def kernels(precision: str, model: str, repulsion: bool):
         return scalar(0.0), scalar(0.0), scalar(0.0), scalar(0.0)
 
     @wp.func
-    def pair_repulsion(d: vec2, r: scalar, strength: scalar, exponent: int):
-        """Repulsive force on sphere i from sphere j, d = r_i - r_j at distance r."""
+    def pair_repulsion(d: vec2, strength: scalar, exponent: int):
+        """Repulsive force on sphere i from sphere j, d = r_i - r_j."""
+        r, inv_r = physics.separation(d)
         return physics.repulsion_over_r(r, strength, exponent) * d
 
     @wp.func
@@ -102,9 +103,7 @@ def kernels(precision: str, model: str, repulsion: bool):
         if wp.static(repulsion):
             for i in range(n):
                 for j in range(i + 1, n):
-                    d = q[e, i] - q[e, j]
-                    r, inv_r = physics.separation(d)
-                    fr = pair_repulsion(d, r, strength, exponent)
+                    fr = pair_repulsion(q[e, i] - q[e, j], strength, exponent)
                     force[e, i] = force[e, i] + fr
                     force[e, j] = force[e, j] - fr
         if wp.static(manybody):

@@ -231,9 +231,7 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
             f = physics.trap_force(x, ring_radius, trap_constant)
             if wp.static(repulsion):
                 for o in range(1, wp.static(N)):
-                    d = x - P[other(first, i, o)]
-                    r, inv_r = physics.separation(d)
-                    f = f + pair_repulsion(d, r, strength, exponent)
+                    f = f + pair_repulsion(x - P[other(first, i, o)], strength, exponent)
         PF[lane] = vec4(x[0], x[1], f[0], f[1])  # publish position and force; barrier
         pairs_rolled = int(N)  # a run-time bound: Warp keeps the loop rolled
         v = f
@@ -296,17 +294,9 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
                     total = vec2(scalar(0.0), scalar(0.0))  # k1 + 2 k2 + 2 k3, summed as the stages come
                     k = vec2(scalar(0.0), scalar(0.0))
                     for st in range(stages):
-                        x = q
-                        if st == 3:
-                            x = q + dt * k
-                        elif st > 0:
-                            x = q + half * k
-                        k = stage_velocity(x, lane, first, i, active, P, PF, ring_radius, trap_constant, strength,
-                                           exponent, table)
-                        if st == 0:
-                            total = k
-                        elif st < 3:
-                            total = total + scalar(2.0) * k
+                        k = stage_velocity(physics.rk4_stage_input(q, k, st, half, dt), lane, first, i, active, P,
+                                           PF, ring_radius, trap_constant, strength, exponent, table)
+                        total = physics.rk4_stage_sum(total, k, st)
                     trial = q + sixth * (total + k)
                     P[lane] = trial  # barrier
                     nearest = scalar(1.0e30)

@@ -109,6 +109,13 @@ def integer_power(x: Any, m: int):
     return result
 
 
+@wp.func
+def repulsion_from_power(r: Any, x: Any, x_m1: Any, strength: Any, exponent: int):
+    """:func:`repulsion_over_r` given x = r/2 and x^(m-1): ``W m x^(m-1) / (2 r (x^m - 1)^2)``."""
+    den = x_m1 * x - type(r)(1.0)
+    return strength * type(r)(exponent) * x_m1 / (type(r)(2.0) * den * den * r)
+
+
 @functools.cache
 def static_power(k: int):
     """A ``wp.func`` ``x -> x^k`` for a fixed integer ``k >= 0``: the repeated squaring of
@@ -140,15 +147,14 @@ def static_power(k: int):
 
 @functools.cache
 def static_repulsion_over_r(exponent: int):
-    """:func:`repulsion_over_r` for a fixed exponent ``m``, with x^(m-1) from :func:`static_power`."""
+    """``(r, W) ->`` :func:`repulsion_over_r` for a fixed exponent ``m``, with x^(m-1) from
+    :func:`static_power`."""
     power = static_power(exponent - 1)
 
     @wp.func
     def repulsion(r: Any, strength: Any):
         x = r * type(r)(0.5)
-        x_m1 = wp.static(power)(x)
-        den = x_m1 * x - type(r)(1.0)
-        return strength * type(r)(exponent) * x_m1 / (type(r)(2.0) * den * den * r)
+        return repulsion_from_power(r, x, wp.static(power)(x), strength, exponent)
 
     return repulsion
 
@@ -160,9 +166,7 @@ def repulsion_over_r(r: Any, strength: Any, exponent: int):
     The repulsive force on sphere i from j is this times ``r_i - r_j``; one division.
     """
     x = r * type(r)(0.5)
-    x_m1 = integer_power(x, exponent - 1)
-    den = x_m1 * x - type(r)(1.0)
-    return strength * type(r)(exponent) * x_m1 / (type(r)(2.0) * den * den * r)
+    return repulsion_from_power(r, x, integer_power(x, exponent - 1), strength, exponent)
 
 
 @wp.func
@@ -177,6 +181,26 @@ def repulsion_slope(r: Any, strength: Any, exponent: int):
     den = x_m - type(r)(1.0)
     m = type(r)(exponent)
     return -strength * m * type(r)(0.25) * x_m2 * ((m + type(r)(1.0)) * x_m + m - type(r)(1.0)) / (den * den * den)
+
+
+@wp.func
+def rk4_stage_input(q: Any, k: Any, stage: int, half: Any, dt: Any):
+    """Where classical RK4 evaluates stage ``stage`` (0..3) from the previous stage's velocity ``k``."""
+    if stage == 3:
+        return q + dt * k
+    if stage > 0:
+        return q + half * k
+    return q
+
+
+@wp.func
+def rk4_stage_sum(total: Any, k: Any, stage: int):
+    """``k1 + 2 k2 + 2 k3`` accumulated as the stages come (the fourth stage is added by the caller)."""
+    if stage == 0:
+        return k
+    if stage < 3:
+        return total + (k + k)
+    return total
 
 
 @dataclasses.dataclass(frozen=True)
