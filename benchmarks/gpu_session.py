@@ -97,7 +97,8 @@ def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "", layout: st
 
     A copy: ``mkdir -p ab_base/tmp && git archive COMMIT warp_vortex | tar -x -C ab_base/tmp &&
     mv ab_base/tmp/warp_vortex ab_base/warp_vortex_LABEL`` (``ab_base`` is git-ignored: name it in the
-    device call's ``carry``)."""
+    device call's ``carry``).  ``AB_LABELS=a,b`` in the environment keeps only those copies.  In float64
+    each variant is first checked against the NumPy peer (5 steps, 8 ensembles; ``max_abs_diff_vs_numpy``)."""
     import glob
     import importlib
 
@@ -107,8 +108,10 @@ def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "", layout: st
 
     sim = importlib.import_module("warp_vortex.simulate")  # the module, not the function of that name
     sys.path.insert(0, "ab_base")
+    only = [v for v in os.environ.get("AB_LABELS", "").split(",") if v]
     bases = [(path.split("warp_vortex_")[-1], importlib.import_module(path.split("/")[-1] + ".bench"))
-             for path in sorted(glob.glob("ab_base/warp_vortex_*"))]
+             for path in sorted(glob.glob("ab_base/warp_vortex_*"))
+             if not only or path.split("warp_vortex_")[-1] in only]
     chosen = sim.ensemble_block_dim
     for precision in precisions.split(","):
         for n in (int(v) for v in ns.split(",")):
@@ -118,11 +121,16 @@ def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "", layout: st
                 for variant, module, block in variants:
                     sim.ensemble_block_dim = chosen if block is None else (lambda count, dev, b=block: b)
                     start = time.time()
+                    check = None
+                    if precision == "float64":
+                        check = module.check_against_numpy(module.bench_scene(n, "rpy", precision), device=DEVICE,
+                                                           layout=layout)
                     record = module.run_bench(ns=(n,), es=(e,), precisions=(precision,), models=("rpy",),
                                               device=DEVICE, numpy_peer=False, repeats=3, progress=None,
                                               layouts=(layout,))
                     row = {**record["rows"][0], "variant": variant, "device_name": record["device_name"],
-                           "date": record["date"], "warp_version": record["warp_version"]}
+                           "date": record["date"], "warp_version": record["warp_version"],
+                           "max_abs_diff_vs_numpy": check}
                     if module is new_bench:
                         row["block_dim"] = sim.ensemble_block_dim(e, wp.get_device(DEVICE))
                     with open(f"{out}/ab_rows.jsonl", "a") as fh:
