@@ -95,9 +95,28 @@ def test_bench_flags_rows_whose_ensembles_froze():
     run.spaces[0].q.assign(xy)
     run.rk4(1)
     assert run.running_fraction() == 0.75
+    run.reset()
+    assert run.running_fraction() == 1.0 and np.array_equal(run.state(), run.xy)
+
     row = {"n": 3, "ensembles": 4, "precision": "float64", "model": "rpy", "threads": 1, "rk4_steps_per_s": 1.0,
            "rk4_min": 1.0, "rk4_max": 1.0, "velocity_evals_per_s": 1.0, "running_fraction": 0.75}
     assert "25.0% of the ensembles failed" in format_row(row)
+
+
+def test_bench_reset_restores_every_slice():
+    """Two host-thread slices: after steps, reset() gives back the initial states of all ensembles, in order."""
+    import numpy as np
+
+    import warp_vortex as wv
+    from warp_vortex import _warp
+    from warp_vortex.bench import _Runner
+
+    run = _Runner(wv.Scene(3, 10.0, 10.0), 5, _warp.device("cpu"), 2)
+    start = wv.perturbed_clusters(wv.Scene(3, 10.0, 10.0), 5, 0.01, seed=0)[..., :2]
+    run.rk4(20)
+    assert len(run.spaces) == 2 and not np.allclose(run.state(), start)
+    run.reset()
+    assert np.array_equal(run.state(), start)
 
 
 def test_bench_times_the_models_without_a_peer_and_skips_the_peer():

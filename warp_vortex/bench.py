@@ -105,6 +105,7 @@ class _Runner:
     def __init__(self, scene: Scene, e: int, dev, threads: int, layout: str = "auto"):
         self.k = scene_kernels(scene)
         self.dev = dev
+        self.precision = scene.precision
         self.method = tableau("rk4")
         np_dtype = _warp.numpy_dtype(scene.precision)
         xy = perturbed_clusters(scene, e, 0.01, seed=0)[..., :2]
@@ -135,6 +136,13 @@ class _Runner:
             wp.launch(self.k.velocity, dim=ws.q.shape[0], device=self.dev,
                       inputs=[ws.q, ws.force, ws.k, *self.args])
         self._each(go)
+
+    def reset(self):
+        """Back to the initial states, every ensemble running (before a sample that must not freeze)."""
+        for ws, part in zip(self.spaces, _slices(self.xy.shape[0], len(self.spaces))):
+            ws.q.assign(self.xy[part].astype(_warp.numpy_dtype(self.precision)))
+            ws.status.zero_()
+        wp.synchronize_device(self.dev)
 
     def running_fraction(self) -> float:
         """Fraction of the ensembles not frozen by a failed step (a frozen ensemble costs nothing)."""
