@@ -91,7 +91,7 @@ def test_bench_flags_rows_whose_ensembles_froze():
     run.rk4(3)
     assert run.running_fraction() == 1.0
     xy = run.spaces[0].q.numpy()
-    xy[1, 1] = xy[1, 0] + np.array([1.0, 0.0])  # ensemble 1: two centres 1 a apart
+    xy[0, 1] = xy[0, 0] + np.array([1.0, 0.0])  # the first ensemble: two centres 1 a apart
     run.spaces[0].q.assign(xy)
     run.rk4(1)
     assert run.running_fraction() == 0.75
@@ -104,7 +104,7 @@ def test_bench_flags_rows_whose_ensembles_froze():
 
 
 def test_bench_reset_restores_every_slice():
-    """Two host-thread slices: after steps, reset() gives back the initial states of all ensembles, in order."""
+    """Several host-thread slices: after steps, reset() gives back the initial states of all ensembles, in order."""
     import numpy as np
 
     import warp_vortex as wv
@@ -114,7 +114,7 @@ def test_bench_reset_restores_every_slice():
     run = _Runner(wv.Scene(3, 10.0, 10.0), 5, _warp.device("cpu"), 2)
     start = wv.perturbed_clusters(wv.Scene(3, 10.0, 10.0), 5, 0.01, seed=0)[..., :2]
     run.rk4(20)
-    assert len(run.spaces) == 2 and not np.allclose(run.state(), start)
+    assert len(run.spaces) > 1 and not np.allclose(run.state(), start)
     run.reset()
     assert np.array_equal(run.state(), start)
 

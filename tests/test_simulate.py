@@ -49,6 +49,7 @@ def test_batched_run_equals_separate_runs():
     scene = wv.Scene(5, 10.0, 3.0)
     x0 = wv.perturbed_clusters(scene, 5, 0.05, seed=4)
     batch = wv.simulate(scene, x0, t_end=5.0, record_every=7, threads=2)
+    assert batch.provenance["threads"] == 2  # host threads, not the (more numerous) slices they take
     for e in range(5):
         alone = wv.simulate(scene, x0[e], t_end=5.0, record_every=7, threads=1)
         np.testing.assert_array_equal(batch.positions[:, e], alone.positions[:, 0])

@@ -24,7 +24,7 @@ from .evaluate import scene_arguments, scene_kernels
 from .integrators import tableau
 from .kernels import STATUS_OK
 from .scene import Scene, perturbed_clusters
-from .simulate import DEFAULT_DT, _fixed_step_kernel, _launch_fixed_step, _preload, _slices, _Workspace
+from .simulate import DEFAULT_DT, _fixed_step_kernel, _launch_fixed_step, _preload, _Workspace, host_slices
 
 
 def bench_scene(n: int, model: str, precision: str) -> Scene:
@@ -100,7 +100,8 @@ def _median_spread(times):
 
 
 class _Runner:
-    """Device state of E ensembles split into ``threads`` slices (CPU) or one (GPU)."""
+    """Device state of E ensembles in the slices of :func:`~warp_vortex.simulate.host_slices`, run by
+    ``threads`` host threads (CPU) or one (GPU)."""
 
     def __init__(self, scene: Scene, e: int, dev, threads: int, layout: str = "auto"):
         self.k = scene_kernels(scene)
@@ -110,12 +111,14 @@ class _Runner:
         np_dtype = _warp.numpy_dtype(scene.precision)
         xy = perturbed_clusters(scene, e, 0.01, seed=0)[..., :2]
         self.xy = xy
-        self.spaces = [_Workspace(self.k, xy[s], self.method, 1, dev, np_dtype) for s in _slices(e, threads)]
+        self.slices = host_slices(e, threads, dev)
+        self.threads = threads
+        self.spaces = [_Workspace(self.k, xy[s], self.method, 1, dev, np_dtype) for s in self.slices]
         self.a = wp.array(self.method.a.astype(np_dtype), dtype=self.k.scalar, device=dev)
         self.b = wp.array(self.method.b.astype(np_dtype), dtype=self.k.scalar, device=dev)
         self.args = scene_arguments(scene, self.k, dev)
         self.dt = self.k.scalar(DEFAULT_DT * scene.radius)
-        self.pool = concurrent.futures.ThreadPoolExecutor(max_workers=len(self.spaces))
+        self.pool = concurrent.futures.ThreadPoolExecutor(max_workers=threads)
         self.kernel, self.layout = _fixed_step_kernel(scene, self.method, scene.n, layout, dev,
                                                       max(ws.q.shape[0] for ws in self.spaces))
         _preload(self.kernel, self.layout, dev, max(ws.q.shape[0] for ws in self.spaces))
@@ -139,7 +142,7 @@ class _Runner:
 
     def reset(self):
         """Back to the initial states, every ensemble running (before a sample that must not freeze)."""
-        for ws, part in zip(self.spaces, _slices(self.xy.shape[0], len(self.spaces))):
+        for ws, part in zip(self.spaces, self.slices):
             ws.q.assign(self.xy[part].astype(_warp.numpy_dtype(self.precision)))
             ws.status.zero_()
         wp.synchronize_device(self.dev)
@@ -211,7 +214,7 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                     vmed, vlo, vhi = _median_spread(t_v)
                     row = {
                         "n": n, "ensembles": e, "precision": precision, "model": model,
-                        "threads": len(run.spaces), "layout": run.layout, "flops_per_step": rk4_flops(scene),
+                        "threads": run.threads, "layout": run.layout, "flops_per_step": rk4_flops(scene),
                         "rk4_steps_per_s": e * m / med, "rk4_min": e * m / hi, "rk4_max": e * m / lo,
                         "velocity_evals_per_s": e * v / vmed, "velocity_min": e * v / vhi,
                         "velocity_max": e * v / vlo,

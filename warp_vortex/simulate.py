@@ -168,6 +168,17 @@ def _slices(count: int, parts: int) -> list[slice]:
     return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
 
 
+SLICES_PER_HOST_THREAD = 4
+"""CPU: ensembles are cut into this many slices per host thread, which take the slices from a queue, so a
+core that runs slower than the others (a shared machine) finishes fewer slices instead of holding up the
+rest (one slice per thread gave 1.71-1.87x on 2 cores where two separate processes reached 1.93-2.0x)."""
+
+
+def host_slices(count: int, threads: int, dev) -> list[slice]:
+    """The workspace slices of ``count`` ensembles run by ``threads`` host threads on ``dev`` (one on CUDA)."""
+    return _slices(count, threads * SLICES_PER_HOST_THREAD if dev.is_cpu else 1)
+
+
 def lanes_preferred(n: int, ensembles: int) -> bool:
     """Whether ``kernel_layout="auto"`` picks the lane layout for RK4 on a CUDA device.
 
@@ -333,7 +344,7 @@ def simulate(
         threads = 1
     pair_steps = max(1, n * n) * record_every * max(1, e_total // threads)
     frames_per_launch = int(min(frames, max(1, 2.0e6 // pair_steps), max(1, math.ceil(frames / 100))))
-    slices = _slices(e_total, threads)
+    slices = host_slices(e_total, threads, dev)
     largest = max(s.stop - s.start for s in slices)
     kernel, layout = (None, "arrays") if method.adaptive else _fixed_step_kernel(scene, method, n, kernel_layout,
                                                                                   dev, largest)
@@ -382,7 +393,7 @@ def simulate(
 
     _preload(kernel, layout, dev, largest)
     done = 0
-    with concurrent.futures.ThreadPoolExecutor(max_workers=len(spaces)) as pool:
+    with concurrent.futures.ThreadPoolExecutor(max_workers=threads) as pool:
         while done < frames:
             count = min(frames_per_launch, frames - done)
             results = pool.map(lambda ws: advance(ws, count, done * record_every), spaces)
@@ -413,7 +424,7 @@ def simulate(
         min_distance=gather("min_distance", np.float64),
         dt=dtau,
         integrator=method.name + (" (fixed step)" if fixed else ""),
-        provenance=provenance(dev, wall_time=wall, steps=int(steps.sum()), threads=len(spaces), kernel_layout=layout,
+        provenance=provenance(dev, wall_time=wall, steps=int(steps.sum()), threads=threads, kernel_layout=layout,
                               device_bytes_per_ensemble=sum(ws.nbytes for ws in spaces) / e_total,
                               rtol=rtol if method.adaptive and not fixed else None,
                               atol=atol if method.adaptive and not fixed else None),
