@@ -27,8 +27,9 @@ import numpy as np
 
 import warp_vortex as wv
 from warp_vortex import peers, stokesian
-from warp_vortex.bench import run_bench
+from warp_vortex.bench import bench_scene, run_bench
 
+os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")  # JAX would hold 75 % of the card, CuPy runs out
 DEVICE = os.environ.get("GPU_SESSION_DEVICE", "cuda:0")
 """Where the parts run (``cpu`` for a dry run of ``bench`` and ``ab`` here)."""
 
@@ -37,7 +38,7 @@ def check(out: str) -> None:
     result = {}
     for precision in ("float64", "float32"):
         for n, layout in ((3, "lanes"), (3, "auto"), (8, "lanes"), (8, "arrays"), (40, "lanes")):
-            scene = wv.Scene(n, max(10.0, 0.4 * n), 10.0, precision=precision)
+            scene = bench_scene(n, "rpy", precision)
             x0 = wv.perturbed_clusters(scene, 37, 0.01, seed=1)
             gpu = wv.simulate(scene, x0, 2.0, dt=0.005, record_every=400, device="cuda:0", kernel_layout=layout)
             ref = peers.rk4(x0[..., :2], 0.005 * scene.radius, 400, scene.radius, scene.trap_constant,

@@ -153,3 +153,21 @@ def test_array_module_peer_runs_the_numpy_code_on_another_module():
         _array_peer_rate(scene, run, 8, 1, np, np.asarray, lambda a: np.asarray(a) + 1e-9, lambda: None, "fake")
     with pytest.raises(ValueError, match="model = 'stokesian' has no NumPy peer"):
         peers.velocities(np.zeros((1, 3, 2)), 10.0, 10.0, 0.0, 12, "stokesian")
+
+
+def test_bench_scene_survives_a_timed_sample():
+    """A frozen ensemble costs nothing, so a bench row is only meaningful while every ensemble runs: the
+    benchmark rings must outlast a timed sample (~100-300 steps on a GPU) from their initial states."""
+    import math
+    import warnings
+
+    import warp_vortex as wv
+    from warp_vortex.bench import bench_scene
+
+    for n in (16, 32, 64):
+        scene = bench_scene(n, "rpy", "float64")
+        x0 = wv.perturbed_clusters(scene, 8, 0.01, seed=0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # a failed ensemble warns
+            traj = wv.simulate(scene, x0, 400 * math.pi / 180, record_every=400, device="cpu")
+        assert traj.ok.all() and traj.min_distance.min() > 2.0

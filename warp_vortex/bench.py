@@ -28,8 +28,16 @@ from .simulate import DEFAULT_DT, _fixed_step_kernel, _launch_fixed_step, _prelo
 
 
 def bench_scene(n: int, model: str, precision: str) -> Scene:
-    """The benchmark scene: R/a = max(10, 0.4 N) so that N spheres fit, K = 10."""
-    return Scene(n, max(10.0, 0.4 * n), 10.0, mobility=model, precision=precision)
+    """The benchmark scene: R/a = max(10, N), K = 10.
+
+    The ring leaves ~6 a between neighbours, so that no ensemble of the slightly
+    perturbed ring fails (two spheres closer than 2 a) within the steps of one timed
+    sample (each starts from the initial states).  The earlier R/a = max(10, 0.4 N)
+    lost its N = 32 ensembles within 150 steps and its N = 64 ones within 50 (default
+    repulsion, RPY); here the first failures come after ~2000 (N = 32) and ~1300
+    (N = 64) steps.  The cost of a step does not depend on R.
+    """
+    return Scene(n, max(10.0, float(n)), 10.0, mobility=model, precision=precision)
 
 
 PAIR_MOBILITY_FLOPS = {"none": 0, "oseen": 38, "rpy": 43, "twobody": 290}
@@ -156,14 +164,18 @@ class _Runner:
         return np.concatenate([ws.q.numpy() for ws in self.spaces]).astype(np.float64)
 
 
-def _time(fn, repeats: int, target: float = 0.05):
-    """Calibrate a repetition count ``m`` so one sample lasts ~target seconds; return (m, times)."""
+def _time(fn, repeats: int, target: float = 0.05, reset=None):
+    """Calibrate a repetition count ``m`` so one sample lasts ~target seconds; return (m, times).
+
+    ``reset`` (untimed) runs before each sample: the RK4 samples start from the initial states."""
     start = time.perf_counter()
     fn(1)
     once = max(time.perf_counter() - start, 1e-7)
     m = max(1, int(target / once))
     times = []
     for _ in range(repeats):
+        if reset is not None:
+            reset()
         start = time.perf_counter()
         fn(m)
         times.append(time.perf_counter() - start)
@@ -208,7 +220,7 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                             raise RuntimeError(f"Warp and NumPy RK4 disagree by {err:.3g} for {scene}")
                     run = _Runner(scene, e, dev, min(threads, e), layout)
                     run.rk4(1)
-                    m, t_rk = _time(run.rk4, repeats)
+                    m, t_rk = _time(run.rk4, repeats, reset=run.reset)
                     v, t_v = _time(lambda count: [run.velocity() for _ in range(count)], repeats)
                     med, lo, hi = _median_spread(t_rk)
                     vmed, vlo, vhi = _median_spread(t_v)
@@ -230,7 +242,8 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                         row["speedup_vs_jax"] = row["rk4_steps_per_s"] / row["jax_rk4_steps_per_s"]
                     if cupy_peer and layout == layouts[0] and model in peers.PEER_MODELS:
                         row.update(_cupy_rate(scene, run, e, repeats))
-                        row["speedup_vs_cupy"] = row["rk4_steps_per_s"] / row["cupy_rk4_steps_per_s"]
+                        if "cupy_rk4_steps_per_s" in row:
+                            row["speedup_vs_cupy"] = row["rk4_steps_per_s"] / row["cupy_rk4_steps_per_s"]
                     if peer:
                         q = run.xy.astype(np.float64)
                         args = (DEFAULT_DT * scene.radius, scene.radius, scene.trap_constant,
@@ -275,8 +288,12 @@ def _cupy_rate(scene: Scene, run: "_Runner", e: int, repeats: int) -> dict:
     except ImportError as err:
         raise ValueError(f"the CuPy peer needs CuPy and a CUDA device ({err}); drop --cupy") from err
 
-    return _array_peer_rate(scene, run, e, repeats, cupy, cupy.asarray, cupy.asnumpy,
-                            cupy.cuda.Device().synchronize, "cupy")
+    try:
+        return _array_peer_rate(scene, run, e, repeats, cupy, cupy.asarray, cupy.asnumpy,
+                                cupy.cuda.Device().synchronize, "cupy")
+    except cupy.cuda.memory.OutOfMemoryError as err:
+        cupy.get_default_memory_pool().free_all_blocks()
+        return {"cupy_error": f"out of device memory ({err})"}
 
 
 def _array_peer_rate(scene: Scene, run: "_Runner", e: int, repeats: int, xp, to_device, to_host, synchronize,
@@ -310,6 +327,8 @@ def format_row(row: dict) -> str:
         text += f", JAX RK4 {row['jax_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_jax']:.1f})"
     if "cupy_rk4_steps_per_s" in row:
         text += f", CuPy RK4 {row['cupy_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_cupy']:.1f})"
+    if "cupy_error" in row:
+        text += ", CuPy peer: out of device memory"
     if "numpy_rk4_steps_per_s" in row:
         text += f", NumPy RK4 {row['numpy_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_numpy']:.1f})"
     if row.get("running_fraction", 1.0) < 1.0:
