@@ -157,17 +157,18 @@ def test_array_module_peer_runs_the_numpy_code_on_another_module():
 
 def test_bench_scene_survives_a_timed_sample():
     """A frozen ensemble costs nothing, so a bench row is only meaningful while every ensemble runs: the
-    benchmark rings must outlast a timed sample (~100-300 steps on a GPU) from their initial states."""
+    benchmark rings must outlast the longest timed sample from their initial states."""
     import math
     import warnings
 
     import warp_vortex as wv
-    from warp_vortex.bench import bench_scene
+    from warp_vortex.bench import MAX_SAMPLE_STEPS, bench_scene
 
-    for n in (16, 32, 64):
+    for n in (3, 8, 16, 32, 64):
         scene = bench_scene(n, "rpy", "float64")
-        x0 = wv.perturbed_clusters(scene, 8, 0.01, seed=0)
+        x0 = wv.perturbed_clusters(scene, 32, 0.01, seed=0)
         with warnings.catch_warnings():
             warnings.simplefilter("error")  # a failed ensemble warns
-            traj = wv.simulate(scene, x0, 400 * math.pi / 180, record_every=400, device="cpu")
+            traj = wv.simulate(scene, x0, MAX_SAMPLE_STEPS * math.pi / 180, record_every=MAX_SAMPLE_STEPS,
+                               device="cpu")
         assert traj.ok.all() and traj.min_distance.min() > 2.0

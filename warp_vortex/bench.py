@@ -31,14 +31,18 @@ def bench_scene(n: int, model: str, precision: str) -> Scene:
     """The benchmark scene: R/a = max(10, N), K = 10.
 
     The ring leaves ~6 a between neighbours, so that no ensemble of the slightly
-    perturbed ring fails (two spheres closer than 2 a) within the steps of one timed
-    sample (each starts from the initial states).  The earlier R/a = max(10, 0.4 N)
+    perturbed ring fails (two spheres closer than 2 a) within the :data:`MAX_SAMPLE_STEPS`
+    of one timed sample (each starts from the initial states).  The earlier R/a = max(10, 0.4 N)
     lost its N = 32 ensembles within 150 steps and its N = 64 ones within 50 (default
     repulsion, RPY); here the first failures come after ~2000 (N = 32) and ~1300
     (N = 64) steps.  The cost of a step does not depend on R.
     """
     return Scene(n, max(10.0, float(n)), 10.0, mobility=model, precision=precision)
 
+
+MAX_SAMPLE_STEPS = 500
+"""Most RK4 steps in one timed sample: the benchmark rings (:func:`bench_scene`) run that long from
+their initial states without a failure (tested), so no timed ensemble is frozen."""
 
 PAIR_MOBILITY_FLOPS = {"none": 0, "oseen": 38, "rpy": 43, "twobody": 290}
 """Floating-point operations of one pair's velocity contributions (both spheres), counting
@@ -164,14 +168,24 @@ class _Runner:
         return np.concatenate([ws.q.numpy() for ws in self.spaces]).astype(np.float64)
 
 
-def _time(fn, repeats: int, target: float = 0.05, reset=None):
-    """Calibrate a repetition count ``m`` so one sample lasts ~target seconds; return (m, times).
+def _time(fn, repeats: int, target: float = 0.05, reset=None, max_count: int = 10**7):
+    """Calibrate a repetition count ``m <= max_count`` so one sample lasts ~target seconds;
+    return (m, times).
 
-    ``reset`` (untimed) runs before each sample: the RK4 samples start from the initial states."""
-    start = time.perf_counter()
-    fn(1)
-    once = max(time.perf_counter() - start, 1e-7)
-    m = max(1, int(target / once))
+    ``m`` grows tenfold until a call lasts a tenth of ``target`` (one call of one step is mostly
+    launch overhead and would give short, noisy samples), then scales to ``target``.  ``reset``
+    (untimed) runs before each sample: the RK4 samples start from the initial states."""
+    m = 1
+    while True:
+        if reset is not None:
+            reset()
+        start = time.perf_counter()
+        fn(m)
+        once = time.perf_counter() - start
+        if once >= 0.1 * target or m >= max_count:
+            break
+        m = min(10 * m, max_count)
+    m = max(1, min(max_count, int(m * target / max(once, 1e-9))))
     times = []
     for _ in range(repeats):
         if reset is not None:
@@ -220,7 +234,7 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                             raise RuntimeError(f"Warp and NumPy RK4 disagree by {err:.3g} for {scene}")
                     run = _Runner(scene, e, dev, min(threads, e), layout)
                     run.rk4(1)
-                    m, t_rk = _time(run.rk4, repeats, reset=run.reset)
+                    m, t_rk = _time(run.rk4, repeats, reset=run.reset, max_count=MAX_SAMPLE_STEPS)
                     v, t_v = _time(lambda count: [run.velocity() for _ in range(count)], repeats)
                     med, lo, hi = _median_spread(t_rk)
                     vmed, vlo, vhi = _median_spread(t_v)

@@ -1,0 +1,60 @@
+"""The README's GPU table, as Markdown, from the rows of ``gpu_session.py OUT readme``.
+
+    python benchmarks/readme_table.py benchmarks/bench_gpu_h100_2026-12-14.jsonl
+
+One line per (N, E): the float64 rate of each layout measured (bold: the one
+``kernel_layout="auto"`` runs, i.e. the first layout of the row's ``bench``
+call), its fraction of the FP64 peak, the JAX and CuPy peers and the ratio
+to JAX; then the float32 rate of the auto layout with its JAX peer.  A row
+whose ensembles froze while timed is shown in parentheses with a dagger.
+"""
+
+import json
+import sys
+
+
+def _g(x: float, digits: int = 3) -> str:
+    """``x`` to ``digits`` significant digits, exponents as in the README (2.62e8)."""
+    return f"{x:.{digits}g}".replace("e+0", "e").replace("e+", "e")
+
+
+def _rate(row: dict) -> str:
+    text = _g(row["rk4_steps_per_s"])
+    return text if row.get("running_fraction", 1.0) == 1.0 else f"({text})†"
+
+
+def table(rows: list[dict]) -> str:
+    by_key = {}
+    for row in rows:
+        by_key.setdefault((row["n"], row["ensembles"], row["precision"]), []).append(row)
+    lines = ["| N | E | float64 registers | float64 lanes | % FP64 peak | JAX float64 | CuPy float64 | Warp / JAX "
+             "| float32 (layout) | JAX float32 | Warp / JAX |", "|" + "---|" * 11]
+    for n, e in sorted({(n, e) for n, e, _ in by_key}):
+        cells = [str(n), f"{e:.0e}".replace("e+0", "e") if e > 100 else str(e)]  # 1e3
+        f64 = by_key.get((n, e, "float64"), [])
+        auto = f64[0] if f64 else None
+        for layout in ("registers", "lanes"):
+            row = next((r for r in f64 if r["layout"] == layout), None)
+            cells.append("-" if row is None else (f"**{_rate(row)}**" if row is auto else _rate(row)))
+        if auto is None:
+            cells += ["-"] * 4
+        else:
+            cells.append(f"{100 * auto['peak_fraction']:.1f}" if "peak_fraction" in auto else "-")
+            cells.append(_g(auto["jax_rk4_steps_per_s"], 2) if "jax_rk4_steps_per_s" in auto else "-")
+            cells.append(_g(auto["cupy_rk4_steps_per_s"], 2) if "cupy_rk4_steps_per_s" in auto
+                         else ("out of memory" if "cupy_error" in auto else "-"))
+            cells.append(f"{auto['speedup_vs_jax']:.3g}" if "speedup_vs_jax" in auto else "-")
+        f32 = by_key.get((n, e, "float32"), [])
+        if f32:
+            row = f32[0]
+            cells += [f"{_rate(row)} ({row['layout']})", _g(row["jax_rk4_steps_per_s"], 2) if
+                      "jax_rk4_steps_per_s" in row else "-",
+                      f"{row['speedup_vs_jax']:.3g}" if "speedup_vs_jax" in row else "-"]
+        else:
+            cells += ["-"] * 3
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(table([json.loads(line) for path in sys.argv[1:] for line in open(path)]))
