@@ -85,7 +85,7 @@ def assert_same(got, want, atol=1e-12, rtol=0.0):
     np.testing.assert_allclose(got["fail_time"][failed], want["fail_time"][failed], atol=atol, rtol=rtol)
 
 
-CASES = [(2, "none"), (3, "rpy"), (5, "twobody"), (8, "rpy"), (17, "twobody")]
+CASES = [(2, "none"), (3, "rpy"), (5, "twobody"), (8, "rpy"), (16, "oseen"), (17, "twobody")]
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 5, 8, 16, 17, 33, 64, 100, 1024])

@@ -92,11 +92,52 @@ import warp as wp
 from . import physics
 from .kernels import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, kernels
 
+_EXCHANGE = """{T} out;
+#if defined(__CUDA_ARCH__)
+for (int k = 0; k < {L}; ++k)
+    out.c[k] = __shfl_sync(0xffffffffu, v.c[k], src);
+#else
+static {S} exchange_buffer[32 * {L}];  // CPU: the lanes of a block are fibers of one thread, one block at a time
+::wp_cpu_tile_sync();
+for (int k = 0; k < {L}; ++k)
+    exchange_buffer[lane * {L} + k] = v.c[k];
+::wp_cpu_tile_sync();
+for (int k = 0; k < {L}; ++k)
+    out.c[k] = exchange_buffer[src * {L} + k];
+#endif
+return out;
+"""
+
+
+@wp.func_native(_EXCHANGE.format(T="wp::vec_t<2, wp::float64>", S="wp::float64", L=2))
+def exchange(v: wp.vec2d, src: int, lane: int) -> wp.vec2d:
+    """``v`` of warp lane ``src``, for warp lane ``lane``; every lane of the warp must call it (CUDA
+    ``__shfl_sync`` per component; on the CPU a buffer between two fiber barriers)."""
+    ...
+
+
+@wp.func_native(_EXCHANGE.format(T="wp::vec_t<4, wp::float64>", S="wp::float64", L=4))
+def exchange(v: wp.vec4d, src: int, lane: int) -> wp.vec4d:  # noqa: F811 (overloads)
+    ...
+
+
+@wp.func_native(_EXCHANGE.format(T="wp::vec_t<2, wp::float32>", S="wp::float32", L=2))
+def exchange(v: wp.vec2f, src: int, lane: int) -> wp.vec2f:  # noqa: F811
+    ...
+
+
+@wp.func_native(_EXCHANGE.format(T="wp::vec_t<4, wp::float32>", S="wp::float32", L=4))
+def exchange(v: wp.vec4f, src: int, lane: int) -> wp.vec4f:  # noqa: F811
+    ...
+
+
 BLOCK_SIZES = (32, 64, 128, 256, 512, 1024)
 """Candidate threads per block (whole warps; 1024 is the CUDA limit)."""
 MAX_WASTE = 0.125
 """Largest fraction of masked lanes (``BLOCK - G N``) accepted before trying a larger block."""
 MAX_N = BLOCK_SIZES[-1]
+WARP = 32
+"""Threads of a CUDA warp: one-warp blocks (N <= 10, N = 16, 32) exchange by warp shuffles, each pair once."""
 """Largest N: one ensemble must fit one block."""
 ROLLED_MODELS = ("twobody",)
 """Models whose pair function is long (~250 flops and a table walk): their mobility loop over the other
@@ -186,6 +227,9 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
     G = per_block
     roll_pairs = model in ROLLED_MODELS
     BLOCK = block
+    H = n // 2  # offsets 1..H: each pair of spheres once
+    exchanged = block == WARP and n > 1
+    pair_velocities = base_ns.pair_velocities
 
     @wp.func
     def other(first: int, i: int, offset: int):
@@ -245,6 +289,68 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
                         v = v + pair_velocity(x, f, PF[other(first, i, o)], table)
         return v
 
+    @wp.func
+    def owns(i: int, offset: int):
+        """Whether lane i evaluates its pair at ``offset`` in :func:`stage_velocity_exchanged`: all of them,
+        except the N/2 offset of even N (shared with lane i + N/2), which the lower half takes."""
+        if wp.static(N % 2 == 0):
+            if offset == wp.static(H):
+                return i < wp.static(H)
+        return True
+
+    @wp.func
+    def stage_velocity_exchanged(
+        x: vec2,
+        lane: int,
+        first: int,
+        i: int,
+        active: bool,
+        grouped: bool,
+        ring_radius: scalar,
+        trap_constant: scalar,
+        strength: scalar,
+        exponent: int,
+        table: wp.array(dtype=scalar),
+    ):
+        """:func:`stage_velocity` for one-warp blocks, each pair evaluated once: lane i takes the pairs
+        (i, i + o) for o = 1..N/2, reads the partner's position (and force) by a warp shuffle and hands
+        the partner its share by another, so there is no shared memory and no barrier.  Every lane of
+        the warp must call it; ``grouped``: the lane belongs to one of the block's G ensembles."""
+        f = vec2(scalar(0.0), scalar(0.0))
+        if active:
+            f = physics.trap_force(x, ring_radius, trap_constant)
+        if wp.static(repulsion):
+            for o in range(1, wp.static(H) + 1):
+                src = lane
+                back = lane
+                if grouped:
+                    src = other(first, i, o)
+                    back = other(first, i, wp.static(N) - o)
+                xj = exchange(x, src, lane)
+                fr = vec2(scalar(0.0), scalar(0.0))
+                if active and owns(i, o):
+                    fr = pair_repulsion(x - xj, strength, exponent)
+                share = exchange(-fr, back, lane)
+                f = f + fr + share
+        v = f
+        if wp.static(hydro):
+            for o in range(1, wp.static(H) + 1):
+                src = lane
+                back = lane
+                if grouped:
+                    src = other(first, i, o)
+                    back = other(first, i, wp.static(N) - o)
+                pj = exchange(vec4(x[0], x[1], f[0], f[1]), src, lane)
+                vi = vec2(scalar(0.0), scalar(0.0))
+                vj = vec2(scalar(0.0), scalar(0.0))
+                if active and owns(i, o):
+                    d = x - vec2(pj[0], pj[1])
+                    r, inv_r = physics.separation(d)
+                    vi, vj = pair_velocities(d, r, inv_r, f, vec2(pj[2], pj[3]), table)
+                share = exchange(vj, back, lane)
+                v = v + vi + share
+        return v
+
     @wp.kernel(enable_backward=False, module="unique", module_options={"block_dim": BLOCK})
     def rk4(
         q_io: wp.array2d(dtype=vec2),
@@ -266,7 +372,8 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
         i = lane - g * wp.static(N)
         first = g * wp.static(N)
         e = blk * wp.static(G) + g
-        valid = g < wp.static(G) and e < q_io.shape[0]
+        grouped = g < wp.static(G)
+        valid = grouped and e < q_io.shape[0]
 
         P = wp.tile_zeros(shape=BLOCK, dtype=vec2, storage="shared")
         PF = wp.tile_zeros(shape=BLOCK, dtype=vec4, storage="shared")
@@ -294,8 +401,13 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
                     total = vec2(scalar(0.0), scalar(0.0))  # k1 + 2 k2 + 2 k3, summed as the stages come
                     k = vec2(scalar(0.0), scalar(0.0))
                     for st in range(stages):
-                        k = stage_velocity(physics.rk4_stage_input(q, k, st, half, dt), lane, first, i, active, P,
-                                           PF, ring_radius, trap_constant, strength, exponent, table)
+                        x = physics.rk4_stage_input(q, k, st, half, dt)
+                        if wp.static(exchanged):
+                            k = stage_velocity_exchanged(x, lane, first, i, active, grouped, ring_radius,
+                                                         trap_constant, strength, exponent, table)
+                        else:
+                            k = stage_velocity(x, lane, first, i, active, P, PF, ring_radius, trap_constant,
+                                               strength, exponent, table)
                         total = physics.rk4_stage_sum(total, k, st)
                     trial = q + sixth * (total + k)
                     P[lane] = trial  # barrier
