@@ -246,3 +246,11 @@ def test_a_block_whose_ensembles_all_failed_skips_its_frames_and_keeps_the_last_
     assert np.all(got["status"] == Status.NONFINITE) and np.all(got["fail_time"] == 0.0)
     np.testing.assert_array_equal(got["frames"], np.broadcast_to(xy, got["frames"].shape))
     assert_same(got, want, atol=0.0)
+
+
+def test_shared_memory_per_block_by_hand():
+    """The shared-memory scheme holds P, PF, C (8 scalars a lane); the one-warp exchange scheme P and C
+    (4 a lane) and a one-element PF."""
+    assert lanes.lanes_rk4("float64", "rpy", True, 17).shared_bytes == 8 * 8 * 128  # BLOCK = 128
+    assert lanes.lanes_rk4("float64", "rpy", True, 3).shared_bytes == 8 * (4 * 32 + 4)  # BLOCK = 32
+    assert lanes.lanes_rk4("float32", "rpy", True, 16).shared_bytes == 4 * (4 * 32 + 4)

@@ -1,4 +1,4 @@
-"""Lane-parallel RK4: one thread per sphere, the threads of an ensemble cooperating through shared memory.
+"""Lane-parallel RK4: one thread per sphere, the threads of an ensemble exchanging by warp shuffles or shared memory.
 
 The register kernel of :mod:`warp_vortex.fast` gives each ensemble one
 thread; a batch of E = 1e3 ensembles is then only 1e3 threads, far too few to
@@ -27,30 +27,49 @@ uniform loops as every other lane and take part in every barrier.  Global
 memory is coalesced: consecutive lanes touch consecutive ``vec2`` of the
 (E, N) state and of each recorded frame.
 
-Threads per ensemble: N (one per sphere).  Per-lane work per velocity
-evaluation is O(N): the N - 1 pair repulsions and N - 1 mobility blocks of
-its own sphere.  Each pair's mobility functions are therefore evaluated
-twice, once by each of its lanes (the register kernel uses every pair once
-for both spheres): twice the pair flops, in exchange for N times the
-threads, no atomics and no cross-lane reductions.  Code size is kept down
-(it matters for the instruction cache and the compile time): the four RK4
-stages run in one rolled loop, and for ``twobody`` (:data:`ROLLED_MODELS`)
-the loop over the other spheres is rolled too; for oseen/rpy and the
-repulsion it is unrolled (static N, up to Warp's ``max_unroll``).
+Threads per ensemble: N (one per sphere).  Two exchange schemes:
+
+* One-warp blocks (``BLOCK`` = 32: N <= 8, N = 10, 16, 32; :data:`WARP`):
+  each pair is evaluated once.  Lane i takes the pairs (i, i + o) for the
+  offsets o = 1..N/2 (of even N's offset N/2 only the lower half, so no pair
+  twice), reads its partner's stage position (and, in the mobility pass,
+  force) by a warp shuffle and hands the partner its share of the pair (the
+  opposite repulsion, the partner's mobility velocity) by another
+  (:func:`exchange`: CUDA ``__shfl_sync``; on the CPU a buffer between two
+  fiber barriers).  A stage has no shared memory and no barrier, so the
+  compiler interleaves the offsets freely.  Measured on an H100 against the
+  shared-memory scheme below (2026-12-14, same run, E = 1e5): float64 N = 3
+  3.9e9 -> 5.4e9, N = 8 4.7e8 -> 6.6e8, N = 16 1.20e8 -> 1.37e8, N = 32
+  1.83e7 -> 2.60e7; float32 N = 32 3.6e7 -> 6.5e7 ensemble-steps/s.
+* Larger blocks (ensembles that may straddle warps, N = 9 and N > 10 except
+  16 and 32): per-lane work per velocity evaluation is O(N), the N - 1 pair
+  repulsions and N - 1 mobility blocks of its own sphere, read from shared
+  memory.  Each pair is then evaluated twice, once by each of its lanes:
+  twice the pair flops, in exchange for no atomics and no cross-lane
+  reductions.  (Evaluating each pair once there as well, with the partner's
+  share passed through shared memory, needs a block barrier per offset; it
+  was 1.6-1.8x slower at N = 16, branch ``paired-lanes``.)
+
+Code size is kept down (it matters for the instruction cache and the compile
+time): the four RK4 stages run in one rolled loop, and in the shared-memory
+scheme for ``twobody`` (:data:`ROLLED_MODELS`) the loop over the other
+spheres is rolled too; otherwise the pair loops are unrolled (static N, up to
+Warp's ``max_unroll``).
 
 Shared memory per block: three ``BLOCK``-long tiles, ``P`` (``vec2``: the
 stage positions), ``PF`` (``vec4``: positions and forces of the stage) and
 ``C`` (``vec2``: each lane's nearest-neighbour distance and non-finite flag
 for the step check): 8 scalars per lane, i.e. ``64 BLOCK`` bytes in float64
-(2 KiB at BLOCK = 32, 16 KiB at 256) and ``32 BLOCK`` in float32
-(:attr:`LaneKernel.shared_bytes`), as Warp's dynamic shared memory; the
+(16 KiB at BLOCK = 256) and ``32 BLOCK`` in float32; the exchange scheme
+keeps only ``P`` and ``C`` (``PF`` shrinks to one element), 1 KiB at BLOCK = 32
+in float64 (:attr:`LaneKernel.shared_bytes`), as Warp's dynamic shared memory; the
 sm_90 cubin (built ahead of time with NVRTC) also has 1152 bytes of static
 shared scratch (tile reductions and extracts).  Far below the 228 KiB of an
 H100 SM: occupancy is bound by registers and threads, not shared memory.
-One RK4 step takes ten block barriers: per stage, lane i publishes its stage
-position in ``P`` (barrier), computes its force from ``P``, publishes
-position and force in ``PF`` (barrier) and computes its velocity from
-``PF``; the step check publishes the trial positions in ``P`` and the lane
+In the shared-memory scheme one RK4 step takes ten block barriers: per stage,
+lane i publishes its stage position in ``P`` (barrier), computes its force
+from ``P``, publishes position and force in ``PF`` (barrier) and computes its
+velocity from ``PF``; in both schemes the step check publishes the trial positions in ``P`` and the lane
 results in ``C``.  Each shared tile is written only after a barrier that
 every reader of its previous contents has passed, so no extra barriers are
 needed; that is why positions are published twice per stage (``P`` for the
@@ -229,6 +248,7 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
     BLOCK = block
     H = n // 2  # offsets 1..H: each pair of spheres once
     exchanged = block == WARP and n > 1
+    PF_SIZE = 1 if exchanged else BLOCK  # the exchange scheme reads no forces from shared memory
     pair_velocities = base_ns.pair_velocities
 
     @wp.func
@@ -376,7 +396,7 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
         valid = grouped and e < q_io.shape[0]
 
         P = wp.tile_zeros(shape=BLOCK, dtype=vec2, storage="shared")
-        PF = wp.tile_zeros(shape=BLOCK, dtype=vec4, storage="shared")
+        PF = wp.tile_zeros(shape=PF_SIZE, dtype=vec4, storage="shared")
         C = wp.tile_zeros(shape=BLOCK, dtype=vec2, storage="shared")
 
         q = vec2(scalar(0.0), scalar(0.0))
@@ -452,7 +472,8 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
 
     scalar_bytes = 8 if precision == "float64" else 4
     return LaneKernel(kernel=rk4, precision=precision, model=model, repulsion=repulsion, n=n, block_dim=block,
-                      ensembles_per_block=per_block, shared_bytes=8 * scalar_bytes * block)
+                      ensembles_per_block=per_block,
+                      shared_bytes=scalar_bytes * (4 * block + 4 * PF_SIZE))
 
 
 def preload_lanes(info: LaneKernel, device) -> None:

@@ -182,14 +182,15 @@ def host_slices(count: int, threads: int, dev) -> list[slice]:
 def lanes_preferred(n: int, ensembles: int) -> bool:
     """Whether ``kernel_layout="auto"`` picks the lane layout for RK4 on a CUDA device.
 
-    Measured on an H100 (2026-12-13, RPY, float64, ``benchmarks/bench_gpu_h100_lanes_2026-12-13.jsonl``):
-    lanes beat the register kernel for every E at N = 16 (1.2-7.8x) and the arrays kernel
-    at N = 32, 64 (4.5-130x); never at N = 3 (0.4-0.85x).  At N = 8, re-measured on an
-    H200 after the register kernel's stage loop was rolled (2026-12-14,
-    ``benchmarks/bench_gpu_h200_rsqrt_2026-12-14.jsonl``): lanes 3.3x at E = 1e3 and 1.5x
-    (float64; 1.3x float32) at 1e4; registers ahead from E = 1e5 (lanes 0.44x on the H100).
+    Measured on an H100 (2026-12-14, RPY, float64, the lanes of one-warp blocks exchanging by warp
+    shuffles, each pair once; ``benchmarks/ab_h100_exchange_2026-12-14.jsonl``, same run): at N = 3
+    lanes 2.91e8 against registers 2.70e8 ensemble-steps/s at E = 1e3 and 3.06e9 against 2.69e9 at
+    1e4, registers ahead at 1e5 (1.06e10 against 5.4e9); at N = 8 lanes 1.01e8 / 4.67e8 against
+    2.81e7 / 2.82e8 at E = 1e3 / 1e4, registers ahead at 1e5 (8.6e8 against 6.6e8).  N = 4..7 lie
+    between the two measured ends and follow them.  Above N = 8 lanes win at every E (H100,
+    2026-12-13: 1.2-7.8x the register kernel at N = 16, 4.5-130x the arrays kernel at N = 32, 64).
     """
-    return n > 8 or (n == 8 and ensembles <= 10_000)
+    return n > 8 or (n >= 3 and ensembles <= 10_000)
 
 
 def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto", dev=None,
@@ -306,8 +307,8 @@ def simulate(
         has an error estimate.
     kernel_layout : ``"auto"`` (default) runs RK4 with a pairwise model
         in the lane-parallel kernel of :mod:`warp_vortex.lanes` on CUDA
-        where it is faster (:func:`lanes_preferred`: N > 8, or N = 8 with
-        E <= 1e4), else with N <= 16 in the register-resident kernel of
+        where it is faster (:func:`lanes_preferred`: N > 8, or 3 <= N <= 8
+        with E <= 1e4), else with N <= 16 in the register-resident kernel of
         :mod:`warp_vortex.fast`; ``"arrays"`` forces the general tableau
         kernel, ``"lanes"`` the lane kernel (one thread per sphere).  Same
         result to rounding.
