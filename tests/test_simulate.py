@@ -171,3 +171,21 @@ def test_register_kernel_with_its_exponent_compiled_in_matches_the_numpy_peer(ex
     assert traj.provenance["kernel_layout"] == "registers"
     assert np.abs(want - without).max() > 1e-6  # the repulsion moved the spheres
     np.testing.assert_allclose(traj.positions[-1, ..., :2], want, atol=1e-12, rtol=0)
+
+
+def test_auto_layout_follows_the_measured_rates():
+    """Where the H100 record timed both layouts in one run, ``lanes_preferred`` must pick the faster one."""
+    import json
+    import pathlib
+
+    from warp_vortex.simulate import lanes_preferred
+
+    path = pathlib.Path(__file__).parents[1] / "benchmarks" / "bench_gpu_h100_auto_2026-12-14.jsonl"
+    rates = {}
+    for line in path.read_text().splitlines():
+        row = json.loads(line)
+        rates.setdefault((row["n"], row["ensembles"], row["precision"]), {})[row["layout"]] = row["rk4_steps_per_s"]
+    both = {key: r for key, r in rates.items() if {"lanes", "registers"} <= r.keys()}
+    assert len(both) == 8
+    for (n, e, precision), r in both.items():
+        assert lanes_preferred(n, e, precision) == (r["lanes"] > r["registers"]), (n, e, precision, r)

@@ -179,18 +179,28 @@ def host_slices(count: int, threads: int, dev) -> list[slice]:
     return _slices(count, threads * SLICES_PER_HOST_THREAD if dev.is_cpu else 1)
 
 
-def lanes_preferred(n: int, ensembles: int) -> bool:
+LANES_MIN_N = {"float64": 3, "float32": 8}
+"""Smallest N from which :func:`lanes_preferred` takes the lanes for E <= 1e4 (measured faster there)."""
+
+
+def lanes_preferred(n: int, ensembles: int, precision: str = "float64") -> bool:
     """Whether ``kernel_layout="auto"`` picks the lane layout for RK4 on a CUDA device.
 
-    Measured on an H100 (2026-12-14, RPY, float64, the lanes of one-warp blocks exchanging by warp
-    shuffles, each pair once; ``benchmarks/ab_h100_exchange_2026-12-14.jsonl``, same run): at N = 3
-    lanes 2.91e8 against registers 2.70e8 ensemble-steps/s at E = 1e3 and 3.06e9 against 2.69e9 at
-    1e4, registers ahead at 1e5 (1.06e10 against 5.4e9); at N = 8 lanes 1.01e8 / 4.67e8 against
-    2.81e7 / 2.82e8 at E = 1e3 / 1e4, registers ahead at 1e5 (8.6e8 against 6.6e8).  N = 4..7 lie
-    between the two measured ends and follow them.  Above N = 8 lanes win at every E (H100,
-    2026-12-13: 1.2-7.8x the register kernel at N = 16, 4.5-130x the arrays kernel at N = 32, 64).
+    Measured on an H100 (2026-12-14, RPY, the lanes of one-warp blocks exchanging by warp shuffles,
+    each pair once; ``benchmarks/bench_gpu_h100_auto_2026-12-14.jsonl``, lanes and registers in the
+    same run), ensemble-steps/s at E = 1e3 / 1e4:
+
+    * float64 N = 3: lanes 2.93e8 / 2.81e9, registers 2.49e8 / 2.52e9; N = 8: lanes 9.7e7 / 4.5e8,
+      registers 2.8e7 / 2.8e8;
+    * float32 N = 3: lanes 3.7e8 / 4.3e9, registers 5.5e8 / 4.9e9 (registers ahead); N = 8: lanes
+      1.45e8 / 1.02e9, registers 4.6e7 / 4.6e8.
+
+    From E = 1e5 the register kernel is ahead at N <= 8 (``ab_h100_exchange_2026-12-14.jsonl``,
+    float64: N = 3 1.06e10 against 5.4e9, N = 8 8.6e8 against 6.6e8).  N = 4..7 follow the smallest
+    N measured faster (:data:`LANES_MIN_N`).  Above N = 8 lanes win at every E (H100, 2026-12-13:
+    1.2-7.8x the register kernel at N = 16, 4.5-130x the arrays kernel at N = 32, 64).
     """
-    return n > 8 or (n >= 3 and ensembles <= 10_000)
+    return n > 8 or (n >= LANES_MIN_N[precision] and ensembles <= 10_000)
 
 
 def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto", dev=None,
@@ -203,7 +213,7 @@ def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto"
     repulsion = scene.repulsion_strength > 0.0
     pairwise = not MODELS[scene.mobility].manybody
     if (kernel_layout == "auto" and method.name == "rk4" and pairwise and dev is not None and dev.is_cuda
-            and ensembles is not None and lanes_preferred(n, ensembles)):
+            and ensembles is not None and lanes_preferred(n, ensembles, scene.precision)):
         kernel_layout = "lanes"
     if kernel_layout == "lanes":
         if method.name != "rk4" or not pairwise:
@@ -307,8 +317,8 @@ def simulate(
         has an error estimate.
     kernel_layout : ``"auto"`` (default) runs RK4 with a pairwise model
         in the lane-parallel kernel of :mod:`warp_vortex.lanes` on CUDA
-        where it is faster (:func:`lanes_preferred`: N > 8, or 3 <= N <= 8
-        with E <= 1e4), else with N <= 16 in the register-resident kernel of
+        where it is faster (:func:`lanes_preferred`: N > 8, or E <= 1e4 with
+        3 <= N <= 8 in float64 and N = 8 in float32), else with N <= 16 in the register-resident kernel of
         :mod:`warp_vortex.fast`; ``"arrays"`` forces the general tableau
         kernel, ``"lanes"`` the lane kernel (one thread per sphere).  Same
         result to rounding.
