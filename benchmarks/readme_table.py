@@ -9,6 +9,7 @@ to JAX; then the float32 rate of the auto layout with its JAX peer.  A row
 whose ensembles froze while timed is shown in parentheses with a dagger.
 """
 
+import argparse
 import json
 import sys
 
@@ -56,5 +57,13 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("records", nargs="+", help="JSON-lines rows of gpu_session.py (bench_rows.jsonl)")
+    a = p.parse_args(argv)
+    print(table([json.loads(line) for path in a.records for line in open(path) if line.strip()]))
+    return 0
+
+
 if __name__ == "__main__":
-    print(table([json.loads(line) for path in sys.argv[1:] for line in open(path)]))
+    sys.exit(main())
