@@ -25,3 +25,20 @@ def test_stability_example_gives_the_even_n_table():
     scope = {"wv": wv, "scene": wv.Scene(4, 10.0, 10.0)}
     exec(compile(_block("Linear stability of regular clusters"), "README:stability", "exec"), scope)
     assert scope["res"].counts == {"i": 1, "ii": 2, "iii": 1, "iv": 2, "v": 2}
+
+
+def test_gpu_table_is_the_one_its_record_gives():
+    """The README's GPU performance table must be the rows of the record it names, not hand-copied numbers."""
+    import importlib.util
+    import json
+    import re
+
+    root = README.parent
+    text = README.read_text()
+    section = text.split("## Performance\n", 1)[1].split("\n## ", 1)[0]
+    record = re.search(r"rows in\s+`(benchmarks/bench_gpu_[^`]+\.jsonl)`", section).group(1)
+    spec = importlib.util.spec_from_file_location("readme_table", root / "benchmarks" / "readme_table.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    rows = [json.loads(line) for line in (root / record).read_text().splitlines() if line.strip()]
+    assert module.table(rows) in section
