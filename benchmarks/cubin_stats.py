@@ -9,6 +9,7 @@ spilled to local memory).  Static counts after unrolling, not a profile: a
 proxy to compare kernel variants before spending GPU time.
 
     python3 benchmarks/cubin_stats.py [N ...]          # register RK4, RPY + repulsion (m = 12 compiled in)
+    python3 benchmarks/cubin_stats.py --lanes [N ...]  # lane RK4, RPY + repulsion
 """
 
 import struct
@@ -76,9 +77,13 @@ def kernel_stats(kernel) -> dict:
 if __name__ == "__main__":
     wp.config.quiet = True
     from warp_vortex.fast import register_rk4
+    from warp_vortex.lanes import lanes_rk4
 
-    for n in [int(a) for a in sys.argv[1:]] or [3, 8]:
+    args = sys.argv[1:]
+    lanes = "--lanes" in args
+    for n in [int(a) for a in args if a != "--lanes"] or [3, 8]:
         for precision in ("float64", "float32"):
-            for name, s in kernel_stats(register_rk4(precision, "rpy", True, n, 12)).items():
+            kernel = lanes_rk4(precision, "rpy", True, n).kernel if lanes else register_rk4(precision, "rpy", True, n, 12)
+            for name, s in kernel_stats(kernel).items():
                 print(f"N={n:2d} {precision}: {s['instructions']} SASS instructions, {s['registers']} registers, "
                       f"{s['frame_bytes']} B stack frame  ({name[:40]})")
