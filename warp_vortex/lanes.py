@@ -93,8 +93,9 @@ CPU: Warp runs tiles on the CPU with a block width of 1 unless
 run as cooperative fibers.  :func:`launch_lanes` and :func:`preload_lanes`
 switch it on around their own calls (ref-counted, thread-safe) so the CPU
 runs the same cooperative code as the GPU; it is slow there (a fiber switch
-per lane per barrier; ~7x below the register kernel at N = 3) and meant for
-tests, not production.  CPU launches from several host threads are
+per lane per barrier, two barriers per exchange: 26x below the register
+kernel at N = 3 and 8, E = 1024, float64, 2026-12-14) and meant for tests,
+not production.  CPU launches from several host threads are
 serialised by a lock: Warp keeps the CPU tile arena behind a process-wide
 static pointer (concurrent launches abort with "tile shared-memory allocation
 exceeds the 256 KiB arena"), so splitting ensembles over host threads gains
@@ -111,12 +112,14 @@ import warp as wp
 from . import physics
 from .kernels import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, kernels
 
+WARP = 32
+"""Threads of a CUDA warp: one-warp blocks (N <= 10, N = 16, 32) exchange by warp shuffles, each pair once."""
 _EXCHANGE = """{T} out;
 #if defined(__CUDA_ARCH__)
 for (int k = 0; k < {L}; ++k)
     out.c[k] = __shfl_sync(0xffffffffu, v.c[k], src);
 #else
-static {S} exchange_buffer[32 * {L}];  // CPU: the lanes of a block are fibers of one thread, one block at a time
+static {S} exchange_buffer[{W} * {L}];  // CPU: the lanes of a block are fibers of one thread, one block at a time
 ::wp_cpu_tile_sync();
 for (int k = 0; k < {L}; ++k)
     exchange_buffer[lane * {L} + k] = v.c[k];
@@ -128,24 +131,24 @@ return out;
 """
 
 
-@wp.func_native(_EXCHANGE.format(T="wp::vec_t<2, wp::float64>", S="wp::float64", L=2))
+@wp.func_native(_EXCHANGE.format(T="wp::vec_t<2, wp::float64>", S="wp::float64", L=2, W=WARP))
 def exchange(v: wp.vec2d, src: int, lane: int) -> wp.vec2d:
     """``v`` of warp lane ``src``, for warp lane ``lane``; every lane of the warp must call it (CUDA
     ``__shfl_sync`` per component; on the CPU a buffer between two fiber barriers)."""
     ...
 
 
-@wp.func_native(_EXCHANGE.format(T="wp::vec_t<4, wp::float64>", S="wp::float64", L=4))
+@wp.func_native(_EXCHANGE.format(T="wp::vec_t<4, wp::float64>", S="wp::float64", L=4, W=WARP))
 def exchange(v: wp.vec4d, src: int, lane: int) -> wp.vec4d:  # noqa: F811 (overloads)
     ...
 
 
-@wp.func_native(_EXCHANGE.format(T="wp::vec_t<2, wp::float32>", S="wp::float32", L=2))
+@wp.func_native(_EXCHANGE.format(T="wp::vec_t<2, wp::float32>", S="wp::float32", L=2, W=WARP))
 def exchange(v: wp.vec2f, src: int, lane: int) -> wp.vec2f:  # noqa: F811
     ...
 
 
-@wp.func_native(_EXCHANGE.format(T="wp::vec_t<4, wp::float32>", S="wp::float32", L=4))
+@wp.func_native(_EXCHANGE.format(T="wp::vec_t<4, wp::float32>", S="wp::float32", L=4, W=WARP))
 def exchange(v: wp.vec4f, src: int, lane: int) -> wp.vec4f:  # noqa: F811
     ...
 
@@ -155,8 +158,6 @@ BLOCK_SIZES = (32, 64, 128, 256, 512, 1024)
 MAX_WASTE = 0.125
 """Largest fraction of masked lanes (``BLOCK - G N``) accepted before trying a larger block."""
 MAX_N = BLOCK_SIZES[-1]
-WARP = 32
-"""Threads of a CUDA warp: one-warp blocks (N <= 10, N = 16, 32) exchange by warp shuffles, each pair once."""
 """Largest N: one ensemble must fit one block."""
 ROLLED_MODELS = ("twobody",)
 """Models whose pair function is long (~250 flops and a table walk): their mobility loop over the other
