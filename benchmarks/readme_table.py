@@ -41,7 +41,8 @@ def table(rows: list[dict]) -> str:
             cells += ["-"] * 4
         else:
             cells.append(f"{100 * auto['peak_fraction']:.1f}" if "peak_fraction" in auto else "-")
-            cells.append(_g(auto["jax_rk4_steps_per_s"], 2) if "jax_rk4_steps_per_s" in auto else "-")
+            cells.append(_g(auto["jax_rk4_steps_per_s"], 2) if "jax_rk4_steps_per_s" in auto
+                         else ("out of memory" if "jax_error" in auto else "-"))
             cells.append(_g(auto["cupy_rk4_steps_per_s"], 2) if "cupy_rk4_steps_per_s" in auto
                          else ("out of memory" if "cupy_error" in auto else "-"))
             cells.append(f"{auto['speedup_vs_jax']:.3g}" if "speedup_vs_jax" in auto else "-")

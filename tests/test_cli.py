@@ -53,6 +53,9 @@ def test_bench_config_file_is_read_and_checked(tmp_path, capsys):
     rows = json.loads(out.read_text())["rows"]
     assert [(r["n"], r["ensembles"]) for r in rows] == [(2, 4)]
     assert rows[0]["speedup_vs_numpy"] > 0
+    cfg.write_text('[bench]\nn = [2]\nensembles = [4]\nrepeats = 1\nnumpy = false\n')
+    assert cli.main(["bench", "--config", str(cfg), "--threads", "1", "-o", str(out)]) == 0
+    assert "numpy_rk4_steps_per_s" not in json.loads(out.read_text())["rows"][0]
     cfg.write_text('[bench]\nsizes = [2]\n')
     assert cli.main(["bench", "--config", str(cfg)]) == 2
     assert "bench.sizes" in capsys.readouterr().err
@@ -172,3 +175,31 @@ def test_bench_scene_survives_a_timed_sample():
             traj = wv.simulate(scene, x0, MAX_SAMPLE_STEPS * math.pi / 180, record_every=MAX_SAMPLE_STEPS,
                                device="cpu")
         assert traj.ok.all() and traj.min_distance.min() > 2.0
+
+
+def test_a_peer_out_of_device_memory_is_recorded_not_fatal(monkeypatch):
+    """At N = 64, E = 1e6 the array peers' (E, N, N) pair arrays exhaust the card: the row must say so and
+    the run go on; any other error must still surface."""
+    import numpy as np
+    import pytest
+
+    pytest.importorskip("jax")
+    import warp_vortex as wv
+    from warp_vortex import _warp, bench, peers, peers_jax
+
+    def fake_make_rk4(n, model, precision, radius, k, w, m):
+        def call(q, dt, steps):
+            if q.shape[0] > 8:  # the 8-ensemble check passes, the timed batch does not fit
+                raise RuntimeError(message)
+            return peers.rk4(np.asarray(q), dt, steps, radius, k, w, m, model)
+        return call
+
+    monkeypatch.setattr(peers_jax, "make_rk4", fake_make_rk4)
+    scene = wv.Scene(3, 10.0, 10.0)
+    run = bench._Runner(scene, 16, _warp.device("cpu"), 1)
+    message = "RESOURCE_EXHAUSTED: Out of memory while trying to allocate 34359738368 bytes."
+    result = bench._jax_rate(scene, run, 16, 1)
+    assert "jax_rk4_steps_per_s" not in result and "out of device memory" in result["jax_error"]
+    message = "INVALID_ARGUMENT: something else"
+    with pytest.raises(RuntimeError, match="INVALID_ARGUMENT"):
+        bench._jax_rate(scene, run, 16, 1)

@@ -253,7 +253,8 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                         row["peak_fraction"] = row["rk4_gflops"] / peak
                     if jax_peer and layout == layouts[0] and model in peers.PEER_MODELS:
                         row.update(_jax_rate(scene, run, e, repeats))
-                        row["speedup_vs_jax"] = row["rk4_steps_per_s"] / row["jax_rk4_steps_per_s"]
+                        if "jax_rk4_steps_per_s" in row:
+                            row["speedup_vs_jax"] = row["rk4_steps_per_s"] / row["jax_rk4_steps_per_s"]
                     if cupy_peer and layout == layouts[0] and model in peers.PEER_MODELS:
                         row.update(_cupy_rate(scene, run, e, repeats))
                         if "cupy_rk4_steps_per_s" in row:
@@ -291,7 +292,12 @@ def _jax_rate(scene: Scene, run: "_Runner", e: int, repeats: int) -> dict:
         err = float(np.abs(np.asarray(jrk4(q[:8], dt, 5)) - want).max())
         if not err <= 1e-10:
             raise RuntimeError(f"JAX and NumPy RK4 disagree by {err:.3g} for {scene}")
-    m, times = _time(lambda count: jrk4(q, dt, count), repeats, target=0.2)
+    try:
+        m, times = _time(lambda count: jrk4(q, dt, count), repeats, target=0.2)
+    except Exception as err:  # XLA reports an exhausted device as a runtime error of its own type
+        if "RESOURCE_EXHAUSTED" not in str(err):
+            raise
+        return {"jax_error": f"out of device memory ({str(err).splitlines()[0]})"}
     return {"jax_rk4_steps_per_s": e * m / _median_spread(times)[0]}
 
 
@@ -341,6 +347,8 @@ def format_row(row: dict) -> str:
         text += f", JAX RK4 {row['jax_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_jax']:.1f})"
     if "cupy_rk4_steps_per_s" in row:
         text += f", CuPy RK4 {row['cupy_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_cupy']:.1f})"
+    if "jax_error" in row:
+        text += ", JAX peer: out of device memory"
     if "cupy_error" in row:
         text += ", CuPy peer: out of device memory"
     if "numpy_rk4_steps_per_s" in row:

@@ -119,19 +119,20 @@ def _bench(args) -> int:
 
     options = dict(ns=_ints(args.n), es=_ints(args.ensembles), precisions=args.precision.split(","),
                    models=args.mobility.split(","), repeats=args.repeats, layouts=args.layout.split(","),
-                   jax_peer=args.jax, cupy_peer=args.cupy)
+                   jax_peer=args.jax, cupy_peer=args.cupy, numpy_peer=not args.no_numpy)
     if args.config:
         import tomllib
 
         with open(args.config, "rb") as fh:
             table = tomllib.load(fh).get("bench", {})
         names = {"n": "ns", "ensembles": "es", "precision": "precisions", "mobility": "models",
-                 "repeats": "repeats", "layout": "layouts", "jax": "jax_peer", "cupy": "cupy_peer"}
+                 "repeats": "repeats", "layout": "layouts", "jax": "jax_peer", "cupy": "cupy_peer",
+                 "numpy": "numpy_peer"}
         unknown = sorted(set(table) - set(names))
         if unknown:
             raise ValueError(f"bench.{unknown[0]} in {args.config} is unknown; allowed keys: {', '.join(names)}")
         options.update({names[key]: value for key, value in table.items()})
-    record = run_bench(device=args.device, threads=args.threads, numpy_peer=not args.no_numpy, **options)
+    record = run_bench(device=args.device, threads=args.threads, **options)
     if args.output:
         write_record(record, args.output)
         print(f"wrote {args.output}")
@@ -216,11 +217,12 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--cupy", action="store_true",
                        help="also time the CuPy peer: the NumPy peer's code on CuPy arrays (needs CuPy and a GPU)")
     bench.add_argument("--layout", default="auto",
-                       help="kernel layouts, comma-separated: auto (registers for RK4 with N <= 16), arrays, lanes "
+                       help="kernel layouts, comma-separated: auto (what simulate runs: lanes or registers by N, E and "
+                            "precision on CUDA, registers for N <= 16 on the CPU), arrays, lanes "
                             "(one thread per sphere); e.g. auto,lanes")
     bench.add_argument("--config", default=None,
                        help="TOML file with a [bench] table (n, ensembles, precision, mobility, repeats, layout, "
-                            "jax, cupy) overriding the options, e.g. sweeps/bench.toml")
+                            "jax, cupy, numpy) overriding the options, e.g. sweeps/bench.toml")
     bench.add_argument("-o", "--output", default=None, help="write the JSON record here")
     bench.set_defaults(func=_bench)
     return parser
