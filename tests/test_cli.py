@@ -183,9 +183,8 @@ def test_a_peer_out_of_device_memory_is_recorded_not_fatal(monkeypatch):
     import numpy as np
     import pytest
 
-    pytest.importorskip("jax")
     import warp_vortex as wv
-    from warp_vortex import _warp, bench, peers, peers_jax
+    from warp_vortex import _warp, bench, peers, peers_jax  # peers_jax imports JAX only in make_rk4
 
     def fake_make_rk4(n, model, precision, radius, k, w, m):
         def call(q, dt, steps):
