@@ -4,7 +4,7 @@ Usage (on the device machine; numpy, warp and, for the peers, jax):
 
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR check
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR accuracy
-    PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR bench N[,N..] E[,E..] PRECISION[,..] LAYOUT[,..]
+    PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR bench N[,N..] E[,E..] PRECISION[,..] LAYOUT[,..] [MODEL,..]
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR readme
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR ab N[,N..] E[,E..] PRECISION[,..] [BLOCK,..] [LAYOUT]
 
@@ -12,7 +12,9 @@ Usage (on the device machine; numpy, warp and, for the peers, jax):
 compiler for Warp): lanes and register RK4 against ``peers.rk4``, the
 stokesian velocities against :func:`warp_vortex.stokesian.planar_mobility`.
 ``accuracy``: ``sweeps/model_accuracy_gpu.toml``.  ``bench``: RK4 rows of
-:func:`warp_vortex.bench.run_bench` with the JAX peer (and the CuPy peer where CuPy imports), one JSON line per row
+:func:`warp_vortex.bench.run_bench` (RPY unless models are given; ``sweeps/bench_gpu.toml``'s grid is
+``bench 3,8,16,32,64 1,100,10000,1000000 float64,float32 auto none,oseen,rpy``, one N per call to stay
+within a device call) with the JAX peer (and the CuPy peer where CuPy imports), one JSON line per row
 appended to OUTDIR/bench_rows.jsonl as soon as it is measured.  ``readme``: every row of the README's
 GPU table (:data:`README_TABLE`).  ``ab``: the kernels of earlier commits against this one, same
 run (:func:`ab`).
@@ -77,12 +79,12 @@ def _has_cupy() -> bool:
     return True
 
 
-def bench(out: str, ns: str, es: str, precisions: str, layouts: str) -> None:
+def bench(out: str, ns: str, es: str, precisions: str, layouts: str, models: str = "rpy") -> None:
     for precision in precisions.split(","):
         for n in (int(v) for v in ns.split(",")):
             start = time.time()
             record = run_bench(ns=(n,), es=tuple(int(float(v)) for v in es.split(",")), precisions=(precision,),
-                               models=("rpy",), device=DEVICE, numpy_peer=False, repeats=3,
+                               models=tuple(models.split(",")), device=DEVICE, numpy_peer=False, repeats=3,
                                progress=lambda r: print(r, flush=True), layouts=tuple(layouts.split(",")),
                                jax_peer=True, cupy_peer=_has_cupy())
             with open(f"{out}/bench_rows.jsonl", "a") as fh:
