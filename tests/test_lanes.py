@@ -124,6 +124,19 @@ def test_lanes_equal_the_tableau_kernel_of_simulate(n, model):
     np.testing.assert_allclose(got["min_distance"], traj.min_distance, atol=1e-12, rtol=0)
 
 
+@pytest.mark.parametrize("n", [8, 16, 40, 64])
+def test_long_ranged_repulsion_counts_every_pair_once(n):
+    """With a long-ranged repulsion (m = 2, no hydrodynamics) the far pairs matter: lanes that took a pair
+    twice or not at all, e.g. at the half-warp offset, would differ from the tableau kernel."""
+    scene = wv.Scene(n, max(10.0, float(n)), 10.0, mobility="none", repulsion_strength=0.5, repulsion_exponent=2)
+    x0 = perturbed_clusters(scene, E, 0.01, seed=0)
+    traj = wv.simulate(scene, x0, t_end=DTAU * STEPS_PER_FRAME * FRAMES, dt=DTAU, record_every=STEPS_PER_FRAME,
+                       threads=1, kernel_layout="arrays")
+    got = run(scene, x0[..., :2], "lanes", dtau=traj.dt)
+    assert np.abs(traj.positions[-1, ..., :2] - x0[..., :2]).max() > 0.01  # the spheres moved
+    np.testing.assert_allclose(got["frames"], traj.positions[1:, ..., :2], atol=1e-12, rtol=0)
+
+
 def test_split_launches_continue_the_state():
     scene = make_scene(3, "rpy")
     xy = initial(scene)
