@@ -320,6 +320,14 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
         return True
 
     @wp.func
+    def partner_lanes(lane: int, first: int, i: int, offset: int, grouped: bool):
+        """(lane of the partner at ``offset``, lane whose partner this lane is at ``offset``); lanes outside
+        the block's ensembles exchange with themselves."""
+        if grouped:
+            return other(first, i, offset), other(first, i, wp.static(N) - offset)
+        return lane, lane
+
+    @wp.func
     def stage_velocity_exchanged(
         x: vec2,
         lane: int,
@@ -342,11 +350,7 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
             f = physics.trap_force(x, ring_radius, trap_constant)
         if wp.static(repulsion):
             for o in range(1, wp.static(H) + 1):
-                src = lane
-                back = lane
-                if grouped:
-                    src = other(first, i, o)
-                    back = other(first, i, wp.static(N) - o)
+                src, back = partner_lanes(lane, first, i, o, grouped)
                 xj = exchange(x, src, lane)
                 fr = vec2(scalar(0.0), scalar(0.0))
                 if active and owns(i, o):
@@ -356,11 +360,7 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
         v = f
         if wp.static(hydro):
             for o in range(1, wp.static(H) + 1):
-                src = lane
-                back = lane
-                if grouped:
-                    src = other(first, i, o)
-                    back = other(first, i, wp.static(N) - o)
+                src, back = partner_lanes(lane, first, i, o, grouped)
                 pj = exchange(vec4(x[0], x[1], f[0], f[1]), src, lane)
                 vi = vec2(scalar(0.0), scalar(0.0))
                 vj = vec2(scalar(0.0), scalar(0.0))
