@@ -171,7 +171,8 @@ def _slices(count: int, parts: int) -> list[slice]:
 SLICES_PER_HOST_THREAD = 4
 """CPU: ensembles are cut into this many slices per host thread, which take the slices from a queue, so a
 core that runs slower than the others (a shared machine) finishes fewer slices instead of holding up the
-rest (one slice per thread gave 1.71-1.87x on 2 cores where two separate processes reached 1.93-2.0x)."""
+rest (one slice per thread gave 1.71-1.87x on 2 cores where two one-thread processes together reach
+1.91-2.26x, ``benchmarks/cpu_processes.py``)."""
 
 
 def host_slices(count: int, threads: int, dev) -> list[slice]:
