@@ -94,8 +94,9 @@ run as cooperative fibers.  :func:`launch_lanes` and :func:`preload_lanes`
 switch it on around their own calls (ref-counted, thread-safe) so the CPU
 runs the same cooperative code as the GPU; it is slow there (a fiber switch
 per lane per barrier, two barriers per exchange: 26x below the register
-kernel at N = 3 and 8, E = 1024, float64, 2026-12-14) and meant for tests,
-not production.  CPU launches from several host threads are
+kernel at N = 3 and 8, E = 1024, float64, 2026-12-14, ``warp-vortex bench
+--n 3,8 --threads 1 --layout registers,lanes --no-numpy``) and meant for
+tests, not production.  CPU launches from several host threads are
 serialised by a lock: Warp keeps the CPU tile arena behind a process-wide
 static pointer (concurrent launches abort with "tile shared-memory allocation
 exceeds the 256 KiB arena"), so splitting ensembles over host threads gains
