@@ -7,6 +7,7 @@ Usage (on the device machine; numpy, warp and, for the peers, jax):
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR bench N[,N..] E[,E..] PRECISION[,..] LAYOUT[,..] [MODEL,..]
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR readme
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR ab N[,N..] E[,E..] PRECISION[,..] [BLOCK,..] [LAYOUT]
+    PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR split N[,N..] E[,E..] PRECISION[,..] [K,..]
 
 ``check``: the CUDA paths against the NumPy peers (the machine has no CPU
 compiler for Warp): lanes and register RK4 against ``peers.rk4``, the
@@ -17,7 +18,7 @@ stokesian velocities against :func:`warp_vortex.stokesian.planar_mobility`.
 within a device call) with the JAX peer (and the CuPy peer where CuPy imports), one JSON line per row
 appended to OUTDIR/bench_rows.jsonl as soon as it is measured.  ``readme``: every row of the README's
 GPU table (:data:`README_TABLE`).  ``ab``: the kernels of earlier commits against this one, same
-run (:func:`ab`).
+run (:func:`ab`).  ``split``: the lane kernel at each forced lanes-per-sphere K (:func:`split`).
 """
 
 import json
@@ -142,6 +143,35 @@ def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "", layout: st
     sim.ensemble_block_dim = chosen
 
 
+def split(out: str, ns: str, es: str, precisions: str, splits: str = "") -> None:
+    """RK4 in the lane layout with each lanes-per-sphere K forced (every power of two up to the cap of
+    :func:`warp_vortex.lanes.split_for` unless ``splits`` lists them); rows to OUTDIR/split_rows.jsonl."""
+    import warp as wp
+
+    from warp_vortex import lanes
+    from warp_vortex.bench import format_row
+
+    chosen = lanes.split_for
+    for precision in precisions.split(","):
+        for n in (int(v) for v in ns.split(",")):
+            cap = chosen(n, 1, 10**9)
+            ks = [int(v) for v in splits.split(",") if v and int(v) <= cap] or [2**b for b in range(cap.bit_length())]
+            for e in (int(float(v)) for v in es.split(",")):
+                for k in ks:
+                    lanes.split_for = lambda n_, e_, sm_, k=k: k
+                    try:
+                        record = run_bench(ns=(n,), es=(e,), precisions=(precision,), models=("rpy",), device=DEVICE,
+                                           numpy_peer=False, repeats=3, progress=None, layouts=("lanes",))
+                    finally:
+                        lanes.split_for = chosen
+                    row = {**record["rows"][0], "chosen_split": chosen(n, e, wp.get_device(DEVICE).sm_count),
+                           "device_name": record["device_name"], "date": record["date"],
+                           "warp_version": record["warp_version"]}
+                    with open(f"{out}/split_rows.jsonl", "a") as fh:
+                        fh.write(json.dumps(row) + "\n")
+                    print(format_row(row), flush=True)
+
+
 README_TABLE = (
     ("3", "1,100,1000,10000,100000,1000000", "float64", "auto"),
     ("3", "1000,10000,100000,1000000", "float32", "auto"),
@@ -161,4 +191,4 @@ def readme(out: str) -> None:
 
 if __name__ == "__main__":
     out, part = sys.argv[1], sys.argv[2]
-    {"check": check, "accuracy": accuracy, "bench": bench, "ab": ab, "readme": readme}[part](out, *sys.argv[3:])
+    {"check": check, "accuracy": accuracy, "bench": bench, "ab": ab, "readme": readme, "split": split}[part](out, *sys.argv[3:])

@@ -32,8 +32,8 @@ def make_scene(n, model, precision="float64", **kw):
         return wv.Scene(n, max(10.0, 0.4 * n), 10.0, mobility=model, precision=precision, **kw)
 
 
-def lane_kernel(scene):
-    return lanes.lanes_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0.0, scene.n)
+def lane_kernel(scene, split=1):
+    return lanes.lanes_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0.0, scene.n, split)
 
 
 def workspace(scene, xy, frames=FRAMES):
@@ -52,8 +52,9 @@ def result(ws):
             "min_distance": ws.min_distance.numpy().astype(np.float64)}
 
 
-def run(scene, xy, layout, dtau=DTAU, steps_per_frame=STEPS_PER_FRAME, frames=FRAMES, launches=1):
-    """Integrate xy (E, N, 2) with the lane or register kernel; ``launches`` splits the frames."""
+def run(scene, xy, layout, dtau=DTAU, steps_per_frame=STEPS_PER_FRAME, frames=FRAMES, launches=1, split=1):
+    """Integrate xy (E, N, 2) with the lane (``split`` lanes a sphere) or register kernel; ``launches``
+    splits the frames."""
     dev = _warp.device("cpu")
     k = scene_kernels(scene)
     ws = workspace(scene, xy, frames)
@@ -64,8 +65,8 @@ def run(scene, xy, layout, dtau=DTAU, steps_per_frame=STEPS_PER_FRAME, frames=FR
         view = ws.frames[part * per:(part + 1) * per]
         start = k.scalar(part * per * steps_per_frame * dtau * scene.radius)
         if layout == "lanes":
-            lanes.launch_lanes(lane_kernel(scene), ws.q, dt, steps_per_frame, start, view, ws.status, ws.fail_time,
-                               ws.min_distance, args, dev)
+            lanes.launch_lanes(lane_kernel(scene, split), ws.q, dt, steps_per_frame, start, view, ws.status,
+                               ws.fail_time, ws.min_distance, args, dev)
         else:
             kernel = register_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0.0, scene.n)
             _launch_fixed_step(kernel, "registers", ws, None, None, dt, steps_per_frame, start, view, args, dev)
@@ -124,17 +125,69 @@ def test_lanes_equal_the_tableau_kernel_of_simulate(n, model):
     np.testing.assert_allclose(got["min_distance"], traj.min_distance, atol=1e-12, rtol=0)
 
 
-@pytest.mark.parametrize("n", [8, 16, 40, 64])
-def test_long_ranged_repulsion_counts_every_pair_once(n):
+@pytest.mark.parametrize("n, split", [(8, 1), (16, 1), (40, 1), (64, 1), (8, 8), (40, 4), (64, 16)])
+def test_long_ranged_repulsion_counts_every_pair_once(n, split):
     """With a long-ranged repulsion (m = 2, no hydrodynamics) the far pairs matter: lanes that took a pair
-    twice or not at all, e.g. at the half-warp offset, would differ from the tableau kernel."""
+    twice or not at all, e.g. at the half-warp offset or in a sphere's split partner loop, would differ from
+    the tableau kernel."""
     scene = wv.Scene(n, max(10.0, float(n)), 10.0, mobility="none", repulsion_strength=0.5, repulsion_exponent=2)
     x0 = perturbed_clusters(scene, E, 0.01, seed=0)
     traj = wv.simulate(scene, x0, t_end=DTAU * STEPS_PER_FRAME * FRAMES, dt=DTAU, record_every=STEPS_PER_FRAME,
                        threads=1, kernel_layout="arrays")
-    got = run(scene, x0[..., :2], "lanes", dtau=traj.dt)
+    got = run(scene, x0[..., :2], "lanes", dtau=traj.dt, split=split)
     assert np.abs(traj.positions[-1, ..., :2] - x0[..., :2]).max() > 0.01  # the spheres moved
     np.testing.assert_allclose(got["frames"], traj.positions[1:, ..., :2], atol=1e-12, rtol=0)
+
+
+SPLIT_CASES = [(3, "rpy", 2), (5, "twobody", 4), (8, "rpy", 8), (16, "oseen", 4), (17, "twobody", 2)]
+
+
+@pytest.mark.parametrize("n, model, split", SPLIT_CASES)
+def test_lanes_split_over_several_lanes_a_sphere_equal_the_register_or_tableau_kernel(n, model, split):
+    scene = make_scene(n, model)
+    x0 = perturbed_clusters(scene, E, 0.01, seed=0)
+    got = run(scene, x0[..., :2], "lanes", split=split)
+    if n <= 16:
+        want = run(scene, x0[..., :2], "registers")
+    else:
+        traj = wv.simulate(scene, x0, t_end=DTAU * STEPS_PER_FRAME * FRAMES, dt=DTAU,
+                           record_every=STEPS_PER_FRAME, threads=1, kernel_layout="arrays")
+        want = {"frames": traj.positions[1:, ..., :2], "q": traj.positions[-1, ..., :2], "status": traj.status,
+                "min_distance": traj.min_distance, "fail_time": traj.fail_time}
+    assert np.all(got["status"] == Status.OK)
+    assert np.abs(got["frames"][-1] - x0[..., :2]).max() > 0.1
+    assert_same(got, want)
+
+
+def test_split_lanes_freeze_an_overlap_and_a_nonfinite_state_like_the_register_kernel():
+    scene = make_scene(3, "rpy", repulsion_strength=0.0)
+    xy = overlapping_batch(scene)
+    xy[2, 0] = 0.0
+    got, want = run(scene, xy, "lanes", split=2), run(scene, xy, "registers")
+    assert got["status"][1] == got["status"][4] == Status.OVERLAP and got["status"][2] == Status.NONFINITE
+    assert_same(got, want)
+
+
+@pytest.mark.parametrize("n, ensembles, sm_count, want", [
+    (64, 1, 132, 16),      # N K <= 1024 lanes
+    (8, 1, 132, 8),        # 7 partners: K = 8 covers them
+    (3, 1, 132, 2),
+    (2, 1, 132, 1),        # one partner: nothing to split
+    (16, 1, 132, 16),
+    (32, 1, 132, 32),      # at most a warp per sphere
+    (64, 1000, 132, 4),    # 1000 * 64 * 4 = 256000 <= 132 * 2048 = 270336 < 1000 * 64 * 8
+    (64, 10_000, 132, 1),  # a full card
+    (8, 100, 0, 1),        # the CPU (no SMs)
+])
+def test_split_for_fills_the_card_and_no_more(n, ensembles, sm_count, want):
+    assert lanes.split_for(n, ensembles, sm_count) == want
+
+
+@pytest.mark.parametrize("n, split, match", [(8, 3, "power of two"), (8, 64, "power of two"), (8, 0, "power of two"),
+                                              (64, 32, "2048")])
+def test_invalid_split_is_refused(n, split, match):
+    with pytest.raises(ValueError, match=match):
+        lanes.lanes_rk4("float64", "rpy", True, n, split)
 
 
 def test_split_launches_continue_the_state():
@@ -143,10 +196,11 @@ def test_split_launches_continue_the_state():
     assert_same(run(scene, xy, "lanes", launches=5), run(scene, xy, "lanes"), atol=0.0)
 
 
-def test_masked_lanes_touch_nothing_outside_the_batch():
-    scene = make_scene(5, "twobody")
+@pytest.mark.parametrize("n, split", [(5, 1), (6, 2)])  # G = 6, 5: the last block is partly masked
+def test_masked_lanes_touch_nothing_outside_the_batch(n, split):
+    scene = make_scene(n, "twobody")
     k, dev = scene_kernels(scene), _warp.device("cpu")
-    info = lane_kernel(scene)
+    info = lane_kernel(scene, split)
     xy = initial(scene, count=E + 3, seed=3)
     q = wp.array(xy, dtype=k.vec2, device=dev)
     frames = wp.full((FRAMES, E + 3, scene.n), k.vec2(7.0, 7.0), dtype=k.vec2, device=dev)
@@ -267,3 +321,5 @@ def test_shared_memory_per_block_by_hand():
     assert lanes.lanes_rk4("float64", "rpy", True, 17).shared_bytes == 8 * 8 * 128  # BLOCK = 128
     assert lanes.lanes_rk4("float64", "rpy", True, 3).shared_bytes == 8 * (4 * 32 + 4)  # BLOCK = 32
     assert lanes.lanes_rk4("float32", "rpy", True, 16).shared_bytes == 4 * (4 * 32 + 4)
+    # split: one slot a sphere of the G = 3 ensembles (N K = 20 lanes, BLOCK = 64) and one for masked lanes
+    assert lanes.lanes_rk4("float64", "rpy", True, 5, 4).shared_bytes == 8 * 8 * (3 * 5 + 1)

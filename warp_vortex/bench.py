@@ -240,7 +240,9 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                     vmed, vlo, vhi = _median_spread(t_v)
                     row = {
                         "n": n, "ensembles": e, "precision": precision, "model": model,
-                        "threads": run.threads, "layout": run.layout, "flops_per_step": rk4_flops(scene),
+                        "threads": run.threads, "layout": run.layout,
+                        "lanes_per_sphere": run.kernel.split if run.layout == "lanes" else 1,
+                        "flops_per_step": rk4_flops(scene),
                         "rk4_steps_per_s": e * m / med, "rk4_min": e * m / hi, "rk4_max": e * m / lo,
                         "velocity_evals_per_s": e * v / vmed, "velocity_min": e * v / vhi,
                         "velocity_max": e * v / vlo,
@@ -339,7 +341,9 @@ def _array_peer_rate(scene: Scene, run: "_Runner", e: int, repeats: int, xp, to_
 
 def format_row(row: dict) -> str:
     text = (f"N={row['n']:3d} E={row['ensembles']:8d} {row['precision']} {row['model']:5s} "
-            f"{row.get('layout', 'arrays'):9s} threads={row['threads']}: RK4 {row['rk4_steps_per_s']:.3g} ens-steps/s "
+            f"{row.get('layout', 'arrays'):9s} threads={row['threads']}"
+            + (f" x{row['lanes_per_sphere']} lanes/sphere" if row.get("lanes_per_sphere", 1) > 1 else "")
+            + f": RK4 {row['rk4_steps_per_s']:.3g} ens-steps/s "
             f"[{row['rk4_min']:.3g}, {row['rk4_max']:.3g}] ({row.get('rk4_gflops', float('nan')):.3g} GFLOP/s"
             + (f", {100 * row['peak_fraction']:.1f} % of peak" if "peak_fraction" in row else "")
             + f"), velocity {row['velocity_evals_per_s']:.3g}/s")

@@ -132,24 +132,25 @@ return out;
 """
 
 
-@wp.func_native(_EXCHANGE.format(T="wp::vec_t<2, wp::float64>", S="wp::float64", L=2, W=WARP))
+@wp.func_native(_EXCHANGE.format(T="wp::vec_t<2, wp::float64>", S="wp::float64", L=2, W=1024))
 def exchange(v: wp.vec2d, src: int, lane: int) -> wp.vec2d:
-    """``v`` of warp lane ``src``, for warp lane ``lane``; every lane of the warp must call it (CUDA
-    ``__shfl_sync`` per component; on the CPU a buffer between two fiber barriers)."""
+    """``v`` of lane ``src`` of the caller's warp, for block lane ``lane``; every lane of the block must call
+    it (CUDA ``__shfl_sync`` per component, ``src`` taken modulo 32; on the CPU a buffer between two fiber
+    barriers, ``src`` a block lane)."""
     ...
 
 
-@wp.func_native(_EXCHANGE.format(T="wp::vec_t<4, wp::float64>", S="wp::float64", L=4, W=WARP))
+@wp.func_native(_EXCHANGE.format(T="wp::vec_t<4, wp::float64>", S="wp::float64", L=4, W=1024))
 def exchange(v: wp.vec4d, src: int, lane: int) -> wp.vec4d:  # noqa: F811 (overloads)
     ...
 
 
-@wp.func_native(_EXCHANGE.format(T="wp::vec_t<2, wp::float32>", S="wp::float32", L=2, W=WARP))
+@wp.func_native(_EXCHANGE.format(T="wp::vec_t<2, wp::float32>", S="wp::float32", L=2, W=1024))
 def exchange(v: wp.vec2f, src: int, lane: int) -> wp.vec2f:  # noqa: F811
     ...
 
 
-@wp.func_native(_EXCHANGE.format(T="wp::vec_t<4, wp::float32>", S="wp::float32", L=4, W=WARP))
+@wp.func_native(_EXCHANGE.format(T="wp::vec_t<4, wp::float32>", S="wp::float32", L=4, W=1024))
 def exchange(v: wp.vec4f, src: int, lane: int) -> wp.vec4f:  # noqa: F811
     ...
 
@@ -187,6 +188,8 @@ class LaneKernel:
     model: str
     repulsion: bool
     n: int
+    split: int
+    """Lanes per sphere."""
     block_dim: int
     """Threads per block (BLOCK)."""
     ensembles_per_block: int
@@ -196,7 +199,7 @@ class LaneKernel:
 
     @property
     def threads_per_ensemble(self) -> int:
-        return self.n
+        return self.n * self.split
 
     def blocks(self, ensembles: int) -> int:
         """Blocks to launch for ``ensembles`` ensembles (the last one may be partly masked)."""
@@ -230,15 +233,51 @@ def cpu_blocks(dev):
                 wp.config.enable_cpu_blocks = _cpu_blocks_saved
 
 
+MAX_SPLIT = WARP
+"""Most lanes per sphere: the lanes of one sphere sum their shares by warp shuffles, so they share a warp."""
+
+
+def check_split(n: int, split: int) -> None:
+    """Refuse a lane split that is not a power of two in 1..MAX_SPLIT or gives an ensemble over MAX_N lanes."""
+    if not (isinstance(split, int) and 1 <= split <= MAX_SPLIT and split & (split - 1) == 0):
+        raise ValueError(f"split = {split!r} is invalid: lanes per sphere must be a power of two in 1..{MAX_SPLIT}")
+    if n * split > MAX_N:
+        raise ValueError(f"split = {split} is invalid for n = {n}: an ensemble takes n * split = {n * split} lanes, "
+                         f"at most {MAX_N}")
+
+
+LANES_PER_SM = 2048
+"""Resident threads an SM can hold (sm_90): :func:`split_for` splits spheres over lanes up to this many per SM."""
+
+
+def split_for(n: int, ensembles: int, sm_count: int) -> int:
+    """Lanes per sphere for ``ensembles`` ensembles of N = ``n`` on a card of ``sm_count`` SMs.
+
+    The largest power of two K (at most :data:`MAX_SPLIT`, N K <= :data:`MAX_N`, and no more than the
+    N - 1 partners need) with E N K <= ``sm_count`` x :data:`LANES_PER_SM`: a batch too small to fill
+    the card spreads each sphere's partners over K lanes instead of leaving the SMs idle; a full card
+    keeps K = 1.
+    """
+    partners = n - 1
+    cap = min(MAX_SPLIT, MAX_N // n, 1 if partners <= 1 else 1 << (partners - 1).bit_length())
+    k = 1
+    while 2 * k <= cap and ensembles * n * 2 * k <= sm_count * LANES_PER_SM:
+        k *= 2
+    return k
+
+
 @functools.cache
-def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel:
-    """The lane-parallel fused RK4 kernel for static N = ``n``.
+def lanes_rk4(precision: str, model: str, repulsion: bool, n: int, split: int = 1) -> LaneKernel:
+    """The lane-parallel fused RK4 kernel for static N = ``n``, ``split`` lanes per sphere.
 
     Kernel arguments: ``(q_io, dt, steps_per_frame, start_time, frames,
     status, fail_time, min_distance, R, K_r, W, m, table)``, as
-    :func:`warp_vortex.fast.register_rk4`.
+    :func:`warp_vortex.fast.register_rk4`.  ``split`` > 1 (a power of two):
+    each sphere's ``split`` lanes take every ``split``-th of its partners
+    and sum their shares by warp shuffles (:func:`split_for`).
     """
-    block, per_block = block_geometry(n)
+    check_split(n, split)
+    block, per_block = block_geometry(n * split)
     base_ns = kernels(precision, model, repulsion)
     scalar, vec2 = base_ns.scalar, base_ns.vec2
     vec4 = wp.types.vector(length=4, dtype=scalar)
@@ -249,8 +288,11 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
     roll_pairs = model in ROLLED_MODELS
     BLOCK = block
     H = n // 2  # offsets 1..H: each pair of spheres once
-    exchanged = block == WARP and n > 1
-    PF_SIZE = 1 if exchanged else BLOCK  # the exchange scheme reads no forces from shared memory
+    K = split
+    SPAN = (n - 2) // K + 1 if n > 1 else 0  # partners per lane: offsets 1 + k, 1 + k + K, ... below N
+    exchanged = block == WARP and n > 1 and K == 1
+    SLOTS = BLOCK if K == 1 else G * N + 1  # one tile slot a sphere (split: masked lanes share the last)
+    PF_SIZE = 1 if exchanged else SLOTS  # the exchange scheme reads no forces from shared memory
     pair_velocities = base_ns.pair_velocities
 
     @wp.func
@@ -261,6 +303,20 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
         if j >= wp.static(N):
             j = j - wp.static(N)
         return first + j
+
+    @wp.func
+    def sphere_sum(v: vec2, lane: int):
+        """Sum of ``v`` over the K lanes of this lane's sphere (xor butterfly); every lane must call it."""
+        for b in range(wp.static(K.bit_length() - 1)):
+            v = v + exchange(v, lane ^ (1 << b), lane)
+        return v
+
+    @wp.func
+    def sphere_nearest(nearest2: scalar, lane: int):
+        """Least of ``nearest2`` over the K lanes of this lane's sphere; every lane must call it."""
+        for b in range(wp.static(K.bit_length() - 1)):
+            nearest2 = wp.min(nearest2, exchange(vec2(nearest2, scalar(0.0)), lane ^ (1 << b), lane)[0])
+        return nearest2
 
     @wp.func
     def pair_velocity(x: vec2, f: vec2, other: vec4, table: wp.array(dtype=scalar)):
@@ -279,36 +335,59 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
     def stage_velocity(
         x: vec2,
         lane: int,
+        slot: int,
         first: int,
         i: int,
+        k: int,
         active: bool,
-        P: wp.tile[vec2, BLOCK],
-        PF: wp.tile[vec4, BLOCK],
+        P: wp.tile[vec2, SLOTS],
+        PF: wp.tile[vec4, SLOTS],
         ring_radius: scalar,
         trap_constant: scalar,
         strength: scalar,
         exponent: int,
         table: wp.array(dtype=scalar),
     ):
-        """Velocity of sphere i at stage positions x (of every lane); every lane of the block must call it."""
-        P[lane] = x  # publish the stage position; barrier
+        """Velocity of sphere i at stage positions x (of every lane); every lane of the block must call it.
+        Lane k of the sphere's K takes the partners at offsets 1 + k, 1 + k + K, ..."""
+        P[slot] = x  # publish the stage position; barrier (the K lanes of a sphere write the same value)
         f = vec2(scalar(0.0), scalar(0.0))
-        if active:
-            f = physics.trap_force(x, ring_radius, trap_constant)
+        if wp.static(K == 1):
+            if active:
+                f = physics.trap_force(x, ring_radius, trap_constant)
+                if wp.static(repulsion):
+                    for o in range(1, wp.static(N)):
+                        f = f + pair_repulsion(x - P[other(first, i, o)], strength, exponent)
+        else:
             if wp.static(repulsion):
-                for o in range(1, wp.static(N)):
-                    f = f + pair_repulsion(x - P[other(first, i, o)], strength, exponent)
-        PF[lane] = vec4(x[0], x[1], f[0], f[1])  # publish position and force; barrier
+                if active:
+                    for t in range(wp.static(SPAN)):
+                        o = 1 + k + t * wp.static(K)
+                        if o < wp.static(N):
+                            f = f + pair_repulsion(x - P[other(first, i, o)], strength, exponent)
+                f = sphere_sum(f, lane)
+            if active:
+                f = f + physics.trap_force(x, ring_radius, trap_constant)
+        PF[slot] = vec4(x[0], x[1], f[0], f[1])  # publish position and force; barrier
         pairs_rolled = int(N)  # a run-time bound: Warp keeps the loop rolled
         v = f
         if wp.static(hydro):
-            if active:
-                if wp.static(roll_pairs):
-                    for o in range(1, pairs_rolled):
-                        v = v + pair_velocity(x, f, PF[other(first, i, o)], table)
-                else:
-                    for o in range(1, wp.static(N)):
-                        v = v + pair_velocity(x, f, PF[other(first, i, o)], table)
+            if wp.static(K == 1):
+                if active:
+                    if wp.static(roll_pairs):
+                        for o in range(1, pairs_rolled):
+                            v = v + pair_velocity(x, f, PF[other(first, i, o)], table)
+                    else:
+                        for o in range(1, wp.static(N)):
+                            v = v + pair_velocity(x, f, PF[other(first, i, o)], table)
+            else:
+                share = vec2(scalar(0.0), scalar(0.0))
+                if active:
+                    for t in range(wp.static(SPAN)):
+                        o = 1 + k + t * wp.static(K)
+                        if o < wp.static(N):
+                            share = share + pair_velocity(x, f, PF[other(first, i, o)], table)
+                v = v + sphere_sum(share, lane)
         return v
 
     @wp.func
@@ -390,16 +469,22 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
         table: wp.array(dtype=scalar),
     ):
         blk, lane = wp.tid()
-        g = lane // wp.static(N)
-        i = lane - g * wp.static(N)
-        first = g * wp.static(N)
+        g = lane // wp.static(N * K)
+        i = (lane - g * wp.static(N * K)) // wp.static(K)
+        k = lane - g * wp.static(N * K) - i * wp.static(K)
+        first = g * wp.static(N)  # tile slot of the ensemble's sphere 0
         e = blk * wp.static(G) + g
         grouped = g < wp.static(G)
         valid = grouped and e < q_io.shape[0]
+        slot = lane
+        writer = valid
+        if wp.static(K > 1):
+            slot = wp.where(grouped, first + i, wp.static(G * N))
+            writer = valid and k == 0
 
-        P = wp.tile_zeros(shape=BLOCK, dtype=vec2, storage="shared")
+        P = wp.tile_zeros(shape=SLOTS, dtype=vec2, storage="shared")
         PF = wp.tile_zeros(shape=PF_SIZE, dtype=vec4, storage="shared")
-        C = wp.tile_zeros(shape=BLOCK, dtype=vec2, storage="shared")
+        C = wp.tile_zeros(shape=SLOTS, dtype=vec2, storage="shared")
 
         q = vec2(scalar(0.0), scalar(0.0))
         code = int(-1)  # masked lanes: never active, never stored
@@ -421,29 +506,43 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
                     active = code == STATUS_OK
                     # the four stages in one loop that is not unrolled: one copy of the pair loops in the code
                     total = vec2(scalar(0.0), scalar(0.0))  # k1 + 2 k2 + 2 k3, summed as the stages come
-                    k = vec2(scalar(0.0), scalar(0.0))
+                    kv = vec2(scalar(0.0), scalar(0.0))
                     for st in range(stages):
-                        x = physics.rk4_stage_input(q, k, st, half, dt)
+                        x = physics.rk4_stage_input(q, kv, st, half, dt)
                         if wp.static(exchanged):
-                            k = stage_velocity_exchanged(x, lane, first, i, active, grouped, ring_radius,
-                                                         trap_constant, strength, exponent, table)
+                            kv = stage_velocity_exchanged(x, lane, first, i, active, grouped, ring_radius,
+                                                          trap_constant, strength, exponent, table)
                         else:
-                            k = stage_velocity(x, lane, first, i, active, P, PF, ring_radius, trap_constant,
-                                               strength, exponent, table)
-                        total = physics.rk4_stage_sum(total, k, st)
-                    trial = q + sixth * (total + k)
-                    P[lane] = trial  # barrier
+                            kv = stage_velocity(x, lane, slot, first, i, k, active, P, PF, ring_radius,
+                                                trap_constant, strength, exponent, table)
+                        total = physics.rk4_stage_sum(total, kv, st)
+                    trial = q + sixth * (total + kv)
+                    P[slot] = trial  # barrier
                     nearest = scalar(1.0e30)
                     bad = scalar(0.0)
-                    if active:
-                        if not (wp.isfinite(trial[0]) and wp.isfinite(trial[1])):
-                            bad = scalar(1.0)
+                    if wp.static(K == 1):
+                        if active:
+                            if not (wp.isfinite(trial[0]) and wp.isfinite(trial[1])):
+                                bad = scalar(1.0)
+                            nearest2 = scalar(1.0e30)
+                            for o in range(1, wp.static(N)):
+                                d = trial - P[other(first, i, o)]
+                                nearest2 = wp.min(nearest2, wp.dot(d, d))
+                            nearest = wp.sqrt(nearest2)
+                    else:
                         nearest2 = scalar(1.0e30)
-                        for o in range(1, wp.static(N)):
-                            d = trial - P[other(first, i, o)]
-                            nearest2 = wp.min(nearest2, wp.dot(d, d))
-                        nearest = wp.sqrt(nearest2)
-                    C[lane] = vec2(nearest, bad)  # barrier
+                        if active:
+                            if not (wp.isfinite(trial[0]) and wp.isfinite(trial[1])):
+                                bad = scalar(1.0)
+                            for t in range(wp.static(SPAN)):
+                                o = 1 + k + t * wp.static(K)
+                                if o < wp.static(N):
+                                    d = trial - P[other(first, i, o)]
+                                    nearest2 = wp.min(nearest2, wp.dot(d, d))
+                        nearest2 = sphere_nearest(nearest2, lane)
+                        if active:
+                            nearest = wp.sqrt(nearest2)
+                    C[slot] = vec2(nearest, bad)  # barrier
                     if active:
                         r_min = scalar(1.0e30)
                         nonfinite = bool(False)
@@ -464,18 +563,18 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int) -> LaneKernel
                         else:
                             closest = wp.min(closest, r_min)
                             q = trial
-            if valid:
+            if writer:
                 frames[frame, e, i] = q
-        if valid:
+        if writer:
             q_io[e, i] = q
             if i == 0:
                 status[e] = code
                 min_distance[e] = closest
 
     scalar_bytes = 8 if precision == "float64" else 4
-    return LaneKernel(kernel=rk4, precision=precision, model=model, repulsion=repulsion, n=n, block_dim=block,
-                      ensembles_per_block=per_block,
-                      shared_bytes=scalar_bytes * (4 * block + 4 * PF_SIZE))
+    return LaneKernel(kernel=rk4, precision=precision, model=model, repulsion=repulsion, n=n, split=split,
+                      block_dim=block, ensembles_per_block=per_block,
+                      shared_bytes=scalar_bytes * (4 * SLOTS + 4 * PF_SIZE))
 
 
 def preload_lanes(info: LaneKernel, device) -> None:

@@ -15,7 +15,7 @@ import warnings
 import numpy as np
 import warp as wp
 
-from . import _warp
+from . import _warp, lanes
 from . import kernels as kmod
 from .evaluate import planar, scene_arguments, scene_kernels
 from .fast import MAX_N, UNROLLED_STAGES_MAX_N, register_rk4
@@ -220,7 +220,8 @@ def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto"
         if method.name != "rk4" or not pairwise:
             raise ValueError(f"kernel_layout = 'lanes' is invalid for integrator {method.name!r} with mobility "
                              f"{scene.mobility!r}: it runs RK4 with a pairwise model only")
-        return lanes_rk4(scene.precision, scene.mobility, repulsion, n), "lanes"
+        split = lanes.split_for(n, ensembles or 1, dev.sm_count if dev is not None and dev.is_cuda else 0)
+        return lanes_rk4(scene.precision, scene.mobility, repulsion, n, split), "lanes"
     if method.name == "rk4" and n <= MAX_N and kernel_layout != "arrays" and pairwise:
         # the exponent is compiled in where the stages are inlined; in the rolled kernels it would grow
         # the float64 spill stack (sm_90, N = 8: 568 -> 808 B, benchmarks/cubin_stats.py)
