@@ -1,6 +1,11 @@
-"""The README's GPU table, as Markdown, from the rows of ``gpu_session.py OUT readme``.
+"""The README's GPU tables, as Markdown, from the rows of ``gpu_session.py OUT readme`` (or ``bench``).
 
     python benchmarks/readme_table.py benchmarks/bench_gpu_h100_2026-12-14.jsonl
+    python benchmarks/readme_table.py --grid benchmarks/bench_gpu_h100_grid_2026-12-14.jsonl
+
+``--grid``: one line per (N, E), one column per (precision, model): the
+auto layout's rate and, in brackets, its ratio to JAX (OOM: the peer ran out
+of device memory).  Otherwise:
 
 One line per (N, E): the float64 rate of each layout measured (bold: the one
 ``kernel_layout="auto"`` runs, i.e. the first layout of the row's ``bench``
@@ -58,11 +63,31 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def grid(rows: list[dict]) -> str:
+    columns = sorted({(r["precision"], r["model"]) for r in rows}, key=lambda c: (c[0] != "float64", c[1]))
+    cell = {(r["n"], r["ensembles"], r["precision"], r["model"]): r for r in rows}
+    lines = ["| N | E | " + " | ".join(f"{p} {m}" for p, m in columns) + " |", "|" + "---|" * (2 + len(columns))]
+    for n, e in sorted({(r["n"], r["ensembles"]) for r in rows}):
+        cells = [str(n), f"{e:.0e}".replace("e+0", "e") if e > 100 else str(e)]
+        for p, m in columns:
+            row = cell.get((n, e, p, m))
+            if row is None:
+                cells.append("-")
+                continue
+            peer = (f"{row['speedup_vs_jax']:.3g}x" if "speedup_vs_jax" in row
+                    else ("OOM" if "jax_error" in row else "-"))
+            cells.append(f"{_rate(row)} ({peer})")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("records", nargs="+", help="JSON-lines rows of gpu_session.py (bench_rows.jsonl)")
+    p.add_argument("--grid", action="store_true", help="the (N, E) x (precision, model) grid table")
     a = p.parse_args(argv)
-    print(table([json.loads(line) for path in a.records for line in open(path) if line.strip()]))
+    rows = [json.loads(line) for path in a.records for line in open(path) if line.strip()]
+    print(grid(rows) if a.grid else table(rows))
     return 0
 
 

@@ -28,7 +28,7 @@ def test_stability_example_gives_the_even_n_table():
 
 
 def test_gpu_table_is_the_one_its_record_gives():
-    """The README's GPU performance table must be the rows of the record it names, not hand-copied numbers."""
+    """The README's GPU performance tables must be the rows of the records they name, not hand-copied numbers."""
     import importlib.util
     import json
     import re
@@ -42,3 +42,6 @@ def test_gpu_table_is_the_one_its_record_gives():
     spec.loader.exec_module(module)
     rows = [json.loads(line) for line in (root / record).read_text().splitlines() if line.strip()]
     assert module.table(rows) in section
+    grid = re.search(r"grid rows in\s+`(benchmarks/bench_gpu_[^`]+\.jsonl)`", section).group(1)
+    rows = [json.loads(line) for line in (root / grid).read_text().splitlines() if line.strip()]
+    assert module.grid(rows) in section
