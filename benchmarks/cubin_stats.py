@@ -9,7 +9,7 @@ spilled to local memory).  Static counts after unrolling, not a profile: a
 proxy to compare kernel variants before spending GPU time.
 
     python3 benchmarks/cubin_stats.py [N ...]          # register RK4, RPY + repulsion (m = 12 compiled in)
-    python3 benchmarks/cubin_stats.py --lanes [N ...]  # lane RK4, RPY + repulsion
+    python3 benchmarks/cubin_stats.py --lanes [N ...]  # lane RK4, RPY + repulsion (N:K for K lanes a sphere)
 """
 
 import struct
@@ -81,9 +81,11 @@ if __name__ == "__main__":
 
     args = sys.argv[1:]
     lanes = "--lanes" in args
-    for n in [int(a) for a in args if a != "--lanes"] or [3, 8]:
+    for spec in [a for a in args if a != "--lanes"] or ["3", "8"]:
+        n, split = (int(v) for v in (spec + ":1").split(":")[:2])
         for precision in ("float64", "float32"):
-            kernel = lanes_rk4(precision, "rpy", True, n).kernel if lanes else register_rk4(precision, "rpy", True, n, 12)
+            kernel = (lanes_rk4(precision, "rpy", True, n, split).kernel if lanes
+                      else register_rk4(precision, "rpy", True, n, 12))
             for name, s in kernel_stats(kernel).items():
-                print(f"N={n:2d} {precision}: {s['instructions']} SASS instructions, {s['registers']} registers, "
+                print(f"N={n:2d} K={split} {precision}: {s['instructions']} SASS instructions, {s['registers']} registers, "
                       f"{s['frame_bytes']} B stack frame  ({name[:40]})")

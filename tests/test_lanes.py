@@ -169,13 +169,16 @@ def test_split_lanes_freeze_an_overlap_and_a_nonfinite_state_like_the_register_k
 
 
 @pytest.mark.parametrize("n, ensembles, sm_count, want", [
-    (64, 1, 132, 16),      # N K <= 1024 lanes
+    (64, 1, 132, 4),       # N K <= 256 lanes, a block that launches with any register count
     (8, 1, 132, 8),        # 7 partners: K = 8 covers them
     (3, 1, 132, 2),
     (2, 1, 132, 1),        # one partner: nothing to split
     (16, 1, 132, 16),
-    (32, 1, 132, 32),      # at most a warp per sphere
-    (64, 1000, 132, 4),    # 1000 * 64 * 4 = 256000 <= 132 * 2048 = 270336 < 1000 * 64 * 8
+    (32, 1, 132, 8),
+    (300, 1, 132, 1),
+    (8, 1000, 132, 8),     # 1000 * 8 * 8 = 64000 <= 132 * 2048 = 270336
+    (16, 1000, 132, 16),   # 1000 * 16 * 16 = 256000 <= 270336 < 1000 * 16 * 32
+    (32, 1000, 132, 8),    # 256000 again
     (64, 10_000, 132, 1),  # a full card
     (8, 100, 0, 1),        # the CPU (no SMs)
 ])

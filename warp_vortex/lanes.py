@@ -235,6 +235,10 @@ def cpu_blocks(dev):
 
 MAX_SPLIT = WARP
 """Most lanes per sphere: the lanes of one sphere sum their shares by warp shuffles, so they share a warp."""
+FREE_REGISTER_BLOCK = 256
+"""Largest block that runs whatever registers a kernel takes (65536 a sm_90 SM, at most 255 a thread); larger
+blocks are compiled with ``__launch_bounds__`` so that they can launch at all (spilling if they must), and
+:func:`split_for` does not go past it."""
 
 
 def check_split(n: int, split: int) -> None:
@@ -253,13 +257,13 @@ LANES_PER_SM = 2048
 def split_for(n: int, ensembles: int, sm_count: int) -> int:
     """Lanes per sphere for ``ensembles`` ensembles of N = ``n`` on a card of ``sm_count`` SMs.
 
-    The largest power of two K (at most :data:`MAX_SPLIT`, N K <= :data:`MAX_N`, and no more than the
-    N - 1 partners need) with E N K <= ``sm_count`` x :data:`LANES_PER_SM`: a batch too small to fill
+    The largest power of two K (at most :data:`MAX_SPLIT`, N K <= :data:`FREE_REGISTER_BLOCK`, and no more
+    than the N - 1 partners need) with E N K <= ``sm_count`` x :data:`LANES_PER_SM`: a batch too small to fill
     the card spreads each sphere's partners over K lanes instead of leaving the SMs idle; a full card
     keeps K = 1.
     """
     partners = n - 1
-    cap = min(MAX_SPLIT, MAX_N // n, 1 if partners <= 1 else 1 << (partners - 1).bit_length())
+    cap = min(MAX_SPLIT, max(1, FREE_REGISTER_BLOCK // n), 1 if partners <= 1 else 1 << (partners - 1).bit_length())
     k = 1
     while 2 * k <= cap and ensembles * n * 2 * k <= sm_count * LANES_PER_SM:
         k *= 2
@@ -452,7 +456,8 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int, split: int = 
                 v = v + vi + share
         return v
 
-    @wp.kernel(enable_backward=False, module="unique", module_options={"block_dim": BLOCK})
+    @wp.kernel(enable_backward=False, module="unique", module_options={"block_dim": BLOCK},
+               launch_bounds=BLOCK if BLOCK > FREE_REGISTER_BLOCK else None)
     def rk4(
         q_io: wp.array2d(dtype=vec2),
         dt: scalar,
