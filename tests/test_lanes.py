@@ -171,19 +171,40 @@ def test_split_lanes_freeze_an_overlap_and_a_nonfinite_state_like_the_register_k
 @pytest.mark.parametrize("n, ensembles, sm_count, want", [
     (64, 1, 132, 4),       # N K <= 256 lanes, a block that launches with any register count
     (8, 1, 132, 8),        # 7 partners: K = 8 covers them
-    (3, 1, 132, 2),
+    (3, 1, 132, 1),        # 2 partners: K = 2 is below MIN_SPLIT
     (2, 1, 132, 1),        # one partner: nothing to split
     (16, 1, 132, 16),
     (32, 1, 132, 8),
     (300, 1, 132, 1),
-    (8, 1000, 132, 8),     # 1000 * 8 * 8 = 64000 <= 132 * 2048 = 270336
-    (16, 1000, 132, 16),   # 1000 * 16 * 16 = 256000 <= 270336 < 1000 * 16 * 32
-    (32, 1000, 132, 8),    # 256000 again
-    (64, 10_000, 132, 1),  # a full card
+    (8, 1000, 132, 8),     # 1000 * 8 * 8 = 64000 <= 132 * 512 = 67584
+    (16, 1000, 132, 4),    # 1000 * 16 * 4 = 64000 <= 67584 < 1000 * 16 * 8
+    (32, 1000, 132, 1),    # K = 2 would fit, below MIN_SPLIT
+    (64, 1000, 132, 1),
     (8, 100, 0, 1),        # the CPU (no SMs)
 ])
 def test_split_for_fills_the_card_and_no_more(n, ensembles, sm_count, want):
     assert lanes.split_for(n, ensembles, sm_count) == want
+
+
+def test_split_for_picks_a_split_measured_fastest():
+    """Every (N, E, precision) of the H100 record where the split ``split_for`` picks was timed: it is within
+    5 % of the fastest split timed there (same run, ``gpu_session.py OUT split``)."""
+    import json
+    import pathlib
+
+    path = pathlib.Path(__file__).parent.parent / "benchmarks" / "split_h100_2026-12-14.jsonl"
+    rates = {}
+    for row in map(json.loads, path.read_text().splitlines()):
+        assert row["device_name"].startswith("NVIDIA H100") and row["running_fraction"] == 1.0
+        rates.setdefault((row["n"], row["ensembles"], row["precision"]), {})[row["lanes_per_sphere"]] = \
+            row["rk4_steps_per_s"]
+    checked = 0
+    for (n, e, _), by_split in rates.items():
+        chosen = lanes.split_for(n, e, 132)
+        if chosen in by_split and len(by_split) > 1:
+            assert by_split[chosen] >= 0.95 * max(by_split.values()), (n, e, chosen, by_split)
+            checked += 1
+    assert checked >= 10
 
 
 @pytest.mark.parametrize("n, split, match", [(8, 3, "power of two"), (8, 64, "power of two"), (8, 0, "power of two"),

@@ -27,7 +27,7 @@ uniform loops as every other lane and take part in every barrier.  Global
 memory is coalesced: consecutive lanes touch consecutive ``vec2`` of the
 (E, N) state and of each recorded frame.
 
-Threads per ensemble: N (one per sphere).  Two exchange schemes:
+Threads per ensemble: N (one per sphere), or N K for a split (below).  Two exchange schemes:
 
 * One-warp blocks (``BLOCK`` = 32: N <= 8, N = 10, 16, 32; :data:`WARP`):
   each pair is evaluated once.  Lane i takes the pairs (i, i + o) for the
@@ -49,6 +49,23 @@ Threads per ensemble: N (one per sphere).  Two exchange schemes:
   reductions.  (Evaluating each pair once there as well, with the partner's
   share passed through shared memory, needs a block barrier per offset; it
   was 1.6-1.8x slower at N = 16, branch ``paired-lanes``.)
+
+Small batches: a sphere split over K lanes.  With E N lanes far below what
+the card holds (E = 1 .. 1e3), each lane's O(N) partner loop is the latency
+of a stage.  ``lanes_rk4(..., split=K)`` (K a power of two up to a warp)
+gives every sphere K adjacent lanes of one warp: lane k of sphere i takes the
+partners at offsets 1 + k, 1 + k + K, ... (each pair evaluated by both of its
+spheres, from the shared tiles) and the K partial forces, velocities and
+nearest distances are combined by a warp-shuffle butterfly
+(:func:`exchange`), so every lane of the sphere holds the full sum; the tiles
+then hold one slot a sphere.  :func:`split_for` picks K from E, N and the
+SM count.  Measured on an H100 (2026-12-14, float64 RPY,
+``benchmarks/split_h100_2026-12-14.jsonl``), ensemble-steps/s at E = 1, K = 1
+-> chosen K: N = 8 9.5e4 -> 2.3e5 (K = 8), N = 16 5.0e4 -> 1.9e5 (16), N =
+32 2.8e4 -> 9.3e4 (8), N = 64 9.3e3 -> 3.0e4 (4); at E = 1e3 N = 8 1.0e8 ->
+1.8e8 (8), N = 16 unchanged (4), while N = 32 (K = 2: 2.5e7 -> 1.6e7) and N
+= 64 (K = 4: 6.8e6 -> 3.8e6) lose, and N = 3 loses at K = 2 (2.9e5 -> 2.5e5
+at E = 1), so those keep K = 1.
 
 Code size is kept down (it matters for the instruction cache and the compile
 time): the four RK4 stages run in one rolled loop, and in the shared-memory
@@ -250,24 +267,27 @@ def check_split(n: int, split: int) -> None:
                          f"at most {MAX_N}")
 
 
-LANES_PER_SM = 2048
-"""Resident threads an SM can hold (sm_90): :func:`split_for` splits spheres over lanes up to this many per SM."""
+SPLIT_LANES_PER_SM = 512
+"""Lanes per SM up to which :func:`split_for` splits a batch's spheres (16 warps; H100, 2026-12-14)."""
+MIN_SPLIT = 4
+"""Smallest split taken: K = 2 did not pay for the pairs it evaluates twice (H100, 2026-12-14)."""
 
 
 def split_for(n: int, ensembles: int, sm_count: int) -> int:
     """Lanes per sphere for ``ensembles`` ensembles of N = ``n`` on a card of ``sm_count`` SMs.
 
     The largest power of two K (at most :data:`MAX_SPLIT`, N K <= :data:`FREE_REGISTER_BLOCK`, and no more
-    than the N - 1 partners need) with E N K <= ``sm_count`` x :data:`LANES_PER_SM`: a batch too small to fill
-    the card spreads each sphere's partners over K lanes instead of leaving the SMs idle; a full card
-    keeps K = 1.
+    than the N - 1 partners need) with E N K <= ``sm_count`` x :data:`SPLIT_LANES_PER_SM`, or 1 if that K is
+    below :data:`MIN_SPLIT`: a batch too small to fill the card spreads each sphere's partners over K lanes
+    instead of leaving the SMs idle; a fuller card keeps K = 1 (one-warp blocks then evaluate each pair
+    once).  Tested against the measured record (module docstring).
     """
     partners = n - 1
     cap = min(MAX_SPLIT, max(1, FREE_REGISTER_BLOCK // n), 1 if partners <= 1 else 1 << (partners - 1).bit_length())
     k = 1
-    while 2 * k <= cap and ensembles * n * 2 * k <= sm_count * LANES_PER_SM:
+    while 2 * k <= cap and ensembles * n * 2 * k <= sm_count * SPLIT_LANES_PER_SM:
         k *= 2
-    return k
+    return k if k >= MIN_SPLIT else 1
 
 
 @functools.cache
