@@ -42,6 +42,8 @@ def test_gpu_table_is_the_one_its_record_gives():
     spec.loader.exec_module(module)
     rows = [json.loads(line) for line in (root / record).read_text().splitlines() if line.strip()]
     assert module.table(rows) in section
-    grid = re.search(r"grid rows in\s+`(benchmarks/bench_gpu_[^`]+\.jsonl)`", section).group(1)
-    rows = [json.loads(line) for line in (root / grid).read_text().splitlines() if line.strip()]
-    assert module.grid(rows) in section
+    grids = re.findall(r"grid rows in\s+`(benchmarks/bench_gpu_[^`]+\.jsonl)`", section)
+    assert len(grids) == 2
+    for grid in grids:
+        rows = [json.loads(line) for line in (root / grid).read_text().splitlines() if line.strip()]
+        assert module.grid(rows) in section
