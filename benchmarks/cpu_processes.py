@@ -1,12 +1,14 @@
 """What the host gives two cores: one one-thread process alone, then two started together.
 
-    python benchmarks/cpu_processes.py [--n 16] [--ensembles 512] [--seconds 6]
+    python benchmarks/cpu_processes.py [--n 16] [--ensembles 512] [--seconds 6] [--threads]
 
 Each process times RK4 launches of its own E ensembles on one host thread
 (from the same initial states every launch) for ``--seconds`` and prints its
 median rate; the two-process total over the lone rate is the scaling the
 machine allows, the reference for the in-process figure of
-``benchmarks/cpu_scaling.py``.
+``benchmarks/cpu_scaling.py``.  ``--threads``: the same workers as host
+threads of one process (each its own ensembles and arrays), which separates
+what one process costs from what the host gives.
 """
 
 import argparse
@@ -17,12 +19,17 @@ import time
 import numpy as np
 
 
-def worker(n: int, e: int, seconds: float, start: float) -> None:
+def _runner(n: int, e: int):
     from warp_vortex import _warp
     from warp_vortex.bench import _Runner, bench_scene
 
     run = _Runner(bench_scene(n, "rpy", "float64"), e, _warp.device("cpu"), 1)
     run.rk4(1)
+    return run
+
+
+def _median_rate(run, e: int, seconds: float, start: float) -> float:
+    """Median rate of 40-step launches from the initial states, from wall time ``start`` for ``seconds``."""
     steps = 40
     time.sleep(max(0.0, start - time.time()))
     rates, stop = [], time.time() + seconds
@@ -31,7 +38,20 @@ def worker(n: int, e: int, seconds: float, start: float) -> None:
         t = time.perf_counter()
         run.rk4(steps)
         rates.append(e * steps / (time.perf_counter() - t))
-    print(float(np.median(rates)), flush=True)
+    return float(np.median(rates))
+
+
+def worker(n: int, e: int, seconds: float, start: float) -> None:
+    print(_median_rate(_runner(n, e), e, seconds, start), flush=True)
+
+
+def launch_threads(count: int, n: int, e: int, seconds: float) -> list[float]:
+    import concurrent.futures
+
+    runs = [_runner(n, e) for _ in range(count)]
+    start = time.time() + 0.5
+    with concurrent.futures.ThreadPoolExecutor(max_workers=count) as pool:
+        return list(pool.map(lambda run: _median_rate(run, e, seconds, start), runs))
 
 
 def launch(count: int, n: int, e: int, seconds: float) -> list[float]:
@@ -47,14 +67,17 @@ def main(argv=None) -> int:
     p.add_argument("--n", type=int, default=16, help="spheres N (default 16)")
     p.add_argument("--ensembles", type=int, default=512, help="ensembles per process (default 512)")
     p.add_argument("--seconds", type=float, default=6.0, help="timing window (default 6 s)")
+    p.add_argument("--threads", action="store_true", help="host threads of one process instead of processes")
     p.add_argument("--worker", type=float, default=None, help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     if a.worker is not None:
         worker(a.n, a.ensembles, a.seconds, a.worker)
         return 0
-    alone = launch(1, a.n, a.ensembles, a.seconds)[0]
-    pair = launch(2, a.n, a.ensembles, a.seconds)
-    print(f"N={a.n} E={a.ensembles} per process: alone {alone:.3g}, two together {pair[0]:.3g} + {pair[1]:.3g} "
+    run = launch_threads if a.threads else launch
+    alone = run(1, a.n, a.ensembles, a.seconds)[0]
+    pair = run(2, a.n, a.ensembles, a.seconds)
+    unit = "thread" if a.threads else "process"
+    print(f"N={a.n} E={a.ensembles} per {unit}: alone {alone:.3g}, two together {pair[0]:.3g} + {pair[1]:.3g} "
           f"ensemble-steps/s = {sum(pair) / alone:.2f}x")
     return 0
 
