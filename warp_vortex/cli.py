@@ -219,7 +219,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--layout", default="auto",
                        help="kernel layouts, comma-separated: auto (what simulate runs: lanes or registers by N, E and "
                             "precision on CUDA, registers for N <= 16 on the CPU), arrays, lanes "
-                            "(one thread per sphere); e.g. auto,lanes")
+                            "(one thread per sphere, several for a small batch on CUDA); e.g. auto,lanes")
     bench.add_argument("--config", default=None,
                        help="TOML file with a [bench] table (n, ensembles, precision, mobility, repeats, layout, "
                             "jax, cupy, numpy) overriding the options, e.g. sweeps/bench.toml")

@@ -209,7 +209,8 @@ def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto"
     """(kernel, layout name) that runs a fixed-step explicit ``method`` for N = ``n``.
 
     ``auto`` on a CUDA device ``dev`` with ``ensembles`` per launch picks lanes where
-    :func:`lanes_preferred`, else registers for N <= 16, else the tableau kernel.
+    :func:`lanes_preferred`, else registers for N <= 16, else the tableau kernel; lanes take
+    :func:`warp_vortex.lanes.split_for` lanes a sphere (one on the CPU).
     """
     repulsion = scene.repulsion_strength > 0.0
     pairwise = not MODELS[scene.mobility].manybody
@@ -322,8 +323,9 @@ def simulate(
         where it is faster (:func:`lanes_preferred`: N > 8, or E <= 1e4 with
         3 <= N <= 8 in float64 and N = 8 in float32), else with N <= 16 in the register-resident kernel of
         :mod:`warp_vortex.fast`; ``"arrays"`` forces the general tableau
-        kernel, ``"lanes"`` the lane kernel (one thread per sphere).  Same
-        result to rounding.
+        kernel, ``"lanes"`` the lane kernel (one thread per sphere; on CUDA a
+        batch too small to fill the card gives each sphere several,
+        :func:`warp_vortex.lanes.split_for`).  Same result to rounding.
 
     Returns
     -------
