@@ -171,7 +171,9 @@ def test_split_lanes_freeze_an_overlap_and_a_nonfinite_state_like_the_register_k
 @pytest.mark.parametrize("n, ensembles, sm_count, want", [
     (64, 1, 132, 4),       # N K <= 256 lanes, a block that launches with any register count
     (8, 1, 132, 8),        # 7 partners: K = 8 covers them
-    (3, 1, 132, 1),        # 2 partners: K = 2 is below MIN_SPLIT
+    (3, 1, 132, 1),        # below SPLIT_MIN_N (and K = 2 would be below MIN_SPLIT)
+    (5, 1, 132, 1),        # below SPLIT_MIN_N
+    (10, 1000, 132, 4),    # 1000 * 10 * 4 = 40000 <= 67584 < 80000
     (2, 1, 132, 1),        # one partner: nothing to split
     (16, 1, 132, 16),
     (32, 1, 132, 8),

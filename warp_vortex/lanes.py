@@ -65,7 +65,7 @@ SM count.  Measured on an H100 (2026-12-14, float64 RPY,
 32 2.8e4 -> 9.3e4 (8), N = 64 9.3e3 -> 3.0e4 (4); at E = 1e3 N = 8 1.0e8 ->
 1.8e8 (8), N = 16 unchanged (4), while N = 32 (K = 2: 2.5e7 -> 1.6e7) and N
 = 64 (K = 4: 6.8e6 -> 3.8e6) lose, and N = 3 loses at K = 2 (2.9e5 -> 2.5e5
-at E = 1), so those keep K = 1.
+at E = 1), so those keep K = 1, as do the unmeasured N = 4..7.
 
 Code size is kept down (it matters for the instruction cache and the compile
 time): the four RK4 stages run in one rolled loop, and in the shared-memory
@@ -271,6 +271,8 @@ SPLIT_LANES_PER_SM = 512
 """Lanes per SM up to which :func:`split_for` splits a batch's spheres (16 warps; H100, 2026-12-14)."""
 MIN_SPLIT = 4
 """Smallest split taken: K = 2 did not pay for the pairs it evaluates twice (H100, 2026-12-14)."""
+SPLIT_MIN_N = 8
+"""Smallest N that is split: the smallest measured to gain (N = 3 lost; N = 4..7 are not measured)."""
 
 
 def split_for(n: int, ensembles: int, sm_count: int) -> int:
@@ -278,10 +280,12 @@ def split_for(n: int, ensembles: int, sm_count: int) -> int:
 
     The largest power of two K (at most :data:`MAX_SPLIT`, N K <= :data:`FREE_REGISTER_BLOCK`, and no more
     than the N - 1 partners need) with E N K <= ``sm_count`` x :data:`SPLIT_LANES_PER_SM`, or 1 if that K is
-    below :data:`MIN_SPLIT`: a batch too small to fill the card spreads each sphere's partners over K lanes
+    below :data:`MIN_SPLIT` or N below :data:`SPLIT_MIN_N`: a batch too small to fill the card spreads each sphere's partners over K lanes
     instead of leaving the SMs idle; a fuller card keeps K = 1 (one-warp blocks then evaluate each pair
     once).  Tested against the measured record (module docstring).
     """
+    if n < SPLIT_MIN_N:
+        return 1
     partners = n - 1
     cap = min(MAX_SPLIT, max(1, FREE_REGISTER_BLOCK // n), 1 if partners <= 1 else 1 << (partners - 1).bit_length())
     k = 1
