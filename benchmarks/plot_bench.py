@@ -7,6 +7,8 @@ name at the top level) or a JSON-lines file of rows each with ``device_name``
 (``benchmarks/gpu_session.py``).  Left: RK4 ensemble-steps/s against E for
 N = 3 and 8; right: against N at the largest E measured per device and N.
 Warp layouts are solid lines, the JAX, CuPy and NumPy peers dashed, dash-dotted and dotted.
+A row of a later record replaces one of an earlier record with the same device, precision, N, E,
+layout and threads (e.g. a newer kernel measured at a few points over a whole table).
 """
 
 import json
@@ -43,8 +45,17 @@ def series(rows: list[dict]) -> dict:
     return out
 
 
+def latest(rows: list[dict]) -> list[dict]:
+    """``rows`` with each (device, precision, N, E, layout, threads) kept from its last occurrence only."""
+    keep = {}
+    for r in rows:
+        keep[(r["device_name"], r["precision"], r["n"], r["ensembles"], r.get("layout"), r["threads"])] = r
+    return list(keep.values())
+
+
 def main(png: str, paths: list[str]) -> None:
-    rows = [row for p in paths for row in load(p) if row.get("model", "rpy") == "rpy"]
+    rows = latest([row for p in paths for row in load(p) if row.get("model", "rpy") == "rpy"])
+    plt.rcParams["axes.prop_cycle"] = plt.cycler(color=plt.cm.tab20.colors)  # more series than 10 colours
     fig, (ax_e, ax_n) = plt.subplots(1, 2, figsize=(14, 5.5))
     for (label, style), sub in series(rows).items():
         for n, marker in ((3, "o"), (8, "s")):
