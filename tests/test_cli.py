@@ -202,3 +202,21 @@ def test_a_peer_out_of_device_memory_is_recorded_not_fatal(monkeypatch):
     message = "INVALID_ARGUMENT: something else"
     with pytest.raises(RuntimeError, match="INVALID_ARGUMENT"):
         bench._jax_rate(scene, run, 16, 1)
+
+
+def test_out_of_device_memory_is_told_from_other_peer_errors():
+    """Messages of the H100 records (XLA, CuPy pool) and CUDA runtime errors, against other errors."""
+    from warp_vortex.bench import out_of_device_memory
+
+    class OutOfMemoryError(Exception):  # cupy.cuda.memory.OutOfMemoryError, by name
+        pass
+
+    class CUDARuntimeError(RuntimeError):
+        pass
+
+    assert out_of_device_memory(RuntimeError("RESOURCE_EXHAUSTED: Out of memory while trying to allocate 30.53GiB "
+                                             "with allocator GPU_0_bfc on device 0."))
+    assert out_of_device_memory(OutOfMemoryError("Out of memory allocating 3,355,443,200 bytes"))
+    assert out_of_device_memory(CUDARuntimeError("cudaErrorMemoryAllocation: out of memory"))
+    assert not out_of_device_memory(RuntimeError("INVALID_ARGUMENT: shapes must match"))
+    assert not out_of_device_memory(CUDARuntimeError("cudaErrorIllegalAddress: an illegal memory access"))

@@ -280,6 +280,14 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
     }
 
 
+def out_of_device_memory(err: BaseException) -> bool:
+    """Whether a peer's exception says the device ran out of memory: XLA's ``RESOURCE_EXHAUSTED``, CUDA's
+    ``cudaErrorMemoryAllocation`` / ``CUDA_ERROR_OUT_OF_MEMORY`` or CuPy's ``OutOfMemoryError``."""
+    text = f"{type(err).__name__}: {err}"
+    return any(key in text for key in ("RESOURCE_EXHAUSTED", "cudaErrorMemoryAllocation", "CUDA_ERROR_OUT_OF_MEMORY",
+                                       "OutOfMemoryError"))
+
+
 def _jax_rate(scene: Scene, run: "_Runner", e: int, repeats: int) -> dict:
     """The JAX peer's RK4 rate on the same states, after checking it against the NumPy peer."""
     from .peers_jax import make_rk4
@@ -297,7 +305,7 @@ def _jax_rate(scene: Scene, run: "_Runner", e: int, repeats: int) -> dict:
     try:
         m, times = _time(lambda count: jrk4(q, dt, count), repeats, target=0.2)
     except Exception as err:  # XLA reports an exhausted device as a runtime error of its own type
-        if "RESOURCE_EXHAUSTED" not in str(err):
+        if not out_of_device_memory(err):
             raise
         return {"jax_error": f"out of device memory ({str(err).splitlines()[0]})"}
     return {"jax_rk4_steps_per_s": e * m / _median_spread(times)[0]}
@@ -313,9 +321,11 @@ def _cupy_rate(scene: Scene, run: "_Runner", e: int, repeats: int) -> dict:
     try:
         return _array_peer_rate(scene, run, e, repeats, cupy, cupy.asarray, cupy.asnumpy,
                                 cupy.cuda.Device().synchronize, "cupy")
-    except cupy.cuda.memory.OutOfMemoryError as err:
+    except Exception as err:  # the pool's OutOfMemoryError, or a CUDA runtime error where a library allocates
+        if not out_of_device_memory(err):
+            raise
         cupy.get_default_memory_pool().free_all_blocks()
-        return {"cupy_error": f"out of device memory ({err})"}
+        return {"cupy_error": f"out of device memory ({str(err).splitlines()[0]})"}
 
 
 def _array_peer_rate(scene: Scene, run: "_Runner", e: int, repeats: int, xp, to_device, to_host, synchronize,
