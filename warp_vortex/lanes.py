@@ -132,6 +132,8 @@ from .kernels import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, kernels
 
 WARP = 32
 """Threads of a CUDA warp: one-warp blocks (N <= 10, N = 16, 32) exchange by warp shuffles, each pair once."""
+MAX_BLOCK = 1024
+"""Most threads a CUDA block can have (the CPU exchange buffer holds one value a lane of the largest block)."""
 _EXCHANGE = """{T} out;
 #if defined(__CUDA_ARCH__)
 for (int k = 0; k < {L}; ++k)
@@ -149,7 +151,7 @@ return out;
 """
 
 
-@wp.func_native(_EXCHANGE.format(T="wp::vec_t<2, wp::float64>", S="wp::float64", L=2, W=1024))
+@wp.func_native(_EXCHANGE.format(T="wp::vec_t<2, wp::float64>", S="wp::float64", L=2, W=MAX_BLOCK))
 def exchange(v: wp.vec2d, src: int, lane: int) -> wp.vec2d:
     """``v`` of lane ``src`` of the caller's warp, for block lane ``lane``; every lane of the block must call
     it (CUDA ``__shfl_sync`` per component, ``src`` taken modulo 32; on the CPU a buffer between two fiber
@@ -157,23 +159,23 @@ def exchange(v: wp.vec2d, src: int, lane: int) -> wp.vec2d:
     ...
 
 
-@wp.func_native(_EXCHANGE.format(T="wp::vec_t<4, wp::float64>", S="wp::float64", L=4, W=1024))
+@wp.func_native(_EXCHANGE.format(T="wp::vec_t<4, wp::float64>", S="wp::float64", L=4, W=MAX_BLOCK))
 def exchange(v: wp.vec4d, src: int, lane: int) -> wp.vec4d:  # noqa: F811 (overloads)
     ...
 
 
-@wp.func_native(_EXCHANGE.format(T="wp::vec_t<2, wp::float32>", S="wp::float32", L=2, W=1024))
+@wp.func_native(_EXCHANGE.format(T="wp::vec_t<2, wp::float32>", S="wp::float32", L=2, W=MAX_BLOCK))
 def exchange(v: wp.vec2f, src: int, lane: int) -> wp.vec2f:  # noqa: F811
     ...
 
 
-@wp.func_native(_EXCHANGE.format(T="wp::vec_t<4, wp::float32>", S="wp::float32", L=4, W=1024))
+@wp.func_native(_EXCHANGE.format(T="wp::vec_t<4, wp::float32>", S="wp::float32", L=4, W=MAX_BLOCK))
 def exchange(v: wp.vec4f, src: int, lane: int) -> wp.vec4f:  # noqa: F811
     ...
 
 
-BLOCK_SIZES = (32, 64, 128, 256, 512, 1024)
-"""Candidate threads per block (whole warps; 1024 is the CUDA limit)."""
+BLOCK_SIZES = (32, 64, 128, 256, 512, MAX_BLOCK)
+"""Candidate threads per block (whole warps)."""
 MAX_WASTE = 0.125
 """Largest fraction of masked lanes (``BLOCK - G N``) accepted before trying a larger block."""
 MAX_N = BLOCK_SIZES[-1]
@@ -280,9 +282,9 @@ def split_for(n: int, ensembles: int, sm_count: int) -> int:
 
     The largest power of two K (at most :data:`MAX_SPLIT`, N K <= :data:`FREE_REGISTER_BLOCK`, and no more
     than the N - 1 partners need) with E N K <= ``sm_count`` x :data:`SPLIT_LANES_PER_SM`, or 1 if that K is
-    below :data:`MIN_SPLIT` or N below :data:`SPLIT_MIN_N`: a batch too small to fill the card spreads each sphere's partners over K lanes
-    instead of leaving the SMs idle; a fuller card keeps K = 1 (one-warp blocks then evaluate each pair
-    once).  Tested against the measured record (module docstring).
+    below :data:`MIN_SPLIT` or N below :data:`SPLIT_MIN_N`: a batch too small to fill the card spreads each
+    sphere's partners over K lanes instead of leaving the SMs idle; a fuller card keeps K = 1 (one-warp
+    blocks then evaluate each pair once).  Tested against the measured record (module docstring).
     """
     if n < SPLIT_MIN_N:
         return 1
