@@ -144,8 +144,8 @@ def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "", layout: st
 
 
 def split(out: str, ns: str, es: str, precisions: str, splits: str = "") -> None:
-    """RK4 in the lane layout with each lanes-per-sphere K forced (every power of two up to the cap of
-    :func:`warp_vortex.lanes.split_for` unless ``splits`` lists them); rows to OUTDIR/split_rows.jsonl."""
+    """RK4 in the lane layout with each lanes-per-sphere K forced (every power of two up to
+    :func:`warp_vortex.lanes.split_cap`, or those of ``splits`` within it); rows to OUTDIR/split_rows.jsonl."""
     import warp as wp
 
     from warp_vortex import lanes
@@ -154,7 +154,7 @@ def split(out: str, ns: str, es: str, precisions: str, splits: str = "") -> None
     chosen = lanes.split_for
     for precision in precisions.split(","):
         for n in (int(v) for v in ns.split(",")):
-            cap = chosen(n, 1, 10**9)
+            cap = lanes.split_cap(n)
             ks = [int(v) for v in splits.split(",") if v and int(v) <= cap] or [2**b for b in range(cap.bit_length())]
             for e in (int(float(v)) for v in es.split(",")):
                 for k in ks:

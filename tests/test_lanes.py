@@ -188,6 +188,11 @@ def test_split_for_fills_the_card_and_no_more(n, ensembles, sm_count, want):
     assert lanes.split_for(n, ensembles, sm_count) == want
 
 
+@pytest.mark.parametrize("n, want", [(2, 1), (3, 2), (8, 8), (9, 8), (16, 16), (32, 8), (40, 4), (64, 4), (300, 1)])
+def test_split_cap_is_a_power_of_two_within_the_partners_and_256_lanes(n, want):
+    assert lanes.split_cap(n) == want
+
+
 def test_split_for_picks_a_split_measured_fastest():
     """Every (N, E, precision) of the H100 record where the split ``split_for`` picks was timed: it is within
     5 % of the fastest split timed there (same run, ``gpu_session.py OUT split``)."""

@@ -277,19 +277,26 @@ SPLIT_MIN_N = 8
 """Smallest N that is split: the smallest measured to gain (N = 3 lost; N = 4..7 are not measured)."""
 
 
+def split_cap(n: int) -> int:
+    """Most lanes a sphere of N = ``n`` can use: a power of two, at most :data:`MAX_SPLIT`, with
+    N K <= :data:`FREE_REGISTER_BLOCK` and no more than the N - 1 partners need."""
+    partners = n - 1
+    cap = min(MAX_SPLIT, max(1, FREE_REGISTER_BLOCK // n), 1 if partners <= 1 else 1 << (partners - 1).bit_length())
+    return 1 << (cap.bit_length() - 1)
+
+
 def split_for(n: int, ensembles: int, sm_count: int) -> int:
     """Lanes per sphere for ``ensembles`` ensembles of N = ``n`` on a card of ``sm_count`` SMs.
 
-    The largest power of two K (at most :data:`MAX_SPLIT`, N K <= :data:`FREE_REGISTER_BLOCK`, and no more
-    than the N - 1 partners need) with E N K <= ``sm_count`` x :data:`SPLIT_LANES_PER_SM`, or 1 if that K is
-    below :data:`MIN_SPLIT` or N below :data:`SPLIT_MIN_N`: a batch too small to fill the card spreads each
-    sphere's partners over K lanes instead of leaving the SMs idle; a fuller card keeps K = 1 (one-warp
-    blocks then evaluate each pair once).  Tested against the measured record (module docstring).
+    The largest power of two K up to :func:`split_cap` with E N K <= ``sm_count`` x :data:`SPLIT_LANES_PER_SM`,
+    or 1 if that K is below :data:`MIN_SPLIT` or N below :data:`SPLIT_MIN_N`: a batch too small to fill the
+    card spreads each sphere's partners over K lanes instead of leaving the SMs idle; a fuller card keeps
+    K = 1 (one-warp blocks then evaluate each pair once).  Tested against the measured record (module
+    docstring).
     """
     if n < SPLIT_MIN_N:
         return 1
-    partners = n - 1
-    cap = min(MAX_SPLIT, max(1, FREE_REGISTER_BLOCK // n), 1 if partners <= 1 else 1 << (partners - 1).bit_length())
+    cap = split_cap(n)
     k = 1
     while 2 * k <= cap and ensembles * n * 2 * k <= sm_count * SPLIT_LANES_PER_SM:
         k *= 2
