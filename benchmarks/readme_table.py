@@ -24,6 +24,11 @@ def _g(x: float, digits: int = 3) -> str:
     return f"{x:.{digits}g}".replace("e+0", "e").replace("e+", "e")
 
 
+def _ensembles(e: int) -> str:
+    """E as in the README's tables: 1, 100, 1e3, 1e4, ..."""
+    return f"{e:.0e}".replace("e+0", "e") if e > 100 else str(e)
+
+
 def _rate(row: dict) -> str:
     text = _g(row["rk4_steps_per_s"])
     return text if row.get("running_fraction", 1.0) == 1.0 else f"({text})†"
@@ -36,7 +41,7 @@ def table(rows: list[dict]) -> str:
     lines = ["| N | E | float64 registers | float64 lanes | % FP64 peak | JAX float64 | CuPy float64 | Warp / JAX "
              "| float32 (layout) | JAX float32 | Warp / JAX |", "|" + "---|" * 11]
     for n, e in sorted({(n, e) for n, e, _ in by_key}):
-        cells = [str(n), f"{e:.0e}".replace("e+0", "e") if e > 100 else str(e)]  # 1e3
+        cells = [str(n), _ensembles(e)]
         f64 = by_key.get((n, e, "float64"), [])
         auto = f64[0] if f64 else None
         for layout in ("registers", "lanes"):
@@ -68,7 +73,7 @@ def grid(rows: list[dict]) -> str:
     cell = {(r["n"], r["ensembles"], r["precision"], r["model"]): r for r in rows}
     lines = ["| N | E | " + " | ".join(f"{p} {m}" for p, m in columns) + " |", "|" + "---|" * (2 + len(columns))]
     for n, e in sorted({(r["n"], r["ensembles"]) for r in rows}):
-        cells = [str(n), f"{e:.0e}".replace("e+0", "e") if e > 100 else str(e)]
+        cells = [str(n), _ensembles(e)]
         for p, m in columns:
             row = cell.get((n, e, p, m))
             if row is None:
