@@ -79,7 +79,8 @@ stage positions), ``PF`` (``vec4``: positions and forces of the stage) and
 for the step check): 8 scalars per lane, i.e. ``64 BLOCK`` bytes in float64
 (16 KiB at BLOCK = 256) and ``32 BLOCK`` in float32; the exchange scheme
 keeps only ``P`` and ``C`` (``PF`` shrinks to one element), 1 KiB at BLOCK = 32
-in float64 (:attr:`LaneKernel.shared_bytes`), as Warp's dynamic shared memory; the
+in float64, and a split holds one slot a sphere (G N + 1, the last for the
+masked lanes) instead of one a lane (:attr:`LaneKernel.shared_bytes`), as Warp's dynamic shared memory; the
 sm_90 cubin (built ahead of time with NVRTC) also has 1152 bytes of static
 shared scratch (tile reductions and extracts).  Far below the 228 KiB of an
 H100 SM: occupancy is bound by registers and threads, not shared memory.
