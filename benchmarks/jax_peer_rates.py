@@ -1,50 +1,94 @@
-"""Per-step cost of the JAX peer alone, float64 against float32, on whatever device JAX picks.
+"""Per-step cost of the JAX peer alone, per layout and unroll, float64 and float32, on whatever device JAX picks.
 
-    python benchmarks/jax_peer_rates.py [--n 3] [--ensembles 1,100,10000] [--steps 100]
+    python benchmarks/jax_peer_rates.py [--n 3,16] [--ensembles 1,100,10000] [--batch leading,trailing]
+        [--unroll 1,4] [--steps 100] [--out rows.jsonl] [--hlo DIR]
 
 Each precision runs in its own process (float64 switches JAX to x64 for the
-whole process); per E it prints steps/s and ensemble-steps/s of one call of
-``--steps`` RK4 steps after a warm-up call.  ``JAX_PLATFORMS=cpu`` for the CPU.
+whole process).  Per (N, E, batch, unroll) it checks the peer against the NumPy
+peer, warms up, and prints the median of three timed calls of ``--steps`` RK4
+steps on a device-resident state; ``--out`` appends one JSON line per row and
+``--hlo`` writes each compiled module's text (the kernels XLA made of a step).
+``JAX_PLATFORMS=cpu`` for the CPU.
 """
 
 import argparse
+import json
+import os
 import subprocess
 import sys
 import time
 
 import numpy as np
 
+os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
 
-def rates(precision: str, n: int, es: list[int], steps: int) -> None:
+
+def _states(n: int, e: int) -> np.ndarray:
+    phi = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
+    ring = np.stack([10.0 * np.cos(phi), 10.0 * np.sin(phi)], axis=-1)
+    return ring[None].repeat(e, 0) + 1e-2 * np.random.default_rng(0).standard_normal((e, n, 2))
+
+
+def rates(a) -> None:
+    import jax
+
+    from warp_vortex import peers
     from warp_vortex.peers_jax import make_rk4
 
-    for e in es:
-        run = make_rk4(n, "rpy", precision, 10.0, 10.0, 1.0, 12)
-        phi = np.linspace(0.0, 2.0 * np.pi, n, endpoint=False)
-        ring = np.stack([10.0 * np.cos(phi), 10.0 * np.sin(phi)], axis=-1)
-        q = ring[None].repeat(e, 0) + 1e-3 * np.random.default_rng(0).standard_normal((e, n, 2))
-        run(q, 0.17, steps)
-        start = time.perf_counter()
-        run(q, 0.17, steps)
-        elapsed = time.perf_counter() - start
-        print(f"{precision} N={n} E={e}: {steps / elapsed:.3g} steps/s, {e * steps / elapsed:.3g} ensemble-steps/s",
-              flush=True)
+    for n in a.n:
+        for e in a.ensembles:
+            q = _states(n, e)
+            want = peers.rk4(q[:8], 0.17, 5, 10.0, 10.0, 1.0, 12, "rpy")
+            for batch in a.batch:
+                for unroll in a.unroll:
+                    run = make_rk4(n, "rpy", a.precision, 10.0, 10.0, 1.0, 12, batch, unroll)
+                    err = float(np.abs(run.get(run(q[:8], 0.17, 5)) - want).max())
+                    state = run.put(q)
+                    run(state, 0.17, a.steps)
+                    times = []
+                    for _ in range(3):
+                        start = time.perf_counter()
+                        run(state, 0.17, a.steps)
+                        times.append(time.perf_counter() - start)
+                    t = float(np.median(times)) / a.steps
+                    row = {"precision": a.precision, "n": n, "ensembles": e, "batch": batch, "unroll": unroll,
+                           "seconds_per_step": t, "ensemble_steps_per_s": e / t, "max_abs_diff_vs_numpy": err,
+                           "device": str(jax.devices()[0]), "jax_version": jax.__version__}
+                    print(f"{a.precision} N={n} E={e} {batch} unroll={unroll}: {t * 1e6:.1f} us/step, "
+                          f"{e / t:.3g} ensemble-steps/s (|JAX - NumPy| {err:.1e})", flush=True)
+                    if a.out:
+                        with open(a.out, "a") as fh:
+                            fh.write(json.dumps(row) + "\n")
+                    if a.hlo:
+                        os.makedirs(a.hlo, exist_ok=True)
+                        text = run.jitted.lower(state, 0.17, a.steps).compile().as_text()
+                        with open(f"{a.hlo}/{a.precision}_n{n}_e{e}_{batch}_u{unroll}.txt", "w") as fh:
+                            fh.write(text)
+
+
+def _ints(text: str) -> list[int]:
+    return [int(float(v)) for v in text.split(",")]
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--n", type=int, default=3, help="spheres N (default 3)")
-    p.add_argument("--ensembles", default="1,100,10000", help="E values, comma-separated (default 1,100,10000)")
+    p.add_argument("--n", type=_ints, default=[3, 16], help="spheres N, comma-separated (default 3,16)")
+    p.add_argument("--ensembles", type=_ints, default=[1, 100, 10000],
+                   help="E values, comma-separated (default 1,100,10000)")
+    p.add_argument("--batch", type=lambda s: s.split(","), default=["leading", "trailing"],
+                   help="peer layouts, comma-separated (default leading,trailing)")
+    p.add_argument("--unroll", type=_ints, default=[1], help="RK4 steps per loop iteration (default 1)")
     p.add_argument("--steps", type=int, default=100, help="RK4 steps per timed call (default 100)")
-    p.add_argument("--precision", default=None, help=argparse.SUPPRESS)
+    p.add_argument("--out", help="append one JSON line per row to this file")
+    p.add_argument("--hlo", help="write each compiled module's text into this folder")
+    p.add_argument("--precision", default=None, help="one precision only, in this process")
     a = p.parse_args(argv)
-    es = [int(float(v)) for v in a.ensembles.split(",")]
     if a.precision:
-        rates(a.precision, a.n, es, a.steps)
+        rates(a)
         return 0
     for precision in ("float64", "float32"):
-        subprocess.run([sys.executable, __file__, "--precision", precision, "--n", str(a.n), "--ensembles",
-                        a.ensembles, "--steps", str(a.steps)], check=True)
+        subprocess.run([sys.executable, __file__, "--precision", precision] + (argv if argv is not None else sys.argv[1:]),
+                       check=True)
     return 0
 
 

@@ -179,29 +179,60 @@ def test_bench_scene_survives_a_timed_sample():
 
 def test_a_peer_out_of_device_memory_is_recorded_not_fatal(monkeypatch):
     """At N = 64, E = 1e6 the array peers' (E, N, N) pair arrays exhaust the card: the row must say so and
-    the run go on; any other error must still surface."""
+    the run go on, with the JAX layouts that did fit; any other error must still surface."""
     import numpy as np
     import pytest
 
     import warp_vortex as wv
     from warp_vortex import _warp, bench, peers, peers_jax  # peers_jax imports JAX only in make_rk4
 
-    def fake_make_rk4(n, model, precision, radius, k, w, m):
+    def fake_make_rk4(n, model, precision, radius, k, w, m, batch="leading"):
         def call(q, dt, steps):
-            if q.shape[0] > 8:  # the 8-ensemble check passes, the timed batch does not fit
+            if q.shape[0] > 8 and batch in failing:  # the 8-ensemble check passes, the timed batch does not fit
                 raise RuntimeError(message)
             return peers.rk4(np.asarray(q), dt, steps, radius, k, w, m, model)
+        call.put = call.get = np.asarray
         return call
 
     monkeypatch.setattr(peers_jax, "make_rk4", fake_make_rk4)
     scene = wv.Scene(3, 10.0, 10.0)
     run = bench._Runner(scene, 16, _warp.device("cpu"), 1)
     message = "RESOURCE_EXHAUSTED: Out of memory while trying to allocate 34359738368 bytes."
+    failing = ("leading", "trailing")
     result = bench._jax_rate(scene, run, 16, 1)
     assert "jax_rk4_steps_per_s" not in result and "out of device memory" in result["jax_error"]
+    failing = ("trailing",)
+    result = bench._jax_rate(scene, run, 16, 1)
+    assert result["jax_layout"] == "leading" and result["jax_rk4_steps_per_s"] > 0
+    assert "out of device memory" in result["jax_layout_rates"]["trailing"]
     message = "INVALID_ARGUMENT: something else"
     with pytest.raises(RuntimeError, match="INVALID_ARGUMENT"):
         bench._jax_rate(scene, run, 16, 1)
+
+
+def test_the_jax_peer_in_each_layout_follows_the_numpy_peer():
+    """Both batch layouts and an unroll that does not divide the step count give the NumPy peer's RK4
+    (an independent implementation) to rounding, in both precisions (where JAX is installed)."""
+    import numpy as np
+    import pytest
+
+    pytest.importorskip("jax")
+    from warp_vortex import peers
+    from warp_vortex.peers_jax import BATCH_AXES, make_rk4
+
+    rng = np.random.default_rng(3)
+    phi = np.linspace(0.0, 2.0 * np.pi, 5, endpoint=False)
+    q = 10.0 * np.stack([np.cos(phi), np.sin(phi)], -1)[None] + 0.05 * rng.standard_normal((4, 5, 2))
+    for model in peers.PEER_MODELS:
+        want = peers.rk4(q, 0.17, 7, 10.0, 10.0, 1.0, 12, model)
+        for batch in BATCH_AXES:
+            for unroll in (1, 3):
+                run = make_rk4(5, model, "float64", 10.0, 10.0, 1.0, 12, batch, unroll)
+                state = run.put(q)
+                assert state.shape[BATCH_AXES[batch]] == 4
+                assert np.abs(run.get(run(state, 0.17, 7)) - want).max() < 1e-12, (model, batch, unroll)
+    run = make_rk4(5, "rpy", "float32", 10.0, 10.0, 1.0, 12, "trailing", 3)
+    assert np.abs(run.get(run(q, 0.17, 7)) - peers.rk4(q, 0.17, 7, 10.0, 10.0, 1.0, 12, "rpy")).max() < 1e-4
 
 
 def test_out_of_device_memory_is_told_from_other_peer_errors():

@@ -288,27 +288,44 @@ def out_of_device_memory(err: BaseException) -> bool:
                                        "OutOfMemoryError"))
 
 
-def _jax_rate(scene: Scene, run: "_Runner", e: int, repeats: int) -> dict:
-    """The JAX peer's RK4 rate on the same states, after checking it against the NumPy peer."""
+JAX_LAYOUTS = ("leading", "trailing")
+"""The JAX peer's batch layouts (:data:`warp_vortex.peers_jax.BATCH_AXES`) a bench times; a row's JAX rate is
+the fastest of them."""
+
+
+def _jax_rate(scene: Scene, run: "_Runner", e: int, repeats: int, layouts=JAX_LAYOUTS) -> dict:
+    """The JAX peer's RK4 rate on the same states, per batch layout after checking each against the NumPy
+    peer, timed from a device-resident state; ``jax_rk4_steps_per_s`` is the fastest layout's."""
     from .peers_jax import make_rk4
 
     dt = DEFAULT_DT * scene.radius
-    jrk4 = make_rk4(scene.n, scene.mobility, scene.precision, scene.radius, scene.trap_constant,
-                    scene.repulsion_strength, scene.repulsion_exponent)
     q = run.xy.astype(np.float64)
-    if scene.precision == "float64":
-        want = peers.rk4(q[:8], dt, 5, scene.radius, scene.trap_constant, scene.repulsion_strength,
-                         scene.repulsion_exponent, scene.mobility)
-        err = float(np.abs(np.asarray(jrk4(q[:8], dt, 5)) - want).max())
-        if not err <= 1e-10:
-            raise RuntimeError(f"JAX and NumPy RK4 disagree by {err:.3g} for {scene}")
-    try:
-        m, times = _time(lambda count: jrk4(q, dt, count), repeats, target=0.2)
-    except Exception as err:  # XLA reports an exhausted device as a runtime error of its own type
-        if not out_of_device_memory(err):
-            raise
-        return {"jax_error": f"out of device memory ({str(err).splitlines()[0]})"}
-    return {"jax_rk4_steps_per_s": e * m / _median_spread(times)[0]}
+    rates = {}
+    for layout in layouts:
+        jrk4 = make_rk4(scene.n, scene.mobility, scene.precision, scene.radius, scene.trap_constant,
+                        scene.repulsion_strength, scene.repulsion_exponent, batch=layout)
+        if scene.precision == "float64":
+            want = peers.rk4(q[:8], dt, 5, scene.radius, scene.trap_constant, scene.repulsion_strength,
+                             scene.repulsion_exponent, scene.mobility)
+            err = float(np.abs(jrk4.get(jrk4(q[:8], dt, 5)) - want).max())
+            if not err <= 1e-10:
+                raise RuntimeError(f"JAX ({layout}) and NumPy RK4 disagree by {err:.3g} for {scene}")
+        try:
+            state = jrk4.put(q)
+            m, times = _time(lambda count: jrk4(state, dt, count), repeats, target=0.2)
+        except Exception as err:  # XLA reports an exhausted device as a runtime error of its own type
+            if not out_of_device_memory(err):
+                raise
+            rates[layout] = f"out of device memory ({str(err).splitlines()[0]})"
+            continue
+        finally:
+            state = None  # the next layout's arrays need the memory
+        rates[layout] = e * m / _median_spread(times)[0]
+    measured = {k: v for k, v in rates.items() if not isinstance(v, str)}
+    if not measured:
+        return {"jax_error": rates[layouts[0]], "jax_layout_rates": rates}
+    best = max(measured, key=measured.get)
+    return {"jax_rk4_steps_per_s": measured[best], "jax_layout": best, "jax_layout_rates": rates}
 
 
 def _cupy_rate(scene: Scene, run: "_Runner", e: int, repeats: int) -> dict:
@@ -358,7 +375,7 @@ def format_row(row: dict) -> str:
             + (f", {100 * row['peak_fraction']:.1f} % of peak" if "peak_fraction" in row else "")
             + f"), velocity {row['velocity_evals_per_s']:.3g}/s")
     if "jax_rk4_steps_per_s" in row:
-        text += f", JAX RK4 {row['jax_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_jax']:.1f})"
+        text += f", JAX RK4 {row['jax_rk4_steps_per_s']:.3g}/s {row['jax_layout']} (x{row['speedup_vs_jax']:.1f})"
     if "cupy_rk4_steps_per_s" in row:
         text += f", CuPy RK4 {row['cupy_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_cupy']:.1f})"
     if "jax_error" in row:

@@ -1,20 +1,44 @@
 """The JAX peer of the benchmark: the same RK4 step as :mod:`warp_vortex.peers`, ``jit`` + ``vmap``.
 
 Imported only by ``warp-vortex bench --jax`` where JAX is installed (it is not
-a dependency).  State is (E, N, 2); ``fori_loop`` runs the steps inside one
-compiled call, so the timing excludes Python dispatch.
+a dependency).  ``velocities`` is written for one ensemble, (N, 2), and
+``vmap`` batches it; ``fori_loop`` runs the steps inside one compiled call, so
+the timing excludes Python dispatch.
+
+Two ways to batch the same function, :data:`BATCH_AXES`:
+
+- ``leading``: states (E, N, 2), the layout of the NumPy peer;
+- ``trailing``: states (N, 2, E), the ensemble index fastest in memory, so a
+  GPU thread per ensemble reads neighbouring addresses.
+
+``unroll`` steps are traced into each loop iteration (fewer loop round trips,
+a larger body).  ``benchmarks/jax_peer_rates.py`` measures the choices.
 """
 
+BATCH_AXES = {"leading": 0, "trailing": 2}
+"""Peer layout name -> the ensemble axis of its device state."""
 
-def make_rk4(n, model, precision, radius, trap_constant, strength, exponent):
-    """A jitted ``run(q, steps) -> q`` advancing (E, N, 2) states by ``steps`` RK4 steps of ``dt``."""
+
+def make_rk4(n, model, precision, radius, trap_constant, strength, exponent, batch="leading", unroll=1):
+    """A jitted ``call(q, dt, steps) -> q`` advancing (E, N, 2) states by ``steps`` RK4 steps of ``dt``.
+
+    ``call`` takes a NumPy array or a device state from ``call.put(q)`` and returns a device state
+    in the same layout (``call.get`` brings it back as (E, N, 2)); a device state keeps the
+    host-to-device copy out of a timing; ``call.jitted`` is the compiled ``run(state, dt, steps)``.  ``steps`` need not be a multiple of ``unroll``.
+    """
     import jax
     import jax.numpy as jnp
+    import numpy as np
 
+    if batch not in BATCH_AXES:
+        raise ValueError(f"batch = {batch!r}: allowed are {', '.join(BATCH_AXES)}")
+    if unroll < 1:
+        raise ValueError(f"unroll = {unroll}: must be at least 1 step per loop iteration")
     if precision == "float64":
         jax.config.update("jax_enable_x64", True)
     dtype = jnp.float64 if precision == "float64" else jnp.float32
     eye = jnp.eye(n, dtype=bool)
+    axis = BATCH_AXES[batch]
 
     def velocities(q):
         r = jnp.linalg.norm(q, axis=-1, keepdims=True)
@@ -44,7 +68,7 @@ def make_rk4(n, model, precision, radius, trap_constant, strength, exponent):
         fj = f[None, :, :]
         return f + jnp.sum(a[..., None] * fj + (b * jnp.sum(u * fj, axis=-1))[..., None] * u, axis=1)
 
-    batched = jax.vmap(velocities)
+    batched = jax.vmap(velocities, in_axes=axis, out_axes=axis)
 
     def step(q, dt):
         k1 = batched(q)
@@ -53,14 +77,32 @@ def make_rk4(n, model, precision, radius, trap_constant, strength, exponent):
         k4 = batched(q + dt * k3)
         return q + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
+    def steps_of(count):
+        def body(_, q_dt):
+            q, dt = q_dt
+            for _ in range(count):
+                q = step(q, dt)
+            return q, dt
+        return body
+
     @jax.jit
     def run(q, dt, steps):
-        return jax.lax.fori_loop(0, steps, lambda _, x: step(x, dt), q)
+        q, _ = jax.lax.fori_loop(0, steps // unroll, steps_of(unroll), (q, dt))
+        if unroll > 1:
+            q, _ = jax.lax.fori_loop(0, steps % unroll, steps_of(1), (q, dt))
+        return q
+
+    def put(q):
+        q = np.asarray(q)
+        return jax.device_put(jnp.asarray(q if axis == 0 else np.moveaxis(q, 0, axis), dtype=dtype))
+
+    def get(state):
+        return np.moveaxis(np.asarray(state), axis, 0)
 
     def call(q, dt, steps):
-        out = run(jnp.asarray(q, dtype=dtype), dtype(dt), steps)
+        out = run(q if isinstance(q, jax.Array) else put(q), dtype(dt), steps)
         out.block_until_ready()
         return out
 
+    call.put, call.get, call.jitted = put, get, run
     return call
-
