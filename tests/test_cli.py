@@ -186,7 +186,7 @@ def test_a_peer_out_of_device_memory_is_recorded_not_fatal(monkeypatch):
     import warp_vortex as wv
     from warp_vortex import _warp, bench, peers, peers_jax  # peers_jax imports JAX only in make_rk4
 
-    def fake_make_rk4(n, model, precision, radius, k, w, m, batch="leading"):
+    def fake_make_rk4(n, model, precision, radius, k, w, m, batch="leading", **options):
         def call(q, dt, steps):
             if q.shape[0] > 8 and batch in failing:  # the 8-ensemble check passes, the timed batch does not fit
                 raise RuntimeError(message)
@@ -202,12 +202,12 @@ def test_a_peer_out_of_device_memory_is_recorded_not_fatal(monkeypatch):
     result = bench._jax_rate(scene, run, 16, 1)
     assert "jax_rk4_steps_per_s" not in result and "out of device memory" in result["jax_error"]
     failing = ("trailing",)
-    result = bench._jax_rate(scene, run, 16, 1)
+    result = bench._jax_rate(scene, run, 16, 1, layouts=("leading", "trailing"))
     assert result["jax_layout"] == "leading" and result["jax_rk4_steps_per_s"] > 0
     assert "out of device memory" in result["jax_layout_rates"]["trailing"]
     message = "INVALID_ARGUMENT: something else"
     with pytest.raises(RuntimeError, match="INVALID_ARGUMENT"):
-        bench._jax_rate(scene, run, 16, 1)
+        bench._jax_rate(scene, run, 16, 1, layouts=("trailing",))
 
 
 def test_the_jax_peer_in_each_layout_follows_the_numpy_peer():
@@ -251,3 +251,25 @@ def test_out_of_device_memory_is_told_from_other_peer_errors():
     assert out_of_device_memory(CUDARuntimeError("cudaErrorMemoryAllocation: out of memory"))
     assert not out_of_device_memory(RuntimeError("INVALID_ARGUMENT: shapes must match"))
     assert not out_of_device_memory(CUDARuntimeError("cudaErrorIllegalAddress: an illegal memory access"))
+
+
+def test_a_first_call_compile_stays_out_of_the_bench_calibration(monkeypatch):
+    """A peer that compiles on its first call (JAX, CuPy) must still be timed over many steps: the
+    calibration ended at one step a sample when the compile fell into it, and the H100 records of
+    2026-12-14 then timed the JAX peer's call overhead (0.8 ms) instead of its steps (50 us).
+    A fake clock: the first call costs 1 s, every later one 1 us a step."""
+    import numpy as np
+
+    from warp_vortex import bench
+
+    clock = [0.0]
+    calls = []
+
+    def fn(count):
+        clock[0] += 1.0 if not calls else 1e-6 * count
+        calls.append(count)
+
+    monkeypatch.setattr(bench.time, "perf_counter", lambda: clock[0])
+    m, times = bench._time(fn, 3, target=0.2)
+    assert abs(m - 200_000) <= 1 and calls[0] == 1
+    assert np.allclose(times, 0.2, rtol=1e-5)

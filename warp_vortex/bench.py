@@ -172,9 +172,14 @@ def _time(fn, repeats: int, target: float = 0.05, reset=None, max_count: int = 1
     """Calibrate a repetition count ``m <= max_count`` so one sample lasts ~target seconds;
     return (m, times).
 
-    ``m`` grows tenfold until a call lasts a tenth of ``target`` (one call of one step is mostly
-    launch overhead and would give short, noisy samples), then scales to ``target``.  ``reset``
-    (untimed) runs before each sample: the RK4 samples start from the initial states."""
+    ``fn(1)`` runs once untimed first, so a compile on the first call (JAX, CuPy, Warp modules) stays
+    out of the calibration: it would end the calibration at m = 1 and leave samples of one step, mostly
+    call overhead.  ``m`` then grows tenfold until a call lasts a tenth of ``target`` (one call of one
+    step is mostly launch overhead and would give short, noisy samples), then scales to ``target``.
+    ``reset`` (untimed) runs before each sample: the RK4 samples start from the initial states."""
+    if reset is not None:
+        reset()
+    fn(1)
     m = 1
     while True:
         if reset is not None:
@@ -288,31 +293,45 @@ def out_of_device_memory(err: BaseException) -> bool:
                                        "OutOfMemoryError"))
 
 
-JAX_LAYOUTS = ("leading", "trailing")
+JAX_LAYOUTS = ("leading",)
 """The JAX peer's batch layouts (:data:`warp_vortex.peers_jax.BATCH_AXES`) a bench times; a row's JAX rate is
-the fastest of them."""
+the fastest of them.  ``trailing`` lost or tied everywhere on an H100 (float64, N = 3..64, E = 1..1e5,
+``benchmarks/jax_peer_h100_2026-12-14.jsonl``), so it is not timed by default."""
+JAX_UNROLL = 4
+"""RK4 steps per loop iteration of the timed JAX peer: the fastest or within 5 % of it on an H100 (same record)."""
 
 
 def _jax_rate(scene: Scene, run: "_Runner", e: int, repeats: int, layouts=JAX_LAYOUTS) -> dict:
     """The JAX peer's RK4 rate on the same states, per batch layout after checking each against the NumPy
-    peer, timed from a device-resident state; ``jax_rk4_steps_per_s`` is the fastest layout's."""
+    peer, timed from a device-resident state; ``jax_rk4_steps_per_s`` is the fastest layout's.
+
+    The step count is calibrated on a peer with a traced count (one compile), then the timed peer has
+    that count compiled in (XLA knows the trip count; up to 1.3x faster at small E) and is warmed up."""
     from .peers_jax import make_rk4
 
     dt = DEFAULT_DT * scene.radius
     q = run.xy.astype(np.float64)
+    args = (scene.n, scene.mobility, scene.precision, scene.radius, scene.trap_constant,
+            scene.repulsion_strength, scene.repulsion_exponent)
     rates = {}
     for layout in layouts:
-        jrk4 = make_rk4(scene.n, scene.mobility, scene.precision, scene.radius, scene.trap_constant,
-                        scene.repulsion_strength, scene.repulsion_exponent, batch=layout)
+        traced = make_rk4(*args, batch=layout, unroll=JAX_UNROLL)
         if scene.precision == "float64":
             want = peers.rk4(q[:8], dt, 5, scene.radius, scene.trap_constant, scene.repulsion_strength,
                              scene.repulsion_exponent, scene.mobility)
-            err = float(np.abs(jrk4.get(jrk4(q[:8], dt, 5)) - want).max())
+            err = float(np.abs(traced.get(traced(q[:8], dt, 5)) - want).max())
             if not err <= 1e-10:
                 raise RuntimeError(f"JAX ({layout}) and NumPy RK4 disagree by {err:.3g} for {scene}")
         try:
-            state = jrk4.put(q)
-            m, times = _time(lambda count: jrk4(state, dt, count), repeats, target=0.2)
+            state = traced.put(q)
+            m, _ = _time(lambda count: traced(state, dt, count), 1, target=0.2)
+            compiled = make_rk4(*args, batch=layout, unroll=JAX_UNROLL, static_steps=True)
+            compiled(state, dt, m)
+            times = []
+            for _ in range(repeats):
+                start = time.perf_counter()
+                compiled(state, dt, m)
+                times.append(time.perf_counter() - start)
         except Exception as err:  # XLA reports an exhausted device as a runtime error of its own type
             if not out_of_device_memory(err):
                 raise

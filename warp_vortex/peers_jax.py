@@ -19,13 +19,16 @@ BATCH_AXES = {"leading": 0, "trailing": 2}
 """Peer layout name -> the ensemble axis of its device state."""
 
 
-def make_rk4(n, model, precision, radius, trap_constant, strength, exponent, batch="leading", unroll=1):
+def make_rk4(n, model, precision, radius, trap_constant, strength, exponent, batch="leading", unroll=1,
+             static_steps=False):
     """A jitted ``call(q, dt, steps) -> q`` advancing (E, N, 2) states by ``steps`` RK4 steps of ``dt``.
 
     ``call`` takes a NumPy array or a device state from ``call.put(q)`` and returns a device state
     in the same layout (``call.get`` brings it back as (E, N, 2)); a device state keeps the
     host-to-device copy out of a timing; ``call.jitted`` is the compiled ``run(state, dt, steps)``.  ``steps`` need not be a multiple of ``unroll``.
     """
+    import functools
+
     import jax
     import jax.numpy as jnp
     import numpy as np
@@ -85,7 +88,7 @@ def make_rk4(n, model, precision, radius, trap_constant, strength, exponent, bat
             return q, dt
         return body
 
-    @jax.jit
+    @functools.partial(jax.jit, static_argnums=(2,) if static_steps else ())
     def run(q, dt, steps):
         q, _ = jax.lax.fori_loop(0, steps // unroll, steps_of(unroll), (q, dt))
         if unroll > 1:
