@@ -6,7 +6,8 @@ A record is a ``warp-vortex bench -o`` JSON file (its rows carry the device
 name at the top level) or a JSON-lines file of rows each with ``device_name``
 (``benchmarks/gpu_session.py``).  Left: RK4 ensemble-steps/s against E for
 N = 3 and 8; right: against N at the largest E measured per device and N.
-Warp layouts are solid lines, the JAX, CuPy and NumPy peers dashed, dash-dotted and dotted.
+Warp layouts are solid lines, the JAX, CuPy and NumPy peers dashed, dash-dotted and dotted; JAX rates
+only from rows that name the peer's layout (``jax_layout``), the earlier ones were timed wrongly.
 A row of a later record replaces one of an earlier record with the same device, precision, N, E,
 layout and threads (e.g. a newer kernel measured at a few points over a whole table).
 """
@@ -36,7 +37,7 @@ def series(rows: list[dict]) -> dict:
         if r["threads"] > 1:
             base += f" {r['threads']} threads"
         out.setdefault((f"{base} Warp {r['layout']}", "-"), []).append(r)
-        if "jax_rk4_steps_per_s" in r:
+        if "jax_layout" in r:  # earlier rows timed the JAX peer's call overhead (README, "The JAX peer, corrected")
             out.setdefault((f"{base} JAX", "--"), []).append({**r, "rk4_steps_per_s": r["jax_rk4_steps_per_s"]})
         if "cupy_rk4_steps_per_s" in r:
             out.setdefault((f"{base} CuPy", "-."), []).append({**r, "rk4_steps_per_s": r["cupy_rk4_steps_per_s"]})

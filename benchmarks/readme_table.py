@@ -9,9 +9,13 @@ of device memory).  Otherwise:
 
 One line per (N, E): the float64 rate of each layout measured (bold: the one
 ``kernel_layout="auto"`` runs, i.e. the first layout of the row's ``bench``
-call), its fraction of the FP64 peak, the JAX and CuPy peers and the ratio
-to JAX; then the float32 rate of the auto layout with its JAX peer.  A row
-whose ensembles froze while timed is shown in parentheses with a dagger.
+call), its fraction of the FP64 peak and the CuPy peer; then the float32 rate
+of the auto layout.  A row whose ensembles froze while timed is shown in
+parentheses with a dagger.
+
+A JAX rate counts only from rows that name the peer's layout (``jax_layout``):
+the rows before it timed a JAX compile into the calibration and hence one step
+a sample, mostly call overhead, so their JAX rates are shown as "-".
 """
 
 import argparse
@@ -34,12 +38,21 @@ def _rate(row: dict) -> str:
     return text if row.get("running_fraction", 1.0) == 1.0 else f"({text})†"
 
 
+def jax_ratio(row: dict) -> str | None:
+    """The row's ratio to the JAX peer as ``12.3x``, ``OOM``, or None where it has no valid one."""
+    if "jax_layout" in row:
+        return f"{row['speedup_vs_jax']:.3g}x"
+    if "jax_error" in row and "jax_layout_rates" in row:
+        return "OOM"
+    return None
+
+
 def table(rows: list[dict]) -> str:
     by_key = {}
     for row in rows:
         by_key.setdefault((row["n"], row["ensembles"], row["precision"]), []).append(row)
-    lines = ["| N | E | float64 registers | float64 lanes | % FP64 peak | JAX float64 | CuPy float64 | Warp / JAX "
-             "| float32 (layout) | JAX float32 | Warp / JAX |", "|" + "---|" * 11]
+    lines = ["| N | E | float64 registers | float64 lanes | % FP64 peak | CuPy float64 | float32 (layout) |",
+             "|" + "---|" * 7]
     for n, e in sorted({(n, e) for n, e, _ in by_key}):
         cells = [str(n), _ensembles(e)]
         f64 = by_key.get((n, e, "float64"), [])
@@ -48,22 +61,13 @@ def table(rows: list[dict]) -> str:
             row = next((r for r in f64 if r["layout"] == layout), None)
             cells.append("-" if row is None else (f"**{_rate(row)}**" if row is auto else _rate(row)))
         if auto is None:
-            cells += ["-"] * 4
+            cells += ["-"] * 2
         else:
             cells.append(f"{100 * auto['peak_fraction']:.1f}" if "peak_fraction" in auto else "-")
-            cells.append(_g(auto["jax_rk4_steps_per_s"], 2) if "jax_rk4_steps_per_s" in auto
-                         else ("out of memory" if "jax_error" in auto else "-"))
             cells.append(_g(auto["cupy_rk4_steps_per_s"], 2) if "cupy_rk4_steps_per_s" in auto
                          else ("out of memory" if "cupy_error" in auto else "-"))
-            cells.append(f"{auto['speedup_vs_jax']:.3g}" if "speedup_vs_jax" in auto else "-")
         f32 = by_key.get((n, e, "float32"), [])
-        if f32:
-            row = f32[0]
-            cells += [f"{_rate(row)} ({row['layout']})", _g(row["jax_rk4_steps_per_s"], 2) if
-                      "jax_rk4_steps_per_s" in row else "-",
-                      f"{row['speedup_vs_jax']:.3g}" if "speedup_vs_jax" in row else "-"]
-        else:
-            cells += ["-"] * 3
+        cells.append(f"{_rate(f32[0])} ({f32[0]['layout']})" if f32 else "-")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -79,9 +83,8 @@ def grid(rows: list[dict]) -> str:
             if row is None:
                 cells.append("-")
                 continue
-            peer = (f"{row['speedup_vs_jax']:.3g}x" if "speedup_vs_jax" in row
-                    else ("OOM" if "jax_error" in row else "-"))
-            cells.append(f"{_rate(row)} ({peer})")
+            peer = jax_ratio(row)
+            cells.append(_rate(row) if peer is None else f"{_rate(row)} ({peer})")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
