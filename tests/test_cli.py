@@ -211,7 +211,7 @@ def test_a_peer_out_of_device_memory_is_recorded_not_fatal(monkeypatch):
 
 
 def test_the_jax_peer_in_each_layout_follows_the_numpy_peer():
-    """Both batch layouts and an unroll that does not divide the step count give the NumPy peer's RK4
+    """Both batch layouts, an unroll that does not divide the step count, traced or compiled in, give the NumPy peer's RK4
     (an independent implementation) to rounding, in both precisions (where JAX is installed)."""
     import numpy as np
     import pytest
@@ -226,11 +226,11 @@ def test_the_jax_peer_in_each_layout_follows_the_numpy_peer():
     for model in peers.PEER_MODELS:
         want = peers.rk4(q, 0.17, 7, 10.0, 10.0, 1.0, 12, model)
         for batch in BATCH_AXES:
-            for unroll in (1, 3):
-                run = make_rk4(5, model, "float64", 10.0, 10.0, 1.0, 12, batch, unroll)
+            for unroll, static in ((1, False), (3, False), (3, True)):
+                run = make_rk4(5, model, "float64", 10.0, 10.0, 1.0, 12, batch, unroll, static)
                 state = run.put(q)
                 assert state.shape[BATCH_AXES[batch]] == 4
-                assert np.abs(run.get(run(state, 0.17, 7)) - want).max() < 1e-12, (model, batch, unroll)
+                assert np.abs(run.get(run(state, 0.17, 7)) - want).max() < 1e-12, (model, batch, unroll, static)
     run = make_rk4(5, "rpy", "float32", 10.0, 10.0, 1.0, 12, "trailing", 3)
     assert np.abs(run.get(run(q, 0.17, 7)) - peers.rk4(q, 0.17, 7, 10.0, 10.0, 1.0, 12, "rpy")).max() < 1e-4
 
