@@ -211,8 +211,8 @@ def test_a_peer_out_of_device_memory_is_recorded_not_fatal(monkeypatch):
 
 
 def test_the_jax_peer_in_each_layout_follows_the_numpy_peer():
-    """Both batch layouts, an unroll that does not divide the step count, traced or compiled in, give the NumPy peer's RK4
-    (an independent implementation) to rounding, in both precisions (where JAX is installed)."""
+    """Both batch layouts, an unroll that does not divide the step count, the count traced or compiled in:
+    each gives the NumPy peer's RK4 (an independent implementation) to rounding (where JAX is installed)."""
     import numpy as np
     import pytest
 

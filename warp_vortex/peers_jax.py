@@ -25,7 +25,10 @@ def make_rk4(n, model, precision, radius, trap_constant, strength, exponent, bat
 
     ``call`` takes a NumPy array or a device state from ``call.put(q)`` and returns a device state
     in the same layout (``call.get`` brings it back as (E, N, 2)); a device state keeps the
-    host-to-device copy out of a timing; ``call.jitted`` is the compiled ``run(state, dt, steps)``.  ``steps`` need not be a multiple of ``unroll``.
+    host-to-device copy out of a timing.  ``call.jitted`` is the jitted ``run(state, dt, steps)``.
+    ``steps`` need not be a multiple of ``unroll``.  ``static_steps``: compile per step count, so that
+    XLA knows the loop's trip count (a traced count makes a while loop whose condition the host may
+    read back every iteration).
     """
     import functools
 
