@@ -154,6 +154,12 @@ def test_array_module_peer_runs_the_numpy_code_on_another_module():
     assert row["fake_rk4_steps_per_s"] > 0
     with pytest.raises(RuntimeError, match="fake and NumPy RK4 disagree"):
         _array_peer_rate(scene, run, 8, 1, np, np.asarray, lambda a: np.asarray(a) + 1e-9, lambda: None, "fake")
+    scene = wv.Scene(3, 10.0, 10.0, precision="float32")  # float32 peers are checked too, to 1e-3
+    run = _Runner(scene, 8, _warp.device("cpu"), 1)
+    row = _array_peer_rate(scene, run, 8, 1, np, np.asarray, np.asarray, lambda: None, "fake")
+    assert row["fake_rk4_steps_per_s"] > 0
+    with pytest.raises(RuntimeError, match="fake and NumPy RK4 disagree"):
+        _array_peer_rate(scene, run, 8, 1, np, np.asarray, lambda a: np.asarray(a) + 1e-2, lambda: None, "fake")
     with pytest.raises(ValueError, match="model = 'stokesian' has no NumPy peer"):
         peers.velocities(np.zeros((1, 3, 2)), 10.0, 10.0, 0.0, 12, "stokesian")
 

@@ -3,8 +3,8 @@
 Every configuration is warmed up (compiled and run once), timed with device
 synchronisation over ``repeats`` launches, and reported as the median with
 the min-max spread.  The NumPy peer (:mod:`warp_vortex.peers`) runs the
-same RK4 step on the same machine, after a check that both agree to 1e-10
-in float64.
+same RK4 step on the same machine, after a check that both agree to
+:data:`CHECK_TOLERANCE` (1e-10 in float64).
 """
 
 from __future__ import annotations
@@ -201,6 +201,12 @@ def _time(fn, repeats: int, target: float = 0.05, reset=None, max_count: int = 1
     return m, times
 
 
+CHECK_TOLERANCE = {"float64": 1e-10, "float32": 1e-3}
+"""Largest |peer - NumPy float64| (units a) after 5 RK4 steps of 8 ensembles before a row is timed: float64
+agrees to rounding; float32 rounding leaves ~1e-5 on the bench ring (R >= 10 a), so 1e-3 catches a wrong
+formula or layout, not rounding."""
+
+
 def check_against_numpy(scene: Scene, steps: int = 5, device=None, layout: str = "auto") -> float:
     """Largest |Warp - NumPy| after ``steps`` RK4 steps of 8 ensembles (positions, units a)."""
     dev = _warp.device(device)
@@ -233,9 +239,9 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                 scene = bench_scene(n, model, precision)
                 for layout, e in [(lay, e) for lay in layouts for e in es]:
                     peer = numpy_peer and model in peers.PEER_MODELS
-                    if precision == "float64" and peer and e == es[0]:
+                    if peer and e == es[0]:
                         err = check_against_numpy(scene, device=device, layout=layout)
-                        if not err <= 1e-10:  # NaN fails too
+                        if not err <= CHECK_TOLERANCE[precision]:  # NaN fails too
                             raise RuntimeError(f"Warp and NumPy RK4 disagree by {err:.3g} for {scene}")
                     run = _Runner(scene, e, dev, min(threads, e), layout)
                     run.rk4(1)
@@ -317,12 +323,11 @@ def _jax_rate(scene: Scene, run: "_Runner", e: int, repeats: int, layouts=JAX_LA
     rates = {}
     for layout in layouts:
         traced = make_rk4(*args, batch=layout, unroll=JAX_UNROLL)
-        if scene.precision == "float64":
-            want = peers.rk4(q[:8], dt, 5, scene.radius, scene.trap_constant, scene.repulsion_strength,
-                             scene.repulsion_exponent, scene.mobility)
-            err = float(np.abs(traced.get(traced(q[:8], dt, 5)) - want).max())
-            if not err <= 1e-10:
-                raise RuntimeError(f"JAX ({layout}) and NumPy RK4 disagree by {err:.3g} for {scene}")
+        want = peers.rk4(q[:8], dt, 5, scene.radius, scene.trap_constant, scene.repulsion_strength,
+                         scene.repulsion_exponent, scene.mobility)
+        err = float(np.abs(traced.get(traced(q[:8], dt, 5)) - want).max())
+        if not err <= CHECK_TOLERANCE[scene.precision]:
+            raise RuntimeError(f"JAX ({layout}) and NumPy RK4 disagree by {err:.3g} for {scene}")
         try:
             state = traced.put(q)
             m, _ = _time(lambda count: traced(state, dt, count), 1, target=0.2)
@@ -367,16 +372,18 @@ def _cupy_rate(scene: Scene, run: "_Runner", e: int, repeats: int) -> dict:
 
 def _array_peer_rate(scene: Scene, run: "_Runner", e: int, repeats: int, xp, to_device, to_host, synchronize,
                      name: str) -> dict:
-    """RK4 rate of :func:`warp_vortex.peers.rk4` with array module ``xp`` (checked against NumPy in float64)."""
+    """RK4 rate of :func:`warp_vortex.peers.rk4` with array module ``xp``, in the scene's precision, after
+    a check against the NumPy peer in float64."""
     dt = DEFAULT_DT * scene.radius
     args = (scene.radius, scene.trap_constant, scene.repulsion_strength, scene.repulsion_exponent, scene.mobility)
     q = run.xy.astype(np.float64)
-    if scene.precision == "float64":
-        want = peers.rk4(q[:8], dt, 5, *args)
-        err = float(np.abs(to_host(peers.rk4(to_device(q[:8]), dt, 5, *args, xp=xp)) - want).max())
-        if not err <= 1e-10:
-            raise RuntimeError(f"{name} and NumPy RK4 disagree by {err:.3g} for {scene}")
-    state = to_device(q.astype(_warp.numpy_dtype(scene.precision)))
+    dtype = _warp.numpy_dtype(scene.precision)
+    want = peers.rk4(q[:8], dt, 5, *args)
+    got = to_host(peers.rk4(to_device(q[:8].astype(dtype)), dt, 5, *args, xp=xp))
+    err = float(np.abs(np.asarray(got, dtype=np.float64) - want).max())
+    if not err <= CHECK_TOLERANCE[scene.precision]:
+        raise RuntimeError(f"{name} and NumPy RK4 disagree by {err:.3g} for {scene}")
+    state = to_device(q.astype(dtype))
 
     def steps(count):
         peers.rk4(state, dt, count, *args, xp=xp)
