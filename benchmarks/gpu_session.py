@@ -81,17 +81,24 @@ def _has_cupy() -> bool:
 
 
 def bench(out: str, ns: str, es: str, precisions: str, layouts: str, models: str = "rpy") -> None:
+    import datetime
+
+    import warp as wp
+
+    stamp = {"device_name": wp.get_device(DEVICE).name, "warp_version": wp.__version__}
+
+    def save(row):  # each row as soon as it is measured: a timeout or crash mid-call keeps those measured
+        date = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+        with open(f"{out}/bench_rows.jsonl", "a") as fh:
+            fh.write(json.dumps({**row, **stamp, "date": date}) + "\n")
+
     for precision in precisions.split(","):
         for n in (int(v) for v in ns.split(",")):
             start = time.time()
-            record = run_bench(ns=(n,), es=tuple(int(float(v)) for v in es.split(",")), precisions=(precision,),
-                               models=tuple(models.split(",")), device=DEVICE, numpy_peer=False, repeats=3,
-                               progress=lambda r: print(r, flush=True), layouts=tuple(layouts.split(",")),
-                               jax_peer=True, cupy_peer=_has_cupy())
-            with open(f"{out}/bench_rows.jsonl", "a") as fh:
-                for row in record["rows"]:
-                    fh.write(json.dumps({**row, "device_name": record["device_name"], "date": record["date"],
-                                         "warp_version": record["warp_version"]}) + "\n")
+            run_bench(ns=(n,), es=tuple(int(float(v)) for v in es.split(",")), precisions=(precision,),
+                      models=tuple(models.split(",")), device=DEVICE, numpy_peer=False, repeats=3,
+                      progress=lambda r: print(r, flush=True), layouts=tuple(layouts.split(",")),
+                      jax_peer=True, cupy_peer=_has_cupy(), on_row=save)
             print(f"# N={n} {precision}: {time.time() - start:.0f} s", flush=True)
 
 

@@ -219,7 +219,7 @@ def check_against_numpy(scene: Scene, steps: int = 5, device=None, layout: str =
 
 def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",), device=None,
               threads=None, repeats=5, numpy_peer=True, progress=print, layouts=("auto",),
-              jax_peer=False, cupy_peer=False) -> dict:
+              jax_peer=False, cupy_peer=False, on_row=None) -> dict:
     """Measure every (N, E, precision, model) and return a JSON-ready record.
 
     ``threads``: CPU host threads splitting the ensembles (default: all cores).
@@ -228,7 +228,8 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
     peer's RK4 rate where measured, the fraction of the card's peak
     (``peak_fraction``, CUDA) and ``running_fraction``: the ensembles still
     integrating after the timed steps (below 1: failed ensembles froze and the
-    rate is overstated; the row text says so).
+    rate is overstated; the row text says so).  ``progress`` gets each row's text,
+    ``on_row`` the row itself as soon as it is measured (to save it before a long run ends).
     """
     dev = _warp.device(device)
     threads = (threads or os.cpu_count() or 1) if dev.is_cpu else 1
@@ -282,6 +283,8 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                     rows.append(row)
                     if progress:
                         progress(format_row(row))
+                    if on_row:
+                        on_row(row)
     return {
         "device": str(dev), "device_name": dev.name, "platform": platform.platform(),
         "processor": platform.processor() or platform.machine(), "cpu_count": os.cpu_count(),
