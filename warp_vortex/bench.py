@@ -316,7 +316,8 @@ def _jax_rate(scene: Scene, run: "_Runner", e: int, repeats: int, layouts=JAX_LA
     peer, timed from a device-resident state; ``jax_rk4_steps_per_s`` is the fastest layout's.
 
     The step count is calibrated on a peer with a traced count (one compile), then the timed peer has
-    that count compiled in (XLA knows the trip count; up to 1.3x faster at small E) and is warmed up."""
+    that count compiled in (XLA knows the trip count: 1.1-1.2x faster at N = 3, E <= 1e4 on an H100) and
+    is warmed up."""
     from .peers_jax import make_rk4
 
     dt = DEFAULT_DT * scene.radius
