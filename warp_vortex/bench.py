@@ -207,14 +207,30 @@ agrees to rounding; float32 rounding leaves ~1e-5 on the bench ring (R >= 10 a),
 formula or layout, not rounding."""
 
 
+def _peer_error(scene: Scene, q, advance, steps: int = 5) -> float:
+    """Largest |advance(q, dt, steps) - NumPy peer| from positions q (E, N, 2) (units a); ``advance``
+    returns the advanced positions as an array the host can read."""
+    dt = DEFAULT_DT * scene.radius
+    want = peers.rk4(q, dt, steps, scene.radius, scene.trap_constant, scene.repulsion_strength,
+                     scene.repulsion_exponent, scene.mobility)
+    return float(np.abs(np.asarray(advance(q, dt, steps), dtype=np.float64) - want).max())
+
+
+def _require_agreement(scene: Scene, err: float, name: str) -> None:
+    """Refuse to time a peer farther than :data:`CHECK_TOLERANCE` from the NumPy peer (NaN fails too)."""
+    if not err <= CHECK_TOLERANCE[scene.precision]:
+        raise RuntimeError(f"{name} and NumPy RK4 disagree by {err:.3g} for {scene}")
+
+
 def check_against_numpy(scene: Scene, steps: int = 5, device=None, layout: str = "auto") -> float:
     """Largest |Warp - NumPy| after ``steps`` RK4 steps of 8 ensembles (positions, units a)."""
-    dev = _warp.device(device)
-    run = _Runner(scene, 8, dev, 1, layout)
-    run.rk4(steps)
-    want = peers.rk4(run.xy, DEFAULT_DT * scene.radius, steps, scene.radius, scene.trap_constant,
-                     scene.repulsion_strength, scene.repulsion_exponent, scene.mobility)
-    return float(np.abs(run.state() - want).max())
+    run = _Runner(scene, 8, _warp.device(device), 1, layout)
+
+    def advance(q, dt, count):
+        run.rk4(count)
+        return run.state()
+
+    return _peer_error(scene, run.xy, advance, steps)
 
 
 def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",), device=None,
@@ -241,9 +257,7 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                 for layout, e in [(lay, e) for lay in layouts for e in es]:
                     peer = numpy_peer and model in peers.PEER_MODELS
                     if peer and e == es[0]:
-                        err = check_against_numpy(scene, device=device, layout=layout)
-                        if not err <= CHECK_TOLERANCE[precision]:  # NaN fails too
-                            raise RuntimeError(f"Warp and NumPy RK4 disagree by {err:.3g} for {scene}")
+                        _require_agreement(scene, check_against_numpy(scene, device=device, layout=layout), "Warp")
                     run = _Runner(scene, e, dev, min(threads, e), layout)
                     run.rk4(1)
                     m, t_rk = _time(run.rk4, repeats, reset=run.reset, max_count=MAX_SAMPLE_STEPS)
@@ -327,11 +341,8 @@ def _jax_rate(scene: Scene, run: "_Runner", e: int, repeats: int, layouts=JAX_LA
     rates = {}
     for layout in layouts:
         traced = make_rk4(*args, batch=layout, unroll=JAX_UNROLL)
-        want = peers.rk4(q[:8], dt, 5, scene.radius, scene.trap_constant, scene.repulsion_strength,
-                         scene.repulsion_exponent, scene.mobility)
-        err = float(np.abs(traced.get(traced(q[:8], dt, 5)) - want).max())
-        if not err <= CHECK_TOLERANCE[scene.precision]:
-            raise RuntimeError(f"JAX ({layout}) and NumPy RK4 disagree by {err:.3g} for {scene}")
+        err = _peer_error(scene, q[:8], lambda q8, dt8, count: traced.get(traced(q8, dt8, count)))
+        _require_agreement(scene, err, f"JAX ({layout})")
         try:
             state = traced.put(q)
             m, _ = _time(lambda count: traced(state, dt, count), 1, target=0.2)
@@ -382,11 +393,9 @@ def _array_peer_rate(scene: Scene, run: "_Runner", e: int, repeats: int, xp, to_
     args = (scene.radius, scene.trap_constant, scene.repulsion_strength, scene.repulsion_exponent, scene.mobility)
     q = run.xy.astype(np.float64)
     dtype = _warp.numpy_dtype(scene.precision)
-    want = peers.rk4(q[:8], dt, 5, *args)
-    got = to_host(peers.rk4(to_device(q[:8].astype(dtype)), dt, 5, *args, xp=xp))
-    err = float(np.abs(np.asarray(got, dtype=np.float64) - want).max())
-    if not err <= CHECK_TOLERANCE[scene.precision]:
-        raise RuntimeError(f"{name} and NumPy RK4 disagree by {err:.3g} for {scene}")
+    err = _peer_error(scene, q[:8], lambda q8, dt8, count: to_host(peers.rk4(to_device(q8.astype(dtype)), dt8, count,
+                                                                             *args, xp=xp)))
+    _require_agreement(scene, err, name)
     state = to_device(q.astype(dtype))
 
     def steps(count):
