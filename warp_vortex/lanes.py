@@ -559,10 +559,11 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int, split: int = 
                     P[slot] = trial  # barrier
                     nearest = scalar(1.0e30)
                     bad = scalar(0.0)
+                    if active:
+                        if not (wp.isfinite(trial[0]) and wp.isfinite(trial[1])):
+                            bad = scalar(1.0)
                     if wp.static(K == 1):
                         if active:
-                            if not (wp.isfinite(trial[0]) and wp.isfinite(trial[1])):
-                                bad = scalar(1.0)
                             nearest2 = scalar(1.0e30)
                             for o in range(1, wp.static(N)):
                                 d = trial - P[other(first, i, o)]
@@ -571,8 +572,6 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int, split: int = 
                     else:
                         nearest2 = scalar(1.0e30)
                         if active:
-                            if not (wp.isfinite(trial[0]) and wp.isfinite(trial[1])):
-                                bad = scalar(1.0)
                             for t in range(wp.static(SPAN)):
                                 o = 1 + k + t * wp.static(K)
                                 if o < wp.static(N):
