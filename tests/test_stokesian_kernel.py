@@ -15,6 +15,7 @@ from warp_vortex import stokesian as sd
 from warp_vortex import stokesian_device
 
 from . import reference as ref
+from .shipped import assert_table_current
 from .test_stability import paper_table
 
 TRIPLET = {0.01: (1.9421, 1.9485), 0.1: (1.9092, 1.9571), 1.0: (1.6899, 1.8381)}
@@ -23,11 +24,8 @@ TWO_SPHERES = {3.0: (0.961280, 0.470760, 0.998237, 0.268565),   # x11a, x12a, y1
 
 
 def test_shipped_tables_equal_a_fresh_build():
-    fresh = sd.lubrication_tables("FTS")
-    with np.load(stokesian_device.TABLE_FILE) as shipped:
-        for key, value in fresh.items():
-            if key != "level":
-                np.testing.assert_array_equal(shipped[key], np.asarray(value), err_msg=key)
+    assert_table_current(stokesian_device.TABLE_FILE, sd.lubrication_tables("FTS"), sd.evaluate_lubrication,
+                         2.0 + np.geomspace(1e-7, 200.0, 400))
 
 
 @pytest.mark.parametrize("s", sorted(TWO_SPHERES))

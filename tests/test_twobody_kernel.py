@@ -7,13 +7,12 @@ import warp_vortex as wv
 from warp_vortex import twobody, twobody_device
 
 from . import reference as ref
+from .shipped import assert_table_current
 
 
 def test_shipped_tables_equal_a_fresh_build():
-    fresh = twobody.device_tables()
-    with np.load(twobody_device.TABLE_FILE) as shipped:
-        for key, value in fresh.items():
-            np.testing.assert_array_equal(shipped[key], np.asarray(value), err_msg=key)
+    assert_table_current(twobody_device.TABLE_FILE, twobody.device_tables(), twobody.evaluate_tables,
+                         2.0 + np.geomspace(1e-7, 200.0, 400))
 
 
 @pytest.mark.parametrize("precision, smallest_gap", [("float64", 1e-6), ("float32", 1e-3)])
