@@ -92,8 +92,8 @@ def bench(out: str, ns: str, es: str, precisions: str, layouts: str, models: str
         with open(f"{out}/bench_rows.jsonl", "a") as fh:
             fh.write(json.dumps({**row, **stamp, "date": date}) + "\n")
 
-    for precision in precisions.split(","):
-        for n in (int(v) for v in ns.split(",")):
+    for n in (int(v) for v in ns.split(",")):  # N outer: a call cut short keeps every precision of the first N
+        for precision in precisions.split(","):
             start = time.time()
             run_bench(ns=(n,), es=tuple(int(float(v)) for v in es.split(",")), precisions=(precision,),
                       models=tuple(models.split(",")), device=DEVICE, numpy_peer=False, repeats=3,
