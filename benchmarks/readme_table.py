@@ -2,6 +2,7 @@
 
     python benchmarks/readme_table.py benchmarks/bench_gpu_h100_2026-12-14.jsonl
     python benchmarks/readme_table.py --grid benchmarks/bench_gpu_h100_grid_2026-12-14.jsonl
+    python benchmarks/readme_table.py --scaling benchmarks/bench_gpu_h100_grid_2026-12-14.jsonl
 
 ``--grid``: one line per (N, E), one column per (precision, model): the
 auto layout's rate and, in brackets, its ratio to JAX (OOM: the peer ran out
@@ -20,6 +21,7 @@ a sample, mostly call overhead, so their JAX rates are shown as "-".
 
 import argparse
 import json
+import math
 import sys
 
 
@@ -89,13 +91,39 @@ def grid(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def scaling(rows: list[dict], precision: str = "float64", model: str = "rpy") -> str:
+    """One line per N: the time of one RK4 step (us) at each E, then at the largest E the pair-steps/s
+    (ensemble-steps/s times the N (N - 1) / 2 pairs) and the local exponent p of cost ~ N^p against the
+    previous N (p = 2 for a fixed rate a pair at large N; from N = 3 to 8 the pair count alone gives 2.28)."""
+    rate = {(r["n"], r["ensembles"]): r["rk4_steps_per_s"] for r in rows
+            if r["model"] == model and r["precision"] == precision}
+    es = sorted({e for _, e in rate})
+    ns = sorted({n for n, _ in rate})
+    big = es[-1]
+    head = ["N", "pairs"] + [f"us a step, E = {_ensembles(e)}" for e in es]
+    head += [f"pair-steps/s, E = {_ensembles(big)}", "exponent of N"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for k, n in enumerate(ns):
+        cells = [str(n), str(n * (n - 1) // 2)]
+        cells += [_g(1e6 * e / rate[n, e]) if (n, e) in rate else "-" for e in es]
+        cells.append(_g(rate[n, big] * n * (n - 1) / 2) if (n, big) in rate else "-")
+        prev = ns[k - 1] if k else None
+        if prev is None or (n, big) not in rate or (prev, big) not in rate:
+            cells.append("-")
+        else:
+            cells.append(f"{math.log(rate[prev, big] / rate[n, big]) / math.log(n / prev):.2f}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("records", nargs="+", help="JSON-lines rows of gpu_session.py (bench_rows.jsonl)")
     p.add_argument("--grid", action="store_true", help="the (N, E) x (precision, model) grid table")
+    p.add_argument("--scaling", action="store_true", help="time a step against N and E, float64 RPY (scaling)")
     a = p.parse_args(argv)
     rows = [json.loads(line) for path in a.records for line in open(path) if line.strip()]
-    print(grid(rows) if a.grid else table(rows))
+    print(scaling(rows) if a.scaling else grid(rows) if a.grid else table(rows))
     return 0
 
 

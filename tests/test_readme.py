@@ -27,9 +27,28 @@ def test_stability_example_gives_the_even_n_table():
     assert scope["res"].counts == {"i": 1, "ii": 2, "iii": 1, "iv": 2, "v": 2}
 
 
+def _readme_table():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("readme_table", README.parent / "benchmarks" / "readme_table.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_scaling_table_recovers_a_known_cost_law():
+    """Rates of a made-up card where a step costs 2 us + N^2 E / 1e10 s: the table's times and exponents
+    must be those of the law, worked out here by hand."""
+    rows = [{"n": n, "ensembles": e, "precision": "float64", "model": "rpy",
+             "rk4_steps_per_s": e / (2e-6 + n * n * e / 1e10)} for n in (4, 8) for e in (1, 10**6)]
+    lines = _readme_table().scaling(rows).splitlines()
+    assert lines[0] == "| N | pairs | us a step, E = 1 | us a step, E = 1e6 | pair-steps/s, E = 1e6 | exponent of N |"
+    assert lines[2] == "| 4 | 6 | 2 | 1.6e3 | 3.75e9 | - |"  # 2 us + 1.6e-3 s; 6 pairs x 1e6 / 1.602e-3 s
+    assert lines[3] == "| 8 | 28 | 2.01 | 6.4e3 | 4.37e9 | 2.00 |"
+
+
 def test_gpu_table_is_the_one_its_record_gives():
     """The README's GPU performance tables must be the rows of the records they name, not hand-copied numbers."""
-    import importlib.util
     import json
     import re
 
@@ -37,9 +56,7 @@ def test_gpu_table_is_the_one_its_record_gives():
     text = README.read_text()
     section = text.split("## Performance\n", 1)[1].split("\n## ", 1)[0]
     record = re.search(r"rows in\s+`(benchmarks/bench_gpu_[^`]+\.jsonl)`", section).group(1)
-    spec = importlib.util.spec_from_file_location("readme_table", root / "benchmarks" / "readme_table.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = _readme_table()
     rows = [json.loads(line) for line in (root / record).read_text().splitlines() if line.strip()]
     assert module.table(rows) in section
     grids = re.findall(r"grid rows in\s+`(benchmarks/bench_gpu_[^`]+\.jsonl)`", section)
@@ -47,3 +64,6 @@ def test_gpu_table_is_the_one_its_record_gives():
     for grid in grids:
         rows = [json.loads(line) for line in (root / grid).read_text().splitlines() if line.strip()]
         assert module.grid(rows) in section
+    scaled = re.search(r"scaling rows in\s+`(benchmarks/bench_gpu_[^`]+\.jsonl)`", section).group(1)
+    rows = [json.loads(line) for line in (root / scaled).read_text().splitlines() if line.strip()]
+    assert module.scaling(rows) in section
