@@ -104,9 +104,10 @@ def scaling(rows: list[dict], precision: str = "float64", model: str = "rpy") ->
     head += [f"pair-steps/s, E = {_ensembles(big)}", "exponent of N"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for k, n in enumerate(ns):
-        cells = [str(n), str(n * (n - 1) // 2)]
+        pairs = n * (n - 1) // 2
+        cells = [str(n), str(pairs)]
         cells += [_g(1e6 * e / rate[n, e]) if (n, e) in rate else "-" for e in es]
-        cells.append(_g(rate[n, big] * n * (n - 1) / 2) if (n, big) in rate else "-")
+        cells.append(_g(rate[n, big] * pairs) if (n, big) in rate else "-")
         prev = ns[k - 1] if k else None
         if prev is None or (n, big) not in rate or (prev, big) not in rate:
             cells.append("-")
@@ -116,13 +117,18 @@ def scaling(rows: list[dict], precision: str = "float64", model: str = "rpy") ->
     return "\n".join(lines)
 
 
+def load_rows(*paths) -> list[dict]:
+    """The rows of JSON-lines records (``gpu_session.py``'s ``bench_rows.jsonl``), in order."""
+    return [json.loads(line) for path in paths for line in open(path) if line.strip()]
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("records", nargs="+", help="JSON-lines rows of gpu_session.py (bench_rows.jsonl)")
     p.add_argument("--grid", action="store_true", help="the (N, E) x (precision, model) grid table")
     p.add_argument("--scaling", action="store_true", help="time a step against N and E, float64 RPY (scaling)")
     a = p.parse_args(argv)
-    rows = [json.loads(line) for path in a.records for line in open(path) if line.strip()]
+    rows = load_rows(*a.records)
     print(scaling(rows) if a.scaling else grid(rows) if a.grid else table(rows))
     return 0
 

@@ -49,7 +49,6 @@ def test_scaling_table_recovers_a_known_cost_law():
 
 def test_gpu_table_is_the_one_its_record_gives():
     """The README's GPU performance tables must be the rows of the records they name, not hand-copied numbers."""
-    import json
     import re
 
     root = README.parent
@@ -57,13 +56,13 @@ def test_gpu_table_is_the_one_its_record_gives():
     section = text.split("## Performance\n", 1)[1].split("\n## ", 1)[0]
     record = re.search(r"rows in\s+`(benchmarks/bench_gpu_[^`]+\.jsonl)`", section).group(1)
     module = _readme_table()
-    rows = [json.loads(line) for line in (root / record).read_text().splitlines() if line.strip()]
+    rows = module.load_rows(root / record)
     assert module.table(rows) in section
     grids = re.findall(r"grid rows in\s+`(benchmarks/bench_gpu_[^`]+\.jsonl)`", section)
     assert len(grids) == 2
     for grid in grids:
-        rows = [json.loads(line) for line in (root / grid).read_text().splitlines() if line.strip()]
+        rows = module.load_rows(root / grid)
         assert module.grid(rows) in section
     scaled = re.search(r"scaling rows in\s+`(benchmarks/bench_gpu_[^`]+\.jsonl)`", section).group(1)
-    rows = [json.loads(line) for line in (root / scaled).read_text().splitlines() if line.strip()]
+    rows = module.load_rows(root / scaled)
     assert module.scaling(rows) in section
