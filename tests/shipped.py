@@ -3,9 +3,13 @@
 import numpy as np
 
 
-def assert_table_current(table_file, fresh: dict, evaluate, s) -> None:
+CONTACT_TO_FAR = 2.0 + np.geomspace(1e-7, 200.0, 400)
+"""Centre distances (units a) from a gap of 1e-7 a, below every table's closed-form tail, to 202 a."""
+
+
+def assert_table_current(table_file, fresh: dict, evaluate, s=CONTACT_TO_FAR) -> None:
     """The table in ``table_file`` has ``fresh``'s keys, integer entries and shapes, and gives the same
-    functions ``evaluate(s, tables=...)`` at the separations ``s`` to 1e-12 of (|f| + 1).
+    functions ``evaluate(s, tables=...)`` at the centre distances ``s`` to 1e-12 of (|f| + 1).
 
     Not bit for bit: fitted coefficients move in their last bits with the NumPy / SciPy build
     (up to 5.7e-15 on numpy 2.4.6, scipy 1.17.1)."""

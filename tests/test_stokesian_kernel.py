@@ -24,8 +24,7 @@ TWO_SPHERES = {3.0: (0.961280, 0.470760, 0.998237, 0.268565),   # x11a, x12a, y1
 
 
 def test_shipped_tables_equal_a_fresh_build():
-    assert_table_current(stokesian_device.TABLE_FILE, sd.lubrication_tables("FTS"), sd.evaluate_lubrication,
-                         2.0 + np.geomspace(1e-7, 200.0, 400))
+    assert_table_current(stokesian_device.TABLE_FILE, sd.lubrication_tables("FTS"), sd.evaluate_lubrication)
 
 
 @pytest.mark.parametrize("s", sorted(TWO_SPHERES))

@@ -11,8 +11,7 @@ from .shipped import assert_table_current
 
 
 def test_shipped_tables_equal_a_fresh_build():
-    assert_table_current(twobody_device.TABLE_FILE, twobody.device_tables(), twobody.evaluate_tables,
-                         2.0 + np.geomspace(1e-7, 200.0, 400))
+    assert_table_current(twobody_device.TABLE_FILE, twobody.device_tables(), twobody.evaluate_tables)
 
 
 @pytest.mark.parametrize("precision, smallest_gap", [("float64", 1e-6), ("float32", 1e-3)])
