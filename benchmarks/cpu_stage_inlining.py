@@ -1,4 +1,4 @@
-"""The register RK4 kernel on the CPU with its four stages rolled (the default for N > 6) against inlined.
+"""The register RK4 kernel on the CPU with its four stages rolled (its default for N > 6) against inlined.
 
     python benchmarks/cpu_stage_inlining.py OUT.json [--n 7,8,10,12,16] [--ensembles 1024] [--threads 2]
 
@@ -17,11 +17,11 @@ import sys
 
 import warp
 
+from warp_vortex import fast
+from warp_vortex.bench import run_bench
+
 
 def _variant(inline: bool, ns, e: int, threads: int) -> list[dict]:
-    from warp_vortex import fast
-    from warp_vortex.bench import run_bench
-
     if inline:
         fast.UNROLLED_STAGES_MAX_N = fast.MAX_N  # simulate's compiled-in exponent keeps its own threshold
     record = run_bench(ns=tuple(ns), es=(e,), precisions=("float64",), models=("rpy",), device="cpu",
@@ -32,15 +32,18 @@ def _variant(inline: bool, ns, e: int, threads: int) -> list[dict]:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("out", help="JSON record to write")
-    p.add_argument("--n", default="7,8,10,12,16", help="comma-separated sphere counts, each > 6 (default 7,8,10,12,16)")
+    p.add_argument("--n", default="7,8,10,12,16",
+                   help=f"comma-separated sphere counts, {fast.UNROLLED_STAGES_MAX_N} < N <= {fast.MAX_N} "
+                        "(default 7,8,10,12,16)")
     p.add_argument("--ensembles", type=int, default=1024, help="ensembles E (default 1024)")
     p.add_argument("--threads", type=int, default=2, help="host threads (default 2)")
     p.add_argument("--variant", choices=("rolled", "inlined"), help=argparse.SUPPRESS)  # one child process
     a = p.parse_args(argv)
     ns = [int(v) for v in a.n.split(",")]
-    bad = [n for n in ns if not 6 < n <= 16]
+    bad = [n for n in ns if not fast.UNROLLED_STAGES_MAX_N < n <= fast.MAX_N]
     if bad:
-        p.error(f"--n {bad} is invalid: the stages are rolled only for 6 < N <= 16 (register kernel)")
+        p.error(f"--n {bad} is invalid: the register kernel rolls its stages only for "
+                f"{fast.UNROLLED_STAGES_MAX_N} < N <= {fast.MAX_N}")
     if a.variant:
         json.dump(_variant(a.variant == "inlined", ns, a.ensembles, a.threads), sys.stdout)
         return 0
