@@ -16,6 +16,16 @@ def test_main_job_runs_the_default_scene(capsys):
     assert out.count("status OK") == 4
 
 
+def test_main_job_averages_past_the_transition(capsys):
+    """Four different perturbations reach the one drafting cycle; the default window must lie past all
+    four transitions, so their means agree (to tau = 500 they spread over 1.27-1.38 Omega_1)."""
+    import re
+
+    assert cli.main(["run", "--quiet"]) == 0
+    means = [float(m) for m in re.findall(r"second half ([0-9.]+) Omega_1", capsys.readouterr().out)]
+    assert len(means) == 4 and max(means) - min(means) < 2e-3 and min(means) > 1.4
+
+
 def test_bad_scene_is_a_clear_error(capsys):
     assert cli.main(["run", "--n", "0", "--quiet"]) == 2
     assert "Scene.n = 0" in capsys.readouterr().err

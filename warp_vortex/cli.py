@@ -148,15 +148,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="simulate perturbed regular clusters (default: a small embedded scene)",
                          description="Simulate ensembles of perturbed regular clusters and print a summary. "
-                                     "With no options: N=3, R/a=10, K=10, RPY, 4 ensembles, tau up to 500 "
-                                     "(through the transition into the limit cycle), adaptive rk45, CPU.")
+                                     "With no options: N=3, R/a=10, K=10, RPY, 4 ensembles, tau up to 1200 "
+                                     "(through the transition, tau ~ 300, into the limit cycle: the means "
+                                     "over the second half are the cycle's), adaptive rk45, CPU.")
     _add_scene_arguments(run)
     g = run.add_argument_group("run")
     g.add_argument("--ensembles", type=int, default=4, help="number of independent ensembles E (default 4)")
     g.add_argument("--amplitude", type=float, default=0.01,
                    help="relative size of the random initial displacements (default 0.01)")
     g.add_argument("--seed", type=int, default=0, help="random seed of the perturbations (default 0)")
-    g.add_argument("--t-end", type=float, default=500.0, help="reduced end time tau = Omega_1 t (default 500)")
+    g.add_argument("--t-end", type=float, default=1200.0, help="reduced end time tau = Omega_1 t (default 1200)")
     g.add_argument("--dt", type=float, default=None,
                    help="reduced step, first trial step of adaptive methods (default pi/180: one degree of orbit)")
     g.add_argument("--integrator", default="rk45",
