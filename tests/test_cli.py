@@ -289,3 +289,16 @@ def test_a_first_call_compile_stays_out_of_the_bench_calibration(monkeypatch):
     m, times = bench._time(fn, 3, target=0.2)
     assert abs(m - 200_000) <= 1 and calls[0] == 1
     assert np.allclose(times, 0.2, rtol=1e-5)
+
+
+def test_bench_record_names_the_host_cpu():
+    """The CPU model and vector flags come from /proc/cpuinfo's first processor, whatever its format."""
+    from warp_vortex.bench import host_cpu
+
+    x86 = ("processor\t: 0\nvendor_id\t: AuthenticAMD\nmodel name\t: AMD EPYC 9B14\n"
+           "flags\t\t: fpu sse sse4_2 avx fma avx2 avx512f avx512vl\n\n"
+           "processor\t: 1\nmodel name\t: something else\nflags\t\t: fpu\n")
+    assert host_cpu(x86) == {"cpu_model": "AMD EPYC 9B14", "cpu_features": ["sse4_2", "avx", "avx2", "fma", "avx512f"]}
+    arm = "processor\t: 0\nBogoMIPS\t: 50.00\nFeatures\t: fp asimd evtstrm aes\nCPU implementer\t: 0x41\n"
+    assert host_cpu(arm)["cpu_features"] == ["asimd"]
+    assert set(host_cpu()) == {"cpu_model", "cpu_features"}

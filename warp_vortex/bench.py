@@ -302,10 +302,33 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
     return {
         "device": str(dev), "device_name": dev.name, "platform": platform.platform(),
         "processor": platform.processor() or platform.machine(), "cpu_count": os.cpu_count(),
-        "warp_version": wp.__version__, "numpy_version": np.__version__,
+        **host_cpu(), "warp_version": wp.__version__, "numpy_version": np.__version__,
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "repeats": repeats, "rows": rows,
     }
+
+
+CPU_FEATURES = ("sse4_2", "avx", "avx2", "fma", "avx512f", "neon", "asimd")
+"""The vector-ISA flags a record keeps: CPU rates of the register kernel depend on the register file."""
+
+
+def host_cpu(cpuinfo: str | None = None) -> dict:
+    """The host CPU's ``cpu_model`` and ``cpu_features`` (those of :data:`CPU_FEATURES` it has), from
+    ``cpuinfo`` (the text of ``/proc/cpuinfo``; read when None, empty where there is none)."""
+    if cpuinfo is None:
+        try:
+            with open("/proc/cpuinfo") as fh:
+                cpuinfo = fh.read()
+        except OSError:
+            cpuinfo = ""
+    fields = {}
+    for line in cpuinfo.splitlines():
+        key, sep, value = line.partition(":")
+        if sep:
+            fields.setdefault(key.strip().lower(), value.strip())
+    model = fields.get("model name") or fields.get("cpu model") or platform.processor() or platform.machine()
+    flags = set((fields.get("flags") or fields.get("features") or "").split())
+    return {"cpu_model": model, "cpu_features": [f for f in CPU_FEATURES if f in flags]}
 
 
 def out_of_device_memory(err: BaseException) -> bool:
