@@ -12,21 +12,13 @@ A row of a later record replaces one of an earlier record with the same device, 
 layout and threads (e.g. a newer kernel measured at a few points over a whole table).
 """
 
-import json
 import sys
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-
-
-def load(path: str) -> list[dict]:
-    text = open(path).read()
-    if path.endswith(".jsonl"):
-        return [json.loads(line) for line in text.splitlines() if line.strip()]
-    record = json.loads(text)
-    return [{**row, "device_name": record["device_name"], "date": record["date"]} for row in record["rows"]]
+from readme_table import has_valid_jax_rate, load_rows  # noqa: E402  (this script's folder)
 
 
 def series(rows: list[dict]) -> dict:
@@ -37,7 +29,7 @@ def series(rows: list[dict]) -> dict:
         if r["threads"] > 1:
             base += f" {r['threads']} threads"
         out.setdefault((f"{base} Warp {r['layout']}", "-"), []).append(r)
-        if "jax_layout" in r:  # earlier rows timed the JAX peer's call overhead (README, "The JAX peer, corrected")
+        if has_valid_jax_rate(r):
             out.setdefault((f"{base} JAX", "--"), []).append({**r, "rk4_steps_per_s": r["jax_rk4_steps_per_s"]})
         if "cupy_rk4_steps_per_s" in r:
             out.setdefault((f"{base} CuPy", "-."), []).append({**r, "rk4_steps_per_s": r["cupy_rk4_steps_per_s"]})
@@ -55,7 +47,7 @@ def latest(rows: list[dict]) -> list[dict]:
 
 
 def main(png: str, paths: list[str]) -> None:
-    rows = latest([row for p in paths for row in load(p) if row.get("model", "rpy") == "rpy"])
+    rows = latest([row for row in load_rows(*paths) if row.get("model", "rpy") == "rpy"])
     plt.rcParams["axes.prop_cycle"] = plt.cycler(color=plt.cm.tab20.colors)  # more series than 10 colours
     fig, (ax_e, ax_n) = plt.subplots(1, 2, figsize=(14, 5.5))
     for (label, style), sub in series(rows).items():

@@ -40,9 +40,14 @@ def _rate(row: dict) -> str:
     return text if row.get("running_fraction", 1.0) == 1.0 else f"({text})†"
 
 
+def has_valid_jax_rate(row: dict) -> bool:
+    """Whether the row's JAX rate counts: only rows that name the peer's layout (see the module doc)."""
+    return "jax_layout" in row
+
+
 def jax_ratio(row: dict) -> str | None:
     """The row's ratio to the JAX peer as ``12.3x``, ``OOM``, or None where it has no valid one."""
-    if "jax_layout" in row:
+    if has_valid_jax_rate(row):
         return f"{row['speedup_vs_jax']:.3g}x"
     if "jax_error" in row and "jax_layout_rates" in row:
         return "OOM"
@@ -118,13 +123,24 @@ def scaling(rows: list[dict], precision: str = "float64", model: str = "rpy") ->
 
 
 def load_rows(*paths) -> list[dict]:
-    """The rows of JSON-lines records (``gpu_session.py``'s ``bench_rows.jsonl``), in order."""
-    return [json.loads(line) for path in paths for line in open(path) if line.strip()]
+    """The rows of the records, in order: JSON-lines files of rows that each carry ``device_name``
+    (``gpu_session.py``'s ``bench_rows.jsonl``) or ``warp-vortex bench -o`` JSON records (their device
+    name and date are copied into each row)."""
+    rows = []
+    for path in map(str, paths):
+        with open(path) as fh:
+            if path.endswith(".jsonl"):
+                rows += [json.loads(line) for line in fh if line.strip()]
+            else:
+                record = json.load(fh)
+                rows += [{**row, "device_name": record["device_name"], "date": record["date"]}
+                         for row in record["rows"]]
+    return rows
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("records", nargs="+", help="JSON-lines rows of gpu_session.py (bench_rows.jsonl)")
+    p.add_argument("records", nargs="+", help="records: JSON-lines rows of gpu_session.py or bench -o JSON")
     p.add_argument("--grid", action="store_true", help="the (N, E) x (precision, model) grid table")
     p.add_argument("--scaling", action="store_true", help="time a step against N and E, float64 RPY (scaling)")
     a = p.parse_args(argv)
