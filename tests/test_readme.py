@@ -17,6 +17,9 @@ def test_use_example_runs_into_the_limit_cycle():
     exec(compile(_block("Use").replace("count=1000", "count=4"), "README:Use", "exec"), scope)
     assert np.all(scope["traj"].status == 0)
     assert np.all(scope["cycle"].mean_frequency > 1.4)
+    cycle = scope["wv"].limit_cycle(scope["traj"], start=600.0)  # the example's window: past every transition
+    assert cycle.periodic.all() and np.all(cycle.transition_time < 600.0)
+    assert np.allclose(cycle.mean_frequency, scope["cycle"].mean_frequency, rtol=1e-6)
 
 
 def test_stability_example_gives_the_even_n_table():

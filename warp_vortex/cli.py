@@ -149,7 +149,7 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="simulate perturbed regular clusters (default: a small embedded scene)",
                          description="Simulate ensembles of perturbed regular clusters and print a summary. "
                                      "With no options: N=3, R/a=10, K=10, RPY, 4 ensembles, tau up to 1200 "
-                                     "(through the transition, tau ~ 300, into the limit cycle: the means "
+                                     "(through the transition, tau ~ 300-400, into the limit cycle: the means "
                                      "over the second half are the cycle's), adaptive rk45, CPU.")
     _add_scene_arguments(run)
     g = run.add_argument_group("run")
