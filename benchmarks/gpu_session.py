@@ -73,6 +73,10 @@ def accuracy(out: str) -> None:
 
 
 def _has_cupy() -> bool:
+    """Whether the CuPy peer runs: CuPy imports and ``GPU_SESSION_CUPY=0`` does not turn it off (it is the
+    slowest peer, ~1e3x below Warp: a short device call may skip it)."""
+    if os.environ.get("GPU_SESSION_CUPY", "1") == "0":
+        return False
     try:
         import cupy  # noqa: F401
     except ImportError:
