@@ -48,7 +48,7 @@ def latest(rows: list[dict]) -> list[dict]:
 
 def main(png: str, paths: list[str]) -> None:
     rows = latest([row for row in load_rows(*paths) if row.get("model", "rpy") == "rpy"])
-    plt.rcParams["axes.prop_cycle"] = plt.cycler(color=plt.cm.tab20.colors)  # more series than 10 colours
+    plt.rcParams["axes.prop_cycle"] = plt.cycler(color=plt.cm.tab20.colors + plt.cm.tab20b.colors)  # up to 40 series
     fig, (ax_e, ax_n) = plt.subplots(1, 2, figsize=(14, 5.5))
     for (label, style), sub in series(rows).items():
         for n, marker in ((3, "o"), (8, "s")):
@@ -60,7 +60,7 @@ def main(png: str, paths: list[str]) -> None:
             if r["ensembles"] >= largest.get(r["n"], {"ensembles": 0})["ensembles"]:
                 largest[r["n"]] = r
         pts = sorted((n, r["rk4_steps_per_s"]) for n, r in largest.items())
-        if len(pts) > 1:
+        if pts:  # a lone point (a layout at one N only, e.g. the CPU arrays kernel at N = 32) shows as its marker
             ax_n.loglog(*zip(*pts), style, marker="o", ms=4, label=label)
     ax_e.set_xlabel("ensembles E")
     ax_e.set_title("RK4, RPY: throughput against batch size (N = 3 circles, N = 8 squares)", fontsize=9)
