@@ -133,6 +133,35 @@ def test_register_kernel_equals_the_general_tableau_kernel(model, n):
     np.testing.assert_allclose(fast.min_distance, general.min_distance, rtol=1e-13)
 
 
+@pytest.mark.parametrize("flags, want", [
+    ("-march=native -mllvm=-inline-threshold=9000 -mllvm=-slp-recursion-max-depth=4 -mllvm=-undef-reg-clearance=1",
+     "-march=native -mllvm=-inline-threshold=9000 -mllvm=-undef-reg-clearance=1"),  # Warp 1.20's default, shortened
+    ("-march=native -mllvm -slp-recursion-max-depth=12", "-march=native"),  # the two-word -mllvm form
+    ("-march=native -fno-vectorize", "-march=native -fno-vectorize"),  # no cap: unchanged
+    ("", ""),  # generic target
+    (None, None),  # Warp's LLVM defaults: the module inherits them
+])
+def test_register_kernels_drop_only_the_slp_depth_cap_from_warps_cpu_flags(monkeypatch, flags, want):
+    import warp as wp
+
+    from warp_vortex import _warp
+
+    monkeypatch.setattr(wp.config, "cpu_compiler_flags", flags)
+    assert _warp.cpu_flags_without_slp_cap() == want
+
+
+def test_the_register_kernel_module_is_built_without_the_slp_depth_cap():
+    import warp as wp
+
+    from warp_vortex.fast import register_rk4
+
+    options = register_rk4("float64", "rpy", True, 5).module.options
+    assert "slp-recursion-max-depth" not in options["cpu_compiler_flags"]
+    if wp.config.cpu_compiler_flags is not None:
+        assert options["cpu_compiler_flags"].split() == [
+            f for f in wp.config.cpu_compiler_flags.split() if "slp-recursion-max-depth" not in f]
+
+
 def test_small_batches_are_spread_over_every_sm_of_a_card():
     from types import SimpleNamespace
 

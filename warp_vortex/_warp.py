@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 
 import numpy as np
 import warp as wp
@@ -44,6 +45,22 @@ def device(name: str | None = None):
 def preload(kernel, dev) -> None:
     """Compile or load ``kernel``'s module on ``dev`` now, before threads launch it."""
     wp.load_module(kernel.module, device=dev)
+
+
+SLP_DEPTH_CAP = re.compile(r"\s*-mllvm[= ]-slp-recursion-max-depth=\d+")
+"""Warp's cap on the recursion depth of LLVM's SLP vectoriser in its default CPU flags (4; LLVM's own is 12)."""
+
+
+def cpu_flags_without_slp_cap() -> str | None:
+    """Warp's CPU compiler flags (``wp.config.cpu_compiler_flags``, as set now) less :data:`SLP_DEPTH_CAP`.
+
+    The register-resident RK4 kernels (:mod:`warp_vortex.fast`) compile with these as their module's
+    ``cpu_compiler_flags``: with the cap they ran 1.2x (N = 3) to 2.2x (N = 8, 10) slower on one core
+    (float64 RPY, E = 1024, AMD EPYC with AVX2, Warp 1.20.1; ``benchmarks/cpu_compiler_flags.py``).
+    CUDA builds ignore them.  None (Warp's LLVM defaults, no cap) stays None: the module inherits it.
+    """
+    flags = wp.config.cpu_compiler_flags
+    return None if flags is None else SLP_DEPTH_CAP.sub("", flags)
 
 
 def scalar_type(precision: str):

@@ -13,7 +13,7 @@ import functools
 
 import warp as wp
 
-from . import physics
+from . import _warp, physics
 from .kernels import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, kernels
 
 MAX_N = 16
@@ -98,7 +98,8 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: 
             return STATUS_OVERLAP, r_min
         return STATUS_OK, r_min
 
-    @wp.kernel(enable_backward=False, module="unique")
+    @wp.kernel(enable_backward=False, module="unique",
+               module_options={"cpu_compiler_flags": _warp.cpu_flags_without_slp_cap()})
     def rk4(
         q_io: wp.array2d(dtype=vec2),
         dt: scalar,
