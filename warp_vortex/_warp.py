@@ -55,7 +55,7 @@ def cpu_flags_without_slp_cap() -> str | None:
     """Warp's CPU compiler flags (``wp.config.cpu_compiler_flags``, as set now) less :data:`SLP_DEPTH_CAP`.
 
     The register-resident RK4 kernels (:mod:`warp_vortex.fast`) compile with these as their module's
-    ``cpu_compiler_flags``: with the cap they ran 1.2x (N = 3) to 2.2x (N = 8, 10) slower on one core
+    ``cpu_compiler_flags``: with the cap they ran 1.14-1.18x (N = 3) to 1.9-2.4x (N = 7..10) slower on one core
     (float64 RPY, E = 1024, AMD EPYC with AVX2, Warp 1.20.1; ``benchmarks/cpu_compiler_flags.py``).
     CUDA builds ignore them.  None (Warp's LLVM defaults, no cap) stays None: the module inherits it.
     """

@@ -23,8 +23,8 @@ UNROLLED_STAGES_MAX_N = 6
 code needs fewer registers (float64 sm_90, N = 3: 120 against 151 rolled; no spills to N = 6) and
 runs faster (H200, N = 3, E = 1e6: 1.05e10 against 6.9e9 ensemble-steps/s); beyond, both spill
 and the rolled loop, with a quarter of the code, is faster (N = 8, E = 1e5: 8.1e8 against 6.8e8).  On the
-CPU, built without Warp's SLP cap, rolled is faster too (inlined / rolled 0.65 at N = 8, 0.81 at N = 10;
-``benchmarks/cpu.md``)."""
+CPU, built without Warp's SLP cap, rolled is faster too (inlined / rolled 0.65 at N = 8, 0.81 at N = 10,
+but 1.14 at N = 12; ``benchmarks/cpu.md``)."""
 
 
 @functools.cache
