@@ -204,12 +204,30 @@ def lanes_preferred(n: int, ensembles: int, precision: str = "float64") -> bool:
     return n > 8 or (n >= LANES_MIN_N[precision] and ensembles <= 10_000)
 
 
+CPU_REGISTERS_MAX_N = {"none": MAX_N, "oseen": MAX_N, "rpy": 12, "twobody": MAX_N}
+"""Largest N for which ``kernel_layout="auto"`` runs RK4 in the register kernel on the CPU, by model;
+above it the tableau kernel.  Measured on one core of an AMD EPYC (AVX2), E = 1024, float64 and
+float32, both layouts in the same run, two runs (``benchmarks/bench_cpu1_crossover_2026-12-16b.json``,
+``-16c``, ``bench_cpu1_crossover_none_2026-12-16.json``, ``-16b``): the tableau kernel / the register
+kernel, RPY 0.67-0.82 at N = 10, 0.99-1.06 at N = 12, 1.00-1.16 at N = 13, 1.10-1.23 at N = 15 and 16;
+oseen 0.58-0.82 and none 0.57-0.87 at every N to 16 (rounds the host ran at half rate aside); twobody
+0.96-1.12 (level; the register kernel stays)."""
+
+
+def cpu_registers_preferred(n: int, mobility: str) -> bool:
+    """Whether ``kernel_layout="auto"`` runs RK4 for N = ``n`` in the register kernel on the CPU
+    (:data:`CPU_REGISTERS_MAX_N`)."""
+    return n <= CPU_REGISTERS_MAX_N[mobility]
+
+
 def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto", dev=None,
                        ensembles: int | None = None):
     """(kernel, layout name) that runs a fixed-step explicit ``method`` for N = ``n``.
 
     ``auto`` on a CUDA device ``dev`` with ``ensembles`` per launch picks lanes where
-    :func:`lanes_preferred`, else registers for N <= 16, else the tableau kernel; lanes take
+    :func:`lanes_preferred`, else registers for N <= 16, else the tableau kernel; on the CPU, registers
+    where :func:`cpu_registers_preferred`, else the tableau kernel; ``registers`` forces them for
+    N <= 16 (benchmarks); lanes take
     :func:`warp_vortex.lanes.split_for` lanes a sphere (one on the CPU).
     """
     repulsion = scene.repulsion_strength > 0.0
@@ -223,7 +241,9 @@ def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto"
                              f"{scene.mobility!r}: it runs RK4 with a pairwise model only")
         split = lanes.split_for(n, ensembles or 1, dev.sm_count if dev is not None and dev.is_cuda else 0)
         return lanes_rk4(scene.precision, scene.mobility, repulsion, n, split), "lanes"
-    if method.name == "rk4" and n <= MAX_N and kernel_layout != "arrays" and pairwise:
+    cpu_auto = kernel_layout == "auto" and dev is not None and dev.is_cpu
+    if (method.name == "rk4" and n <= MAX_N and kernel_layout != "arrays" and pairwise
+            and not (cpu_auto and not cpu_registers_preferred(n, scene.mobility))):
         # the exponent is compiled in where the stages are inlined; in the rolled kernels it would grow
         # the float64 spill stack (sm_90, N = 8: 568 -> 808 B, benchmarks/cubin_stats.py)
         compiled_in = repulsion and n <= UNROLLED_STAGES_MAX_N
@@ -321,7 +341,8 @@ def simulate(
     kernel_layout : ``"auto"`` (default) runs RK4 with a pairwise model
         in the lane-parallel kernel of :mod:`warp_vortex.lanes` on CUDA
         where it is faster (:func:`lanes_preferred`: N > 8, or E <= 1e4 with
-        3 <= N <= 8 in float64 and N = 8 in float32), else with N <= 16 in the register-resident kernel of
+        3 <= N <= 8 in float64 and N = 8 in float32), else with N <= 16 (on the CPU:
+        :func:`cpu_registers_preferred`, RPY N <= 12) in the register-resident kernel of
         :mod:`warp_vortex.fast`; ``"arrays"`` forces the general tableau
         kernel, ``"lanes"`` the lane kernel (one thread per sphere; on CUDA a
         batch too small to fill the card gives each sphere several,
