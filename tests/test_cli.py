@@ -71,6 +71,28 @@ def test_bench_config_file_is_read_and_checked(tmp_path, capsys):
     assert "bench.sizes" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("options, named", [(["--layout", "auto,register"], "'register'"),
+                                            (["--repeats", "0"], "repeats = 0"),
+                                            (["--threads", "0"], "threads = 0")])
+def test_bench_refuses_a_bad_option_before_timing(options, named, capsys):
+    assert cli.main(["bench", "--n", "2", "--ensembles", "2", "--no-numpy", *options]) == 2
+    err = capsys.readouterr().err
+    assert named in err and "invalid" in err and "N=" not in err
+
+
+def test_bench_config_takes_a_scalar_or_a_comma_string_for_a_list(tmp_path):
+    import json
+
+    cfg = tmp_path / "bench.toml"
+    cfg.write_text('[bench]\nn = "2,3"\nensembles = 2\nlayout = "arrays"\nprecision = "float32"\n'
+                   'repeats = 1\nnumpy = false\n')
+    out = tmp_path / "bench.json"
+    assert cli.main(["bench", "--config", str(cfg), "--threads", "1", "-o", str(out)]) == 0
+    rows = json.loads(out.read_text())["rows"]
+    assert [(r["n"], r["ensembles"], r["layout"], r["precision"]) for r in rows] == [
+        (2, 2, "arrays", "float32"), (3, 2, "arrays", "float32")]
+
+
 def test_card_peaks_match_the_datasheets():
     """Vector peaks from SM count x FMA rate x boost clock against NVIDIA's datasheet figures."""
     from types import SimpleNamespace

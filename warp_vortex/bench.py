@@ -233,6 +233,11 @@ def check_against_numpy(scene: Scene, steps: int = 5, device=None, layout: str =
     return _peer_error(scene, run.xy, advance, steps)
 
 
+BENCH_LAYOUTS = ("auto", "registers", "arrays", "lanes")
+"""Kernel layouts a bench times: ``auto`` (what ``simulate`` runs), the register kernel (N <= 16; the
+tableau kernel above), the general tableau kernel, and the lane kernel."""
+
+
 def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",), device=None,
               threads=None, repeats=5, numpy_peer=True, progress=print, layouts=("auto",),
               jax_peer=False, cupy_peer=False, on_row=None) -> dict:
@@ -247,6 +252,14 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
     rate is overstated; the row text says so).  ``progress`` gets each row's text,
     ``on_row`` the row itself as soon as it is measured (to save it before a long run ends).
     """
+    unknown = [lay for lay in layouts if lay not in BENCH_LAYOUTS]
+    if unknown or not layouts:
+        raise ValueError(f"layouts = {list(layouts)!r} is invalid: one or more of {', '.join(BENCH_LAYOUTS)}")
+    if not (isinstance(repeats, int) and repeats >= 1):
+        raise ValueError(f"repeats = {repeats!r} is invalid: timed repetitions must be an integer >= 1")
+    if threads is not None and not (isinstance(threads, int) and threads >= 1):
+        raise ValueError(f"threads = {threads!r} is invalid: host threads must be an integer >= 1 "
+                         "(None: all cores)")
     dev = _warp.device(device)
     threads = (threads or os.cpu_count() or 1) if dev.is_cpu else 1
     rows = []

@@ -110,15 +110,23 @@ def _cycle(args) -> int:
     return 0 if traj.ok.all() else 1
 
 
-def _ints(text):
-    return [int(float(x)) for x in text.split(",")]
+def _ints(value):
+    """``"3,8"``, ``[3, 8]`` or ``3`` (a command-line option or a TOML value) as a list of ints."""
+    items = value.split(",") if isinstance(value, str) else value if isinstance(value, list) else [value]
+    return [int(float(x)) for x in items]
+
+
+def _strs(value):
+    """``"a,b"`` or ``["a", "b"]`` as a list of strings."""
+    return value.split(",") if isinstance(value, str) else [str(x) for x in value] if isinstance(value, list) \
+        else [str(value)]
 
 
 def _bench(args) -> int:
     from .bench import run_bench, write_record
 
-    options = dict(ns=_ints(args.n), es=_ints(args.ensembles), precisions=args.precision.split(","),
-                   models=args.mobility.split(","), repeats=args.repeats, layouts=args.layout.split(","),
+    options = dict(ns=_ints(args.n), es=_ints(args.ensembles), precisions=_strs(args.precision),
+                   models=_strs(args.mobility), repeats=args.repeats, layouts=_strs(args.layout),
                    jax_peer=args.jax, cupy_peer=args.cupy, numpy_peer=not args.no_numpy)
     if args.config:
         import tomllib
@@ -131,7 +139,8 @@ def _bench(args) -> int:
         unknown = sorted(set(table) - set(names))
         if unknown:
             raise ValueError(f"bench.{unknown[0]} in {args.config} is unknown; allowed keys: {', '.join(names)}")
-        options.update({names[key]: value for key, value in table.items()})
+        lists = {"n": _ints, "ensembles": _ints, "precision": _strs, "mobility": _strs, "layout": _strs}
+        options.update({names[key]: (lists[key](value) if key in lists else value) for key, value in table.items()})
     record = run_bench(device=args.device, threads=args.threads, **options)
     if args.output:
         write_record(record, args.output)
@@ -219,8 +228,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="also time the CuPy peer: the NumPy peer's code on CuPy arrays (needs CuPy and a GPU)")
     bench.add_argument("--layout", default="auto",
                        help="kernel layouts, comma-separated: auto (what simulate runs: lanes or registers by N, E and "
-                            "precision on CUDA, registers for N <= 16 on the CPU), arrays, lanes "
-                            "(one thread per sphere, several for a small batch on CUDA); e.g. auto,lanes")
+                            "precision on CUDA; on the CPU registers for N <= 16, RPY N <= 12), registers (N <= 16), "
+                            "arrays (the general tableau kernel), lanes (one thread per sphere, several for a small "
+                            "batch on CUDA); e.g. auto,lanes")
     bench.add_argument("--config", default=None,
                        help="TOML file with a [bench] table (n, ensembles, precision, mobility, repeats, layout, "
                             "jax, cupy, numpy) overriding the options, e.g. sweeps/bench.toml")
