@@ -49,7 +49,7 @@ def latest(rows: list[dict]) -> list[dict]:
 def main(png: str, paths: list[str]) -> None:
     rows = latest([row for row in load_rows(*paths) if row.get("model", "rpy") == "rpy"])
     plt.rcParams["axes.prop_cycle"] = plt.cycler(color=plt.cm.tab20.colors + plt.cm.tab20b.colors)  # up to 40 series
-    fig, (ax_e, ax_n) = plt.subplots(1, 2, figsize=(14, 5.5))
+    fig, (ax_e, ax_n) = plt.subplots(1, 2, figsize=(14, 8))
     for (label, style), sub in series(rows).items():
         for n, marker in ((3, "o"), (8, "s")):
             pts = sorted((r["ensembles"], r["rk4_steps_per_s"]) for r in sub if r["n"] == n)
@@ -69,7 +69,7 @@ def main(png: str, paths: list[str]) -> None:
     for ax in (ax_e, ax_n):
         ax.set_ylabel("ensemble-steps per second")
         ax.grid(True, which="both", lw=0.3)
-        ax.legend(fontsize=6, ncol=2)
+        ax.legend(fontsize=6, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.1))  # below: off the data
     fig.tight_layout()
     fig.savefig(png, dpi=130)
 
