@@ -232,18 +232,18 @@ def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto"
     """
     repulsion = scene.repulsion_strength > 0.0
     pairwise = not MODELS[scene.mobility].manybody
-    if (kernel_layout == "auto" and method.name == "rk4" and pairwise and dev is not None and dev.is_cuda
-            and ensembles is not None and lanes_preferred(n, ensembles, scene.precision)):
-        kernel_layout = "lanes"
+    if kernel_layout == "auto" and method.name == "rk4" and pairwise and dev is not None:
+        if dev.is_cuda and ensembles is not None and lanes_preferred(n, ensembles, scene.precision):
+            kernel_layout = "lanes"
+        elif dev.is_cpu and not cpu_registers_preferred(n, scene.mobility):
+            kernel_layout = "arrays"
     if kernel_layout == "lanes":
         if method.name != "rk4" or not pairwise:
             raise ValueError(f"kernel_layout = 'lanes' is invalid for integrator {method.name!r} with mobility "
                              f"{scene.mobility!r}: it runs RK4 with a pairwise model only")
         split = lanes.split_for(n, ensembles or 1, dev.sm_count if dev is not None and dev.is_cuda else 0)
         return lanes_rk4(scene.precision, scene.mobility, repulsion, n, split), "lanes"
-    cpu_auto = kernel_layout == "auto" and dev is not None and dev.is_cpu
-    if (method.name == "rk4" and n <= MAX_N and kernel_layout != "arrays" and pairwise
-            and not (cpu_auto and not cpu_registers_preferred(n, scene.mobility))):
+    if method.name == "rk4" and n <= MAX_N and kernel_layout != "arrays" and pairwise:
         # the exponent is compiled in where the stages are inlined; in the rolled kernels it would grow
         # the float64 spill stack (sm_90, N = 8: 568 -> 808 B, benchmarks/cubin_stats.py)
         compiled_in = repulsion and n <= UNROLLED_STAGES_MAX_N
