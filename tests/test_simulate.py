@@ -113,7 +113,7 @@ def test_initial_overlap_is_reported_at_time_zero():
 @pytest.mark.parametrize("kwargs, match", [
     ({"t_end": -1.0}, "t_end"), ({"dt": 0.0}, "dt"), ({"record_every": 0}, "record_every"),
     ({"integrator": "leapfrog"}, "integrator"), ({"initial": np.zeros((2, 3, 3))}, "shape"),
-    ({"device": "cuda:7"}, "device"),
+    ({"device": "cuda:7"}, "device"), ({"threads": 0}, "threads = 0"), ({"threads": 1.5}, "threads = 1.5"),
 ])
 def test_bad_run_arguments_are_refused(kwargs, match):
     scene = wv.Scene(2, 10.0, 1.0)

@@ -24,7 +24,8 @@ from .evaluate import scene_arguments, scene_kernels
 from .integrators import tableau
 from .kernels import STATUS_OK
 from .scene import Scene, perturbed_clusters
-from .simulate import DEFAULT_DT, _fixed_step_kernel, _launch_fixed_step, _preload, _Workspace, host_slices
+from .simulate import (DEFAULT_DT, _fixed_step_kernel, _launch_fixed_step, _preload, _Workspace, host_slices,
+                       host_threads)
 
 
 def bench_scene(n: int, model: str, precision: str) -> Scene:
@@ -257,11 +258,8 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
         raise ValueError(f"layouts = {list(layouts)!r} is invalid: one or more of {', '.join(BENCH_LAYOUTS)}")
     if not (isinstance(repeats, int) and repeats >= 1):
         raise ValueError(f"repeats = {repeats!r} is invalid: timed repetitions must be an integer >= 1")
-    if threads is not None and not (isinstance(threads, int) and threads >= 1):
-        raise ValueError(f"threads = {threads!r} is invalid: host threads must be an integer >= 1 "
-                         "(None: all cores)")
     dev = _warp.device(device)
-    threads = (threads or os.cpu_count() or 1) if dev.is_cpu else 1
+    threads = host_threads(threads, max(es, default=1), dev)
     rows = []
     for precision in precisions:
         for model in models:

@@ -7,6 +7,7 @@ import dataclasses
 import datetime
 import enum
 import math
+import numbers
 import os
 import sys
 import time
@@ -173,6 +174,15 @@ SLICES_PER_HOST_THREAD = 4
 core that runs slower than the others (a shared machine) finishes fewer slices instead of holding up the
 rest (one slice per thread gave 1.71-1.87x on 2 cores where two one-thread processes together reach
 1.91-2.26x, ``benchmarks/cpu_processes.py``)."""
+
+
+def host_threads(threads: int | None, ensembles: int, dev) -> int:
+    """Host threads that run ``ensembles`` ensembles on ``dev``: on the CPU ``threads`` (None: every core),
+    at most one an ensemble; one on CUDA.  Refuses a ``threads`` that is not an integer >= 1."""
+    if threads is not None and not (isinstance(threads, numbers.Integral) and threads >= 1):
+        raise ValueError(f"threads = {threads!r} is invalid: host threads must be an integer >= 1 "
+                         "(None: all cores)")
+    return max(1, min(threads or os.cpu_count() or 1, ensembles)) if dev.is_cpu else 1
 
 
 def host_slices(count: int, threads: int, dev) -> list[slice]:
@@ -374,10 +384,7 @@ def simulate(
     e_total, n = xy.shape[:2]
     time_scale = scene.radius  # physical time per unit tau
 
-    if dev.is_cpu:
-        threads = max(1, min(threads or os.cpu_count() or 1, e_total))
-    else:
-        threads = 1
+    threads = host_threads(threads, e_total, dev)
     pair_steps = max(1, n * n) * record_every * max(1, e_total // threads)
     frames_per_launch = int(min(frames, max(1, 2.0e6 // pair_steps), max(1, math.ceil(frames / 100))))
     slices = host_slices(e_total, threads, dev)
