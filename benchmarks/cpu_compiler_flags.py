@@ -24,8 +24,8 @@ import sys
 import warp
 
 from warp_vortex import _warp, fast
-from warp_vortex import mobility_models
-from warp_vortex.bench import host_cpu, run_bench
+from warp_vortex.bench import BENCH_LAYOUTS, host_cpu, run_bench
+from warp_vortex.scene import MOBILITY_MODELS
 
 VARIANTS = ("capped", "uncapped")
 
@@ -47,7 +47,7 @@ def main(argv=None) -> int:
                    help=f"comma-separated sphere counts, 2 <= N <= {fast.MAX_N} (default 3,4,5,6,7,8,10,12,16)")
     p.add_argument("--precision", default="float64,float32", help="float64 and/or float32 (default both)")
     p.add_argument("--model", default="rpy", help="comma-separated mobility models (default rpy)")
-    p.add_argument("--layout", default="registers", choices=("registers", "arrays", "auto"),
+    p.add_argument("--layout", default="registers", choices=BENCH_LAYOUTS,
                    help="kernel layout (default registers)")
     p.add_argument("--ensembles", type=int, default=1024, help="ensembles E (default 1024)")
     p.add_argument("--threads", type=int, default=1, help="host threads (default 1)")
@@ -62,9 +62,8 @@ def main(argv=None) -> int:
     if set(precisions) - {"float64", "float32"}:
         p.error(f"--precision {a.precision!r} is invalid: float64 and/or float32")
     models = a.model.split(",")
-    known = [m["name"] for m in mobility_models()]
-    if set(models) - set(known):
-        p.error(f"--model {a.model!r} is invalid: comma-separated names from {', '.join(known)}")
+    if set(models) - set(MOBILITY_MODELS):
+        p.error(f"--model {a.model!r} is invalid: comma-separated names from {', '.join(MOBILITY_MODELS)}")
     if a.rounds < 1:
         p.error(f"--rounds {a.rounds} is invalid: at least 1")
     if a.variant:

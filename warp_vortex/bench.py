@@ -24,7 +24,7 @@ from .evaluate import scene_arguments, scene_kernels
 from .integrators import tableau
 from .kernels import STATUS_OK
 from .scene import Scene, perturbed_clusters
-from .simulate import (DEFAULT_DT, _fixed_step_kernel, _launch_fixed_step, _preload, _Workspace, host_slices,
+from .simulate import (DEFAULT_DT, KERNEL_LAYOUTS, _fixed_step_kernel, _launch_fixed_step, _preload, _Workspace, host_slices,
                        host_threads)
 
 
@@ -234,9 +234,9 @@ def check_against_numpy(scene: Scene, steps: int = 5, device=None, layout: str =
     return _peer_error(scene, run.xy, advance, steps)
 
 
-BENCH_LAYOUTS = ("auto", "registers", "arrays", "lanes")
-"""Kernel layouts a bench times: ``auto`` (what ``simulate`` runs), the register kernel (N <= 16; the
-tableau kernel above), the general tableau kernel, and the lane kernel."""
+BENCH_LAYOUTS = (*KERNEL_LAYOUTS, "registers")
+"""Kernel layouts a bench times: those of ``simulate`` and the register kernel (N <= 16; the tableau
+kernel above), which ``simulate`` runs only through ``auto``."""
 
 
 def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",), device=None,

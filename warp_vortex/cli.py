@@ -110,16 +110,19 @@ def _cycle(args) -> int:
     return 0 if traj.ok.all() else 1
 
 
+def _items(value) -> list:
+    """``"a,b"``, ``[a, b]`` or ``a`` (a command-line option or a TOML value) as a list."""
+    if isinstance(value, str):
+        return value.split(",")
+    return value if isinstance(value, list) else [value]
+
+
 def _ints(value):
-    """``"3,8"``, ``[3, 8]`` or ``3`` (a command-line option or a TOML value) as a list of ints."""
-    items = value.split(",") if isinstance(value, str) else value if isinstance(value, list) else [value]
-    return [int(float(x)) for x in items]
+    return [int(float(x)) for x in _items(value)]
 
 
 def _strs(value):
-    """``"a,b"`` or ``["a", "b"]`` as a list of strings."""
-    return value.split(",") if isinstance(value, str) else [str(x) for x in value] if isinstance(value, list) \
-        else [str(value)]
+    return [str(x) for x in _items(value)]
 
 
 def _bench(args) -> int:
