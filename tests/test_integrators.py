@@ -160,8 +160,8 @@ def test_ros2_runs_the_touching_pair_at_the_papers_step():
 
 
 def test_fixed_step_ros2_is_stable_where_rk4_is_not():
-    """Measured: fixed-step ros2 holds the pressed pair at dt = 1/4 degree (fails at 1 degree);
-    RK4 needs dt < 1/2048 degree."""
+    """Fixed-step ros2 holds the pressed pair at dt = 1/4 degree, where RK4 fails.  (Not asserted, measured
+    2026-12-17: fixed-step ros2 fails at 1 and 1/2 degree; RK4 fails at 1/256 degree and holds at 1/512.)"""
     scene, x0 = _touching_pair()
     dt = wv.DEFAULT_DT / 4
     traj = wv.simulate(scene, x0, 5.0, integrator="ros2", adaptive=False, dt=dt, record_every=4)

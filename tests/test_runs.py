@@ -46,9 +46,14 @@ def test_omega_star_is_stable_when_the_rk4_step_halves_and_agrees_with_the_defau
     assert stars[1] == pytest.approx(default_run.omega_star[0], rel=1e-6)
 
 
-def test_transition_estimate_comes_from_the_fastest_linear_mode():
+def test_transition_estimate_bounds_the_simulated_transition(default_run):
+    """The simulated transition comes after pure growth of the fastest linear mode from 0.01 to 0.3 (the
+    random start projects only partly on it) and before the estimate, which the runs rely on."""
     growth = wv.stability(SCENE).eigenvalues.real.max()
-    assert runs.transition_estimate(SCENE, 0.01) == pytest.approx(1.5 * np.log(30) / growth)
+    assert np.log(0.3 / 0.01) / growth < default_run.transition_time[0] < runs.transition_estimate(SCENE, 0.01)
+
+
+def test_transition_estimate_refuses_stable_and_marginal_clusters():
     with pytest.raises(ValueError, match="linearly stable"):
         runs.transition_estimate(wv.Scene(1, 10.0, 10.0), 0.01)
     with pytest.raises(ValueError, match="linearly stable or marginal"):  # free draining: all modes neutral

@@ -86,9 +86,12 @@ def test_overlap_is_flagged_frozen_and_leaves_the_others_running():
     np.testing.assert_array_equal(traj.status, [wv.Status.OK, wv.Status.OVERLAP, wv.Status.OK])
     last = traj.positions[-1, 1]
     assert np.linalg.norm(last[0] - last[1]) >= 2.0  # frozen at the last valid state
-    # the overtaking (angular speed difference 1/8.5 - 1/10 per unit t = 10 tau)
-    # closes the gap of 0.3 rad minus the contact angle within tau ~ 1 .. 2
-    assert 0.5 < traj.fail_time[1] < 2.5
+    # each sphere circles its own track at angular speed 1/r per unit t = 10 tau; centres 2 a apart at
+    # the angle arccos((8.5^2 + 10^2 - 4) / (2 8.5 10)): the failing step is the one that crosses tau_c,
+    # and fail_time is where that step starts
+    contact_angle = np.arccos((8.5 ** 2 + 10.0 ** 2 - 4.0) / (2 * 8.5 * 10.0))
+    tau_c = (0.3 - contact_angle) / (10.0 * (1 / 8.5 - 1 / 10.0))
+    assert tau_c - traj.dt < traj.fail_time[1] <= tau_c
     assert np.isnan(traj.fail_time[[0, 2]]).all()
     np.testing.assert_array_equal(traj.positions[:, 0], traj.positions[:, 2])
     assert traj.failures() == {"OVERLAP": 1}

@@ -23,23 +23,34 @@ def test_analytic_oseen_jacobian_equals_numeric_jacobian_of_the_kernel(n):
 
 
 def test_numeric_jacobian_equals_finite_differences_of_an_independent_velocity_field():
-    """RPY with repulsion: the kernel's Jacobian vs central differences of tests/reference.py."""
+    """RPY with repulsion, neighbours 0.3 a apart (where the repulsion shapes the Jacobian), two strengths
+    in one batch: the kernel's Jacobians vs central differences of tests/reference.py."""
+    from warp_vortex.studies import ring_radius_for_gap
+
     from . import reference as ref
 
-    scene = wv.Scene(3, 4.0, 10.0, mobility="rpy", repulsion_strength=1e-2)
-    jac = st.jacobians([scene])[0]
     n, h = 3, 1e-5
+    radius = ring_radius_for_gap(n, 0.3)
+    strengths = (1e-3, 3e-3)
+    scenes = [wv.Scene(n, radius, 10.0, mobility="rpy", repulsion_strength=w) for w in strengths]
 
-    def rates(x):
+    def rates(x, w):
         rho, phi = 1 + x[:n], 2 * np.pi * np.arange(n) / n + x[n:]
-        pos = np.stack([4 * rho * np.cos(phi), 4 * rho * np.sin(phi), 0 * rho], axis=-1)
-        v = ref.velocities(pos, 4.0, 10.0, 1e-2, "rpy")
+        pos = np.stack([radius * rho * np.cos(phi), radius * rho * np.sin(phi), 0 * rho], axis=-1)
+        v = ref.velocities(pos, radius, 10.0, w, "rpy")
         e_r = pos / np.linalg.norm(pos, axis=1)[:, None]
         e_phi = np.stack([-e_r[:, 1], e_r[:, 0], 0 * rho], axis=-1)
         return np.concatenate([np.sum(v * e_r, 1), np.sum(v * e_phi, 1) / rho])
 
-    fd = np.stack([(rates(h * e) - rates(-h * e)) / (2 * h) for e in np.eye(2 * n)], axis=1)
-    np.testing.assert_allclose(jac, fd, atol=1e-8 * np.abs(fd).max())
+    def differences(w):
+        return np.stack([(rates(h * e, w) - rates(-h * e, w)) / (2 * h) for e in np.eye(2 * n)], axis=1)
+
+    no_repulsion = differences(0.0)
+    for jac, w in zip(st.jacobians(scenes), strengths):
+        fd = differences(w)
+        atol = 1e-9 * np.abs(fd).max()  # measured: 1.2e-11 and 1.9e-11 of max|fd|
+        assert np.abs(fd - no_repulsion).max() > 1e3 * atol  # the repulsion is resolved, not lost in atol
+        np.testing.assert_allclose(jac, fd, atol=atol)
 
 
 @pytest.mark.parametrize("model", ["oseen", "rpy"])
@@ -86,9 +97,23 @@ def test_eigenvectors_and_the_zero_mode():
     assert list(res.types) == sorted(res.types, key=st.TYPES.index)
 
 
-def test_classification_tolerance_is_scale_aware():
+def test_classify_with_an_absolute_tolerance():
     lam = np.array([1e-14, -3.0, 2e-7, -1 + 1e-13j, 1e-7 + 2j, -1e-7 - 2j])
     np.testing.assert_array_equal(st.classify(lam, 1e-9), ["i", "ii", "iii", "ii", "v", "iv"])
+
+
+@pytest.mark.parametrize("scale", [1e-8, 1.0, 1e8])
+def test_classification_tolerance_is_scale_aware(scale):
+    """A block-diagonal J, max|J| = scale, with eigenvalues 1e-10 (type i), -1 (ii), 1e-8 (iii, above the
+    tolerance 1e-9 max|J|), -0.5 +- 0.3i (iv) and 2e-8 +- 0.4i (v), all times scale: the same types at
+    every scale (a fixed tolerance would call all of them (i) at 1e-8 and the first (iii) at 1e8)."""
+    jac = np.zeros((7, 7))
+    jac[0, 0], jac[1, 1], jac[2, 2] = 1e-10, -1.0, 1e-8
+    jac[3:5, 3:5] = [[-0.5, 0.3], [-0.3, -0.5]]
+    jac[5:7, 5:7] = [[2e-8, 0.4], [-0.4, 2e-8]]
+    result = st.analyse(wv.Scene(3, 10.0, 10.0), scale * jac, "numeric")
+    assert result.tolerance == pytest.approx(1e-9 * scale, rel=1e-12)
+    assert list(result.types) == ["i", "ii", "iii", "iv", "iv", "v", "v"]
 
 
 def test_unstable_oscillating_mode_grows_in_simulation_as_linear_theory_says():

@@ -8,11 +8,10 @@ fields differentiated numerically (far-field blocks), RPY at large separations,
 and structure (symmetry, positive definiteness).  Units: a = 1, 6 pi eta a = 1.
 """
 
-import time
-
 import numpy as np
 import pytest
 
+import warp_vortex as wv
 from warp_vortex import stokesian as sd
 from warp_vortex import twobody as tb
 
@@ -24,7 +23,10 @@ TRIPLET = {0.01: (1.9421, 1.9485), 0.1: (1.9092, 1.9571), 1.0: (1.6899, 1.8381)}
 
 
 def two_sphere_reference(e, s, dim=3):
-    """Exact torque-free mobility of a pair from twobody (independent code path)."""
+    """Exact torque-free mobility of a pair from twobody.  Not an independent path for the pair functions:
+    ``stokesian`` builds its lubrication from the same resistance functions of ``twobody``, which
+    test_twobody.py checks against published values; what this checks is how ``stokesian`` assembles
+    and inverts them into the pair's mobility."""
     x11, x12, y11, y12 = tb.mobility_functions(s)
     e = np.asarray(e, dtype=float)[:dim]
     e = e / np.linalg.norm(e)
@@ -267,8 +269,8 @@ def test_triplet_multipole_reference(g):
     F = np.zeros(9)
     F[0::3] = 1.0
     U = sd.mobility_matrix(triplet(g)) @ F
-    assert abs(U[0] / want_end - 1) < 0.01 and abs(U[6] / want_end - 1) < 0.01
-    assert abs(U[3] / want_mid - 1) < 0.01
+    assert abs(U[0] / want_end - 1) < 0.004 and abs(U[6] / want_end - 1) < 0.004  # largest measured: 0.28 %
+    assert abs(U[3] / want_mid - 1) < 0.004
     assert np.allclose(U[[1, 2, 4, 5, 7, 8]], 0.0, atol=1e-12)
     Up = sd.planar_mobility(triplet(g)[:, :2]) @ np.tile([1.0, 0.0], 3)
     np.testing.assert_allclose(Up[0::2], U[0::3], rtol=1e-12)
@@ -282,7 +284,9 @@ def test_triplet_needs_stresslets_and_beats_pairwise():
     want = np.array(TRIPLET[g])
     ft = (sd.mobility_matrix(triplet(g), level="FT") @ F)[[0, 3]]
     fts = (sd.mobility_matrix(triplet(g)) @ F)[[0, 3]]
+    pairwise = (wv.mobility_matrix(triplet(g), "twobody") @ F)[[0, 3]]  # exact pairs, superposed
     assert np.max(np.abs(ft / want - 1)) > 0.03
+    assert np.max(np.abs(pairwise / want - 1)) > 0.05  # measured 7.6 % (the middle sphere)
     assert np.max(np.abs(fts / want - 1)) < 0.002
 
 
@@ -331,19 +335,3 @@ def test_planar_is_restriction_of_3d():
 def test_overlap_is_rejected():
     with pytest.raises(ValueError):
         sd.mobility_matrix(np.array([[0, 0, 0], [1.9, 0, 0]]))
-
-
-def test_report_timings(capsys):
-    """Time per evaluation for N = 3, 8, 12 (measured and printed, not asserted)."""
-    rng = np.random.default_rng(0)
-    lines = []
-    for n in (3, 8, 12):
-        pos = ref.random_spheres(rng, n, 1e-3, planar=True)
-        for name, f, arg in (("planar", sd.planar_mobility, pos[:, :2]), ("3d", sd.mobility_matrix, pos)):
-            f(arg)
-            t0 = time.perf_counter()
-            for _ in range(10):
-                f(arg)
-            lines.append(f"N={n:2d} {name:6s} {(time.perf_counter() - t0) / 10 * 1e3:.2f} ms")
-    with capsys.disabled():
-        print("\nstokesian timings: " + "; ".join(lines))

@@ -168,11 +168,11 @@ def test_device_tables_reproduce_the_reference():
     s = s[(s >= 2.00001) & (s <= 1e4)]
     got = np.array(tb.evaluate_tables(s, t))
     want = np.array(tb.mobility_functions(s))
-    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)   # measured: 2e-13
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)   # measured: 2e-13
     # scalar path, and the tables are a copy: scribbling on them changes nothing cached
-    np.testing.assert_allclose(tb.evaluate_tables(2.5), tb.mobility_functions(2.5), atol=1e-10)
+    np.testing.assert_allclose(tb.evaluate_tables(2.5), tb.mobility_functions(2.5), atol=1e-12)
     t["coef"][:] = 0.0
-    np.testing.assert_allclose(tb.evaluate_tables(3.0), tb.mobility_functions(3.0), atol=1e-10)
+    np.testing.assert_allclose(tb.evaluate_tables(3.0), tb.mobility_functions(3.0), atol=1e-12)
 
 
 def test_device_tail_below_the_table():
