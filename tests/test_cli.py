@@ -26,6 +26,18 @@ def test_main_job_averages_past_the_transition(capsys):
     assert len(means) == 4 and max(means) - min(means) < 2e-3 and min(means) > 1.4
 
 
+@pytest.mark.parametrize("ensembles", [1, 4])
+def test_main_job_reports_steps_per_ensemble(capsys, ensembles):
+    """Fixed-step RK4 to tau = 1: each ensemble takes t_end / dtau steps, whatever E (the count was once the
+    sum over the ensembles)."""
+    import re
+
+    assert cli.main(["run", "--integrator", "rk4", "--t-end", "1", "--ensembles", str(ensembles), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    steps, dtau = re.search(r"run: (\d+) rk4 steps per ensemble \(dtau=([0-9.e-]+)\)", out).groups()
+    assert int(steps) == round(1.0 / float(dtau))
+
+
 def test_bad_scene_is_a_clear_error(capsys):
     assert cli.main(["run", "--n", "0", "--quiet"]) == 2
     assert "Scene.n = 0" in capsys.readouterr().err

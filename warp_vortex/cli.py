@@ -46,15 +46,17 @@ def _run(args) -> int:
                        record_every=args.record_every, device=args.device, progress=not args.quiet,
                        **tolerances)
     wall = time.perf_counter() - start
-    steps = traj.provenance["steps"]
+    per_ensemble = np.asarray(traj.steps)
     omega_n = wv.regular_frequency(scene, device=args.device)
     phi = np.unwrap(np.arctan2(traj.positions[..., 1], traj.positions[..., 0]), axis=0).mean(axis=-1)
     half = len(traj.t) // 2
     omega = (phi[-1] - phi[half]) / (traj.t[-1] - traj.t[half])
     step_text = f"dtau={traj.dt:.6g}" if not tolerances else f"rtol={args.rtol:g}, adaptive"
-    print(f"run: {steps} {traj.integrator} steps ({step_text}) to tau={traj.t[-1]:g} "
+    counts = f"{per_ensemble.min()}" if per_ensemble.min() == per_ensemble.max() else \
+        f"{per_ensemble.min()}-{per_ensemble.max()}"
+    print(f"run: {counts} {traj.integrator} steps per ensemble ({step_text}) to tau={traj.t[-1]:g} "
           f"on {traj.provenance['device']} in {wall:.2f} s wall "
-          f"({steps * len(initial) / wall:.3g} ensemble-steps/s incl. compile)")
+          f"({per_ensemble.sum() / wall:.3g} ensemble-steps/s incl. compile)")
     print(f"Omega_N/Omega_1 of the regular cluster: {omega_n:.9f}")
     for e, (w, s, d, ft) in enumerate(zip(omega, traj.status, traj.min_distance, traj.fail_time)):
         speed = f"{w:.6f} Omega_1" if s == wv.Status.OK else f"n/a (frozen at tau = {ft:.1f})"
