@@ -41,6 +41,8 @@ def test_main_job_reports_steps_per_ensemble(capsys, ensembles):
 def test_bad_scene_is_a_clear_error(capsys):
     assert cli.main(["run", "--n", "0", "--quiet"]) == 2
     assert "Scene.n = 0" in capsys.readouterr().err
+    assert cli.main(["cycle", "--t-end", "20", "--quiet"]) == 2
+    assert "t_end = 20.0 is invalid" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("args", [["--help"], ["run", "--help"]])

@@ -53,6 +53,14 @@ def test_transition_estimate_bounds_the_simulated_transition(default_run):
     assert np.log(0.3 / 0.01) / growth < default_run.transition_time[0] < runs.transition_estimate(SCENE, 0.01)
 
 
+def test_a_run_too_short_for_its_window_or_an_amplitude_without_an_estimate_is_refused():
+    with pytest.raises(ValueError, match="t_end = 20.0 is invalid.*cycle_window = 600"):
+        runs.limit_cycle_run(SCENE, t_end=20.0)
+    for amplitude in (0.0, 0.3):
+        with pytest.raises(ValueError, match=f"amplitude = {amplitude} is invalid"):
+            runs.limit_cycle_run(SCENE, amplitude=amplitude)
+
+
 def test_transition_estimate_refuses_stable_and_marginal_clusters():
     with pytest.raises(ValueError, match="linearly stable"):
         runs.transition_estimate(wv.Scene(1, 10.0, 10.0), 0.01)

@@ -189,10 +189,14 @@ def build_parser() -> argparse.ArgumentParser:
                                      "transition time and the cycle type, per ensemble.")
     _add_scene_arguments(cyc)
     cyc.add_argument("--ensembles", type=int, default=1, help="number of ensembles (default 1)")
-    cyc.add_argument("--amplitude", type=float, default=0.01, help="initial perturbation (default 0.01)")
+    cyc.add_argument("--amplitude", type=float, default=0.01,
+                     help="initial perturbation: radial, relative to R, and angular, relative to 2 pi / N "
+                          "(default 0.01)")
     cyc.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     cyc.add_argument("--t-end", type=float, default=None,
-                     help="reduced end time (default: estimated transition time + 600)")
+                     help="reduced end time, > 600: the cycle is analysed over the last 600 tau (default: "
+                          "estimated transition time + 600, extended by 600 up to 4 times while an ensemble "
+                          "is not yet periodic)")
     cyc.add_argument("--integrator", default="rk45", help="integration method (default rk45, adaptive)")
     cyc.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance (default 1e-8)")
     cyc.add_argument("--device", default="cpu", help="Warp device (default cpu)")

@@ -77,6 +77,9 @@ class CycleRun:
 
 def transition_estimate(scene: Scene, amplitude: float) -> float:
     """Reduced time by which perturbations of relative size ``amplitude`` reach ~0.3 (linear theory)."""
+    if not 0.0 < amplitude < 0.3:
+        raise ValueError(f"amplitude = {amplitude!r} is invalid for the transition estimate: the time for a "
+                         f"perturbation to grow to ~0.3 needs 0 < amplitude < 0.3 (or give t_end)")
     result = stability(scene)
     growth = float(np.max(result.eigenvalues.real))
     if growth <= result.tolerance:
@@ -99,6 +102,12 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
     differently on the unstable modes, so some take longer than the estimate.
     The analysis always uses the last ``cycle_window``.
     """
+    if not cycle_window > 0.0:
+        raise ValueError(f"cycle_window = {cycle_window!r} is invalid: the analysed window must be > 0 (tau)")
+    if t_end is not None and not t_end > cycle_window:
+        raise ValueError(f"t_end = {t_end!r} is invalid: the cycle is analysed over the last cycle_window = "
+                         f"{cycle_window:g} tau, so t_end must exceed it (or leave t_end out for the "
+                         f"estimated transition time + cycle_window)")
     options = {**LIMIT_CYCLE_RUN, **run}
     automatic = t_end is None
     if automatic:
