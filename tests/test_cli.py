@@ -59,6 +59,15 @@ def test_stability_command_prints_eigenvalues_and_counts(capsys):
     assert cli.main(["stability", "--scan", "--scan-n", "2", "5", "--scan-k", "10"]) == 0
     table = capsys.readouterr().out.splitlines()
     assert len([line for line in table if line.endswith("ok")]) == 4
+    assert cli.main(["stability", "--scan", "--scan-n", "5", "2"]) == 2
+    assert "--scan-n 5 2 is invalid" in capsys.readouterr().err
+
+
+def test_stability_header_names_the_model_the_method_used(capsys):
+    assert cli.main(["stability", "--n", "3", "--mobility", "rpy", "--method", "oseen-analytic"]) == 0
+    assert "mobility=oseen without repulsion" in capsys.readouterr().out
+    with pytest.raises(SystemExit):  # float64 Jacobians only: no --precision to ignore
+        cli.main(["stability", "--precision", "float32"])
 
 
 @pytest.mark.parametrize("command", ["stability", "bench"])

@@ -9,7 +9,7 @@ import time
 import numpy as np
 
 
-def _add_scene_arguments(p: argparse.ArgumentParser, n=3, radius=10.0, stiffness=10.0):
+def _add_scene_arguments(p: argparse.ArgumentParser, n=3, radius=10.0, stiffness=10.0, precision=True):
     from .physics import MODELS
     from .scene import PRECISIONS
 
@@ -21,14 +21,16 @@ def _add_scene_arguments(p: argparse.ArgumentParser, n=3, radius=10.0, stiffness
     g.add_argument("--mobility", choices=list(MODELS), default="rpy", help="hydrodynamic model (default rpy)")
     g.add_argument("--repulsion-strength", type=float, default=None,
                    help="repulsion prefactor W in F_phi a (default: gap ~1e-4 a at contact force F_phi)")
-    g.add_argument("--precision", choices=PRECISIONS, default="float64", help="kernel precision (default float64)")
+    if precision:
+        g.add_argument("--precision", choices=PRECISIONS, default="float64",
+                       help="kernel precision (default float64)")
 
 
 def _scene(args):
     from .scene import Scene
 
     return Scene(args.n, args.radius, args.stiffness, mobility=args.mobility,
-                 repulsion_strength=args.repulsion_strength, precision=args.precision)
+                 repulsion_strength=args.repulsion_strength, precision=getattr(args, "precision", "float64"))
 
 
 def _run(args) -> int:
@@ -71,20 +73,23 @@ def _stability(args) -> int:
 
     if args.method not in METHODS:
         raise ValueError(f"method = {args.method!r} is unknown; allowed: {', '.join(METHODS)}")
+    model = args.mobility if args.method == "numeric" else "oseen without repulsion (analytic Jacobian)"
     if not args.scan:
         result = stability_many([_scene(args)], args.method, args.device)[0]
-        print(f"N={args.n}  R/a={args.radius:g}  K={args.stiffness:g}  mobility={args.mobility}  "
+        print(f"N={args.n}  R/a={args.radius:g}  K={args.stiffness:g}  mobility={model}  "
               f"method={args.method}  (rates in Omega_1, tolerance {result.tolerance:.2e})")
         for k, (lam, kind) in enumerate(zip(result.eigenvalues, result.types)):
             print(f"  {k:3d}  {lam.real:+.10e} {lam.imag:+.10e}i   type {kind}")
         print("counts: " + "  ".join(f"({t}) {c}" for t, c in result.counts.items()))
         return 0
+    if not 2 <= args.scan_n[0] <= args.scan_n[1]:
+        raise ValueError(f"--scan-n {args.scan_n[0]} {args.scan_n[1]} is invalid: need 2 <= FROM <= TO")
     ns = range(args.scan_n[0], args.scan_n[1] + 1)
     ks = [float(k) for k in args.scan_k.split(",")]
     scenes = [Scene(n, args.radius, k, mobility=args.mobility, repulsion_strength=args.repulsion_strength)
               for n in ns for k in ks]
     results = stability_many(scenes, args.method, args.device)
-    print(f"mode table  R/a={args.radius:g}  mobility={args.mobility}  method={args.method}")
+    print(f"mode table  R/a={args.radius:g}  mobility={model}  method={args.method}")
     print(f"{'N':>3} {'K':>7} " + " ".join(f"{'(' + t + ')':>5}" for t in TYPES) + "   paper")
     for scene, res in zip(scenes, results):
         n = scene.n
@@ -206,9 +211,12 @@ def build_parser() -> argparse.ArgumentParser:
     stab = sub.add_parser("stability", help="eigenvalues and mode types of a regular cluster",
                           description="Linear stability of the regular N-sphere cluster: eigenvalues "
                                       "(units Omega_1) and the counts of mode types (i)-(v).")
-    _add_scene_arguments(stab, n=4)
-    stab.add_argument("--method", default="numeric", help="numeric (default) or oseen-analytic")
-    stab.add_argument("--scan", action="store_true", help="print the mode table over N and K instead")
+    _add_scene_arguments(stab, n=4, precision=False)  # the Jacobians are always float64
+    stab.add_argument("--method", default="numeric",
+                      help="numeric (default: the Jacobian of the scene's velocity field, in float64) or "
+                           "oseen-analytic (Oseen without repulsion, whatever --mobility says)")
+    stab.add_argument("--scan", action="store_true",
+                      help="print the mode table over --scan-n and --scan-k instead (--n and --stiffness unused)")
     stab.add_argument("--scan-n", type=int, nargs=2, default=(2, 12), metavar=("FROM", "TO"),
                       help="range of N for --scan (default 2 12)")
     stab.add_argument("--scan-k", default="1,10,100", help="comma-separated K for --scan (default 1,10,100)")
