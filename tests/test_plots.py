@@ -135,6 +135,15 @@ def test_missing_analysis_is_a_clear_error(files, tmp_path):
         plots.plot(tmp_path / "none.h5", "spectrum", tmp_path / "x.png")
 
 
+@pytest.mark.parametrize("output, dpi, message", [("missing/x.png", 100, "directory .*missing does not exist"),
+                                                  ("x.txt", 100, "must end in .png"),
+                                                  ("x.png", 0, "dpi = 0 is invalid")])
+def test_bad_output_or_dpi_is_refused_before_anything_is_written(files, tmp_path, output, dpi, message):
+    with pytest.raises(plots.PlotError, match=message):
+        plots.plot(files["mode"], "mode-table", tmp_path / output, dpi=dpi)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_mode_table(files, tmp_path):
     out = tmp_path / "mode.png"
     fig = plots.plot(files["mode"], "mode-table", out, width=800, height=640, dpi=80)

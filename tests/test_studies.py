@@ -1,5 +1,6 @@
 """Integrator studies: the Pareto front, and a small stability map checked by direct runs."""
 
+import re
 import warnings
 
 import numpy as np
@@ -59,3 +60,36 @@ def test_ring_radius_for_gap_puts_neighbours_at_that_gap():
     for n, gap in ((3, 0.1), (6, 1e-3), (12, 0.5)):
         x = wv.regular_cluster(wv.Scene(n, studies.ring_radius_for_gap(n, gap), 10.0))
         assert np.linalg.norm(x[0] - x[1]) == pytest.approx(2.0 + gap, rel=1e-13)
+
+
+def test_bad_study_paths_and_files_are_refused_before_anything_runs(tmp_path, capsys):
+    """Each mistake is a one-line error (exit code 2) before computing, and nothing is written."""
+    import h5py
+
+    from warp_vortex import cli
+
+    good = tmp_path / "ma.toml"
+    good.write_text('[study]\nkind = "model_accuracy"\n[accuracy]\nmodels = ["none"]\n')
+    no_table = tmp_path / "nomap.toml"
+    no_table.write_text('[study]\nkind = "stability_map"\n[scene]\nn = 3\n')
+    broken = tmp_path / "broken.toml"
+    broken.write_text('[study\n')
+    sweep_result = tmp_path / "sweep.h5"
+    with h5py.File(sweep_result, "w") as f:
+        f.attrs["points_total"] = 10
+    cases = [
+        ([str(tmp_path / "none.toml"), "-o", str(tmp_path / "x.h5")], "study file .*none.toml does not exist"),
+        ([str(good), "-o", str(tmp_path / "no" / "x.h5")], "its directory .*no does not exist"),
+        ([str(good), "-o", str(tmp_path / "x.h5"), "--png", str(tmp_path / "no" / "x.png")], "--png .* directory"),
+        ([str(good), "-o", str(tmp_path / "x.h5"), "--add-costs", str(tmp_path / "c.h5")], "--add-costs file"),
+        ([str(good), "-o", str(sweep_result)], "exists and is not a study result"),
+        ([str(no_table), "-o", str(tmp_path / "x.h5")], r"without its \[map\] table"),
+        ([str(broken), "-o", str(tmp_path / "x.h5")], "broken.toml is not valid TOML"),
+    ]
+    for args, message in cases:
+        assert cli.main(["study", *args]) == 2, args
+        err = capsys.readouterr().err
+        assert re.search(message, err), (args, err)
+    assert not (tmp_path / "x.h5").exists()
+    with h5py.File(sweep_result, "r") as f:
+        assert dict(f.attrs) == {"points_total": 10}

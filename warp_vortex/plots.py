@@ -740,6 +740,8 @@ def make_figure(results_path, figure: str, width: int | None = None, height: int
     :class:`PlotError` for an unknown name or a file that lacks what the figure needs.
     """
     _check_name(figure)
+    if not (isinstance(dpi, int) and dpi >= 1):
+        raise PlotError(f"dpi = {dpi!r} is invalid: dots per inch must be an integer >= 1")
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -768,9 +770,12 @@ def plot(results_path, figure: str, output_png, width: int | None = None, height
     The PNG is exactly ``width x height`` pixels (defaults per figure, :data:`DEFAULT_SIZES`).
     Returns the :class:`~matplotlib.figure.Figure` (its axes can be inspected).
     """
-    fig = make_figure(results_path, figure, width, height, dpi)
     out = pathlib.Path(output_png)
-    out.parent.mkdir(parents=True, exist_ok=True)
+    if out.suffix.lower() != ".png":
+        raise PlotError(f"output {out} is invalid: figures are written as PNG, the name must end in .png")
+    if not out.parent.is_dir():
+        raise PlotError(f"output {out} is invalid: its directory {out.parent} does not exist")
+    fig = make_figure(results_path, figure, width, height, dpi)
     fig.savefig(out, dpi=dpi, format="png")
     return fig
 

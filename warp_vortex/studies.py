@@ -27,6 +27,7 @@ marked.
 
 from __future__ import annotations
 
+import pathlib
 import time
 import tomllib
 import warnings
@@ -457,16 +458,54 @@ def _add_costs(result: dict, path: str) -> None:
             row["cost"][d] = other["cost"][row["model"]][d]
 
 
+SECTIONS = {"stability_map": ("scene", "map"), "speed_accuracy": ("scene", "chart"), "model_accuracy": ("accuracy",)}
+"""The tables a study file of each kind must have."""
+
+
+def _check_paths(path: str, output: str, png: str | None, add_costs: str | None) -> None:
+    """Refuse, before any computing, inputs that are missing and outputs that cannot be written or would
+    overwrite something that is not a study result."""
+    for what, name in (("study file", path), ("--add-costs file", add_costs)):
+        if name is not None and not pathlib.Path(name).is_file():
+            raise ValueError(f"{what} {name} does not exist")
+    for what, name in (("output", output), ("--png", png)):
+        if name is not None and not pathlib.Path(name).parent.is_dir():
+            raise ValueError(f"{what} {name} is invalid: its directory {pathlib.Path(name).parent} does not exist")
+    if png is not None and pathlib.Path(png).suffix.lower() != ".png":
+        raise ValueError(f"--png {png} is invalid: figures are written as PNG, the name must end in .png")
+    out = pathlib.Path(output)
+    if out.exists():
+        import h5py
+
+        try:
+            with h5py.File(out, "r") as f:
+                is_study = "study" in f.attrs
+        except OSError:
+            is_study = False
+        if not is_study:
+            raise ValueError(f"output {output} exists and is not a study result: refusing to overwrite it")
+
+
 def run_study(path: str, output: str, png: str | None = None, progress=print, add_costs: str | None = None) -> dict:
     """Run the study file at ``path``, write ``output`` (HDF5) and optionally the figure ``png``.
 
     ``add_costs``: a model-accuracy HDF5 file whose per-device costs join this one's (model_accuracy only).
+    Paths are checked before anything runs; an existing ``output`` is overwritten only if it is a study
+    result.
     """
-    text = open(path).read()
-    study = tomllib.loads(text)
+    _check_paths(path, output, png, add_costs)
+    text = pathlib.Path(path).read_text()
+    try:
+        study = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"{path} is not valid TOML: {err}") from None
     kind = study.get("study", {}).get("kind")
     if kind not in KINDS:
         raise ValueError(f"study.kind = {kind!r} in {path} is invalid: allowed are {', '.join(KINDS)}")
+    missing = [name for name in SECTIONS[kind] if not isinstance(study.get(name), dict)]
+    if missing:
+        raise ValueError(f"{path} is a {kind} study without its [{'] ['.join(missing)}] table"
+                         f"{'s' if len(missing) > 1 else ''}: a {kind} study needs [{'] ['.join(SECTIONS[kind])}]")
     if add_costs and kind != "model_accuracy":
         raise ValueError(f"--add-costs is for model_accuracy studies; {path} is a {kind} study")
     result = KINDS[kind](study, progress=progress)
