@@ -434,6 +434,10 @@ def test_show_errors_are_exit_code_2(reference, tmp_path, capsys):
     assert call("show", str(reference), "points/999999") == 2
     assert "no group" in capsys.readouterr().err
     assert call("show", str(tmp_path / "missing.h5")) == 2
+    for option, value in (("--rows", "0"), ("--points", "-1")):
+        with pytest.raises(SystemExit) as exit_:
+            call("show", str(reference), option, value)
+        assert exit_.value.code == 2 and f"'{value}' is invalid" in capsys.readouterr().err
 
 
 def test_sweep_command_runs_and_reports(tmp_path, capsys, no_crash_hooks):
