@@ -116,6 +116,36 @@ def test_bench_config_takes_a_scalar_or_a_comma_string_for_a_list(tmp_path):
         (2, 2, "arrays", "float32"), (3, 2, "arrays", "float32")]
 
 
+def test_bench_options_win_over_the_config_file(tmp_path):
+    import json
+
+    cfg = tmp_path / "bench.toml"
+    cfg.write_text('[bench]\nn = [3]\nensembles = [2]\nrepeats = 1\nlayout = "arrays"\n')
+    out = tmp_path / "bench.json"
+    assert cli.main(["bench", "--config", str(cfg), "--n", "2", "--no-numpy", "--threads", "1", "-o", str(out)]) == 0
+    rows = json.loads(out.read_text())["rows"]
+    assert [(r["n"], r["ensembles"], r["layout"]) for r in rows] == [(2, 2, "arrays")]
+    assert "numpy_rk4_steps_per_s" not in rows[0]
+
+
+@pytest.mark.parametrize("config, args, named", [
+    (None, ["--config", "MISSING"], "does not exist"),
+    ("[bnch]\nn = [2]\n", [], "has no [bench] table"),
+    ("[bench]\nnumpy = \"no\"\n", [], "bench.numpy = 'no'"),
+    ("[bench]\nrepeats = 2.5\n", [], "bench.repeats = 2.5"),
+    (None, ["--n", "3.7"], "3.7 is invalid"),
+    (None, ["-o", "MISSING/x.json"], "its directory"),
+])
+def test_bench_refuses_a_bad_config_or_output_before_timing(tmp_path, capsys, config, args, named):
+    if config is not None:
+        (tmp_path / "b.toml").write_text(config)
+        args = [*args, "--config", str(tmp_path / "b.toml")]
+    args = [a.replace("MISSING", str(tmp_path / "missing")) for a in args]
+    assert cli.main(["bench", "--ensembles", "2", "--no-numpy", *args]) == 2
+    err = capsys.readouterr().err
+    assert named in err and "N=" not in err
+
+
 def test_card_peaks_match_the_datasheets():
     """Vector peaks from SM count x FMA rate x boost clock against NVIDIA's datasheet figures."""
     from types import SimpleNamespace

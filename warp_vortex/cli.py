@@ -125,33 +125,67 @@ def _items(value) -> list:
 
 
 def _ints(value):
-    return [int(float(x)) for x in _items(value)]
+    numbers = [float(x) for x in _items(value)]
+    bad = [x for x in numbers if not x.is_integer()]
+    if bad:
+        raise ValueError(f"{bad[0]:g} is invalid here: expected whole numbers (e.g. 3,8,32 or 1e6)")
+    return [int(x) for x in numbers]
 
 
 def _strs(value):
     return [str(x) for x in _items(value)]
 
 
+BENCH_DEFAULTS = {"n": "3,8,32", "ensembles": "1024", "precision": "float64", "mobility": "rpy", "repeats": 5,
+                  "layout": "auto"}
+"""What ``bench`` measures when neither an option nor the ``--config`` file says."""
+BENCH_FLAGS = {"jax": False, "cupy": False, "numpy": True}
+"""The peers ``bench`` times by default (``--jax``, ``--cupy``, ``--no-numpy``)."""
+
+
+def _bench_config(path: str) -> dict:
+    """The checked [bench] table of a TOML file."""
+    import pathlib
+    import tomllib
+
+    if not pathlib.Path(path).is_file():
+        raise ValueError(f"--config {path} does not exist")
+    try:
+        table = tomllib.loads(pathlib.Path(path).read_text()).get("bench")
+    except tomllib.TOMLDecodeError as err:
+        raise ValueError(f"{path} is not valid TOML: {err}") from None
+    if not isinstance(table, dict):
+        raise ValueError(f"--config {path} has no [bench] table")
+    allowed = [*BENCH_DEFAULTS, *BENCH_FLAGS]
+    unknown = sorted(set(table) - set(allowed))
+    if unknown:
+        raise ValueError(f"bench.{unknown[0]} in {path} is unknown; allowed keys: {', '.join(allowed)}")
+    for key in BENCH_FLAGS:
+        if key in table and not isinstance(table[key], bool):
+            raise ValueError(f"bench.{key} = {table[key]!r} in {path} is invalid: must be true or false")
+    return table
+
+
 def _bench(args) -> int:
+    """Options given on the command line win over the --config file, which wins over BENCH_DEFAULTS."""
+    import pathlib
+
     from .bench import run_bench, write_record
 
-    options = dict(ns=_ints(args.n), es=_ints(args.ensembles), precisions=_strs(args.precision),
-                   models=_strs(args.mobility), repeats=args.repeats, layouts=_strs(args.layout),
-                   jax_peer=args.jax, cupy_peer=args.cupy, numpy_peer=not args.no_numpy)
-    if args.config:
-        import tomllib
-
-        with open(args.config, "rb") as fh:
-            table = tomllib.load(fh).get("bench", {})
-        names = {"n": "ns", "ensembles": "es", "precision": "precisions", "mobility": "models",
-                 "repeats": "repeats", "layout": "layouts", "jax": "jax_peer", "cupy": "cupy_peer",
-                 "numpy": "numpy_peer"}
-        unknown = sorted(set(table) - set(names))
-        if unknown:
-            raise ValueError(f"bench.{unknown[0]} in {args.config} is unknown; allowed keys: {', '.join(names)}")
-        lists = {"n": _ints, "ensembles": _ints, "precision": _strs, "mobility": _strs, "layout": _strs}
-        options.update({names[key]: (lists[key](value) if key in lists else value) for key, value in table.items()})
-    record = run_bench(device=args.device, threads=args.threads, **options)
+    table = _bench_config(args.config) if args.config else {}
+    value = {key: getattr(args, key) if getattr(args, key) is not None else table.get(key, default)
+             for key, default in BENCH_DEFAULTS.items()}
+    flags = {key: table.get(key, default) for key, default in BENCH_FLAGS.items()}
+    if not isinstance(value["repeats"], int) or isinstance(value["repeats"], bool):
+        raise ValueError(f"bench.repeats = {value['repeats']!r} in {args.config} is invalid: must be an integer >= 1")
+    if args.output and not pathlib.Path(args.output).parent.is_dir():
+        raise ValueError(f"-o {args.output} is invalid: its directory {pathlib.Path(args.output).parent} "
+                         f"does not exist")
+    record = run_bench(device=args.device, threads=args.threads, ns=_ints(value["n"]), es=_ints(value["ensembles"]),
+                       precisions=_strs(value["precision"]), models=_strs(value["mobility"]),
+                       repeats=value["repeats"], layouts=_strs(value["layout"]),
+                       jax_peer=args.jax or flags["jax"], cupy_peer=args.cupy or flags["cupy"],
+                       numpy_peer=not args.no_numpy and flags["numpy"])
     if args.output:
         write_record(record, args.output)
         print(f"wrote {args.output}")
@@ -232,25 +266,27 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="measure ensemble-steps per second of the RK4 step and velocity kernel",
                            description="Throughput of the fused RK4 step and of one velocity evaluation, "
                                        "median of repeated synchronised launches, with the NumPy peer.")
-    bench.add_argument("--n", default="3,8,32", help="comma-separated sphere counts (default 3,8,32)")
-    bench.add_argument("--ensembles", default="1024", help="comma-separated ensemble counts (default 1024)")
-    bench.add_argument("--precision", default="float64", help="float64, float32 or both, comma-separated")
-    bench.add_argument("--mobility", default="rpy", help="comma-separated models (default rpy)")
+    bench.add_argument("--n", default=None, help="comma-separated sphere counts (default 3,8,32)")
+    bench.add_argument("--ensembles", default=None, help="comma-separated ensemble counts (default 1024)")
+    bench.add_argument("--precision", default=None,
+                       help="float64, float32 or both, comma-separated (default float64)")
+    bench.add_argument("--mobility", default=None, help="comma-separated models (default rpy)")
     bench.add_argument("--device", default="cpu", help="Warp device (default cpu)")
     bench.add_argument("--threads", type=int, default=None, help="CPU host threads (default: all cores)")
-    bench.add_argument("--repeats", type=int, default=5, help="timed repetitions per row (default 5)")
+    bench.add_argument("--repeats", type=int, default=None, help="timed repetitions per row (default 5)")
     bench.add_argument("--no-numpy", action="store_true", help="skip the NumPy peer")
     bench.add_argument("--jax", action="store_true", help="also time the JAX peer (needs JAX installed)")
     bench.add_argument("--cupy", action="store_true",
                        help="also time the CuPy peer: the NumPy peer's code on CuPy arrays (needs CuPy and a GPU)")
-    bench.add_argument("--layout", default="auto",
-                       help="kernel layouts, comma-separated: auto (what simulate runs: lanes or registers by N, E and "
+    bench.add_argument("--layout", default=None,
+                       help="kernel layouts, comma-separated (default auto): auto (what simulate runs: lanes or registers by N, E and "
                             "precision on CUDA; on the CPU registers for N <= 16, RPY N <= 12), registers (N <= 16), "
                             "arrays (the general tableau kernel), lanes (one thread per sphere, several for a small "
                             "batch on CUDA); e.g. auto,lanes")
     bench.add_argument("--config", default=None,
                        help="TOML file with a [bench] table (n, ensembles, precision, mobility, repeats, layout, "
-                            "jax, cupy, numpy) overriding the options, e.g. sweeps/bench.toml")
+                            "jax, cupy, numpy: true or false), e.g. sweeps/bench.toml; options given on the "
+                            "command line win over it, and --jax, --cupy, --no-numpy over its peer switches")
     bench.add_argument("-o", "--output", default=None, help="write the JSON record here")
     bench.set_defaults(func=_bench)
     return parser
