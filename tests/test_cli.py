@@ -38,6 +38,14 @@ def test_main_job_reports_steps_per_ensemble(capsys, ensembles):
     assert int(steps) == round(1.0 / float(dtau))
 
 
+def test_main_job_says_when_it_cannot_average_or_shortened_the_step(capsys):
+    assert cli.main(["run", "--t-end", "0.001", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("n/a (2 frames") == 4 and "nan" not in out
+    assert cli.main(["run", "--integrator", "rk4", "--t-end", "1", "--record-every", "1000", "--quiet"]) == 0
+    assert "note: dtau shortened to 0.001" in capsys.readouterr().out  # 1000 steps of 1e-3, not 58 of pi/180
+
+
 def test_bad_scene_is_a_clear_error(capsys):
     assert cli.main(["run", "--n", "0", "--quiet"]) == 2
     assert "Scene.n = 0" in capsys.readouterr().err

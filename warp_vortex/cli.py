@@ -52,16 +52,22 @@ def _run(args) -> int:
     omega_n = wv.regular_frequency(scene, device=args.device)
     phi = np.unwrap(np.arctan2(traj.positions[..., 1], traj.positions[..., 0]), axis=0).mean(axis=-1)
     half = len(traj.t) // 2
-    omega = (phi[-1] - phi[half]) / (traj.t[-1] - traj.t[half])
+    averaged = len(traj.t) >= 3
+    omega = (phi[-1] - phi[half]) / (traj.t[-1] - traj.t[half]) if averaged else np.full(len(initial), np.nan)
     step_text = f"dtau={traj.dt:.6g}" if not tolerances else f"rtol={args.rtol:g}, adaptive"
     counts = f"{per_ensemble.min()}" if per_ensemble.min() == per_ensemble.max() else \
         f"{per_ensemble.min()}-{per_ensemble.max()}"
     print(f"run: {counts} {traj.integrator} steps per ensemble ({step_text}) to tau={traj.t[-1]:g} "
           f"on {traj.provenance['device']} in {wall:.2f} s wall "
           f"({per_ensemble.sum() / wall:.3g} ensemble-steps/s incl. compile)")
+    if not tolerances and traj.dt < 0.95 * (args.dt or wv.DEFAULT_DT):
+        print(f"note: dtau shortened to {traj.dt:.6g} so that whole blocks of --record-every {args.record_every} "
+              f"steps end at tau = {args.t_end:g}")
     print(f"Omega_N/Omega_1 of the regular cluster: {omega_n:.9f}")
     for e, (w, s, d, ft) in enumerate(zip(omega, traj.status, traj.min_distance, traj.fail_time)):
         speed = f"{w:.6f} Omega_1" if s == wv.Status.OK else f"n/a (frozen at tau = {ft:.1f})"
+        if s == wv.Status.OK and not averaged:
+            speed = f"n/a ({len(traj.t)} frames: raise --t-end or lower --record-every)"
         print(f"  ensemble {e}: mean angular velocity over the second half {speed}, "
               f"smallest gap {d - 2:.3e} a, status {wv.Status(s).name}")
     return 0 if traj.ok.all() else 1
@@ -202,7 +208,7 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="simulate perturbed regular clusters (default: a small embedded scene)",
                          description="Simulate ensembles of perturbed regular clusters and print a summary. "
                                      "With no options: N=3, R/a=10, K=10, RPY, 4 ensembles, tau up to 1200 "
-                                     "(through the transition, tau ~ 300-400, into the limit cycle: the means "
+                                     "(through the transition, tau ~ 300-360, into the limit cycle: the means "
                                      "over the second half are the cycle's), adaptive rk45, CPU.")
     _add_scene_arguments(run)
     g = run.add_argument_group("run")
@@ -217,7 +223,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="integration method: rk45 (default, adaptive), rk23, ros2, or fixed-step rk4, euler")
     g.add_argument("--rtol", type=float, default=1e-8,
                    help="relative tolerance of adaptive methods (default 1e-8; atol = rtol / 100 in a)")
-    g.add_argument("--record-every", type=int, default=10, help="steps between recorded frames (default 10)")
+    g.add_argument("--record-every", type=int, default=10,
+                   help="frames every record_every * dt in tau (fixed-step methods: steps between frames, dt "
+                        "shortened so that whole blocks of frames end at --t-end) (default 10)")
     g.add_argument("--device", default="cpu", help="Warp device, e.g. cpu or cuda:0 (default cpu)")
     g.add_argument("--quiet", action="store_true", help="no progress bar")
     run.set_defaults(func=_run)
