@@ -51,6 +51,9 @@ def test_bad_scene_is_a_clear_error(capsys):
     assert "Scene.n = 0" in capsys.readouterr().err
     assert cli.main(["cycle", "--t-end", "20", "--quiet"]) == 2
     assert "t_end = 20.0 is invalid" in capsys.readouterr().err
+    for command in ("run", "cycle"):
+        assert cli.main([command, "--integrator", "rk4", "--rtol", "1e-6", "--quiet"]) == 2
+        assert "--rtol is only for adaptive integrators" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("args", [["--help"], ["run", "--help"]])

@@ -33,17 +33,33 @@ def _scene(args):
                  repulsion_strength=args.repulsion_strength, precision=getattr(args, "precision", "float64"))
 
 
+DEFAULT_RTOL = 1e-8
+"""Relative tolerance of the adaptive methods in ``run`` and ``cycle`` (atol = rtol / 100, in a)."""
+
+
+def _tolerances(args) -> dict:
+    """``rtol`` and ``atol`` for an adaptive ``--integrator``; none for a fixed-step one, which refuses ``--rtol``."""
+    from .integrators import TABLEAUS
+
+    adaptive = args.integrator in TABLEAUS and TABLEAUS[args.integrator].adaptive
+    if not adaptive:
+        if args.rtol is not None:
+            raise ValueError(f"--rtol is only for adaptive integrators (rk23, rk45, ros2), not {args.integrator!r}")
+        return {}
+    rtol = DEFAULT_RTOL if args.rtol is None else args.rtol
+    return {"rtol": rtol, "atol": rtol * 1e-2}
+
+
 def _run(args) -> int:
     import warp_vortex as wv
 
     scene = _scene(args)
     initial = wv.perturbed_clusters(scene, args.ensembles, args.amplitude, args.seed)
+    tolerances = _tolerances(args)
     print(f"scene: N={scene.n}  R/a={scene.radius:g}  K={scene.stiffness:g}  mobility={scene.mobility}  "
           f"W={scene.repulsion_strength:.4g}  precision={scene.precision}")
     print(f"ensembles: {args.ensembles} regular clusters perturbed by {args.amplitude:g} (seed {args.seed})")
     start = time.perf_counter()
-    adaptive = wv.TABLEAUS[args.integrator].adaptive if args.integrator in wv.TABLEAUS else False
-    tolerances = {"rtol": args.rtol, "atol": args.rtol * 1e-2} if adaptive else {}
     traj = wv.simulate(scene, initial, args.t_end, dt=args.dt, integrator=args.integrator,
                        record_every=args.record_every, device=args.device, progress=not args.quiet,
                        **tolerances)
@@ -54,7 +70,7 @@ def _run(args) -> int:
     half = len(traj.t) // 2
     averaged = len(traj.t) >= 3
     omega = (phi[-1] - phi[half]) / (traj.t[-1] - traj.t[half]) if averaged else np.full(len(initial), np.nan)
-    step_text = f"dtau={traj.dt:.6g}" if not tolerances else f"rtol={args.rtol:g}, adaptive"
+    step_text = f"dtau={traj.dt:.6g}" if not tolerances else f"rtol={tolerances['rtol']:g}, adaptive"
     counts = f"{per_ensemble.min()}" if per_ensemble.min() == per_ensemble.max() else \
         f"{per_ensemble.min()}-{per_ensemble.max()}"
     print(f"run: {counts} {traj.integrator} steps per ensemble ({step_text}) to tau={traj.t[-1]:g} "
@@ -110,15 +126,17 @@ def _cycle(args) -> int:
     from .runs import limit_cycle_run
 
     scene = _scene(args)
-    options = {"integrator": args.integrator, "rtol": args.rtol, "atol": args.rtol * 1e-2}
+    tolerances = _tolerances(args)
+    options = {"integrator": args.integrator, **tolerances}
     result = limit_cycle_run(scene, count=args.ensembles, amplitude=args.amplitude, seed=args.seed,
                              t_end=args.t_end, device=args.device, progress=not args.quiet, **options)
     traj = result.traj
+    rtol_text = f" rtol={tolerances['rtol']:g}" if tolerances else ""
     print(f"N={scene.n}  R/a={scene.radius:g}  K={scene.stiffness:g}  mobility={scene.mobility}  "
-          f"integrator={traj.integrator} rtol={args.rtol:g}  tau 0..{traj.t[-1]:g}, cycle analysed from "
-          f"{result.start:g}")
+          f"integrator={traj.integrator}{rtol_text}  tau 0..{traj.t[-1]:g}, cycle analysed from {result.start:g}")
     print(f"Omega_N/Omega_1 of the regular cluster: {result.omega_n:.6f}")
-    print(f"cost: {result.wall_time:.2f} s wall, {int(traj.steps.sum())} accepted steps")
+    print(f"cost: {result.wall_time:.2f} s wall, {int(traj.steps.sum())} accepted steps over the "
+          f"{len(traj.steps)} ensembles")
     print("\n".join(result.table()))
     return 0 if traj.ok.all() else 1
 
@@ -221,7 +239,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="reduced step, first trial step of adaptive methods (default pi/180: one degree of orbit)")
     g.add_argument("--integrator", default="rk45",
                    help="integration method: rk45 (default, adaptive), rk23, ros2, or fixed-step rk4, euler")
-    g.add_argument("--rtol", type=float, default=1e-8,
+    g.add_argument("--rtol", type=float, default=None,
                    help="relative tolerance of adaptive methods (default 1e-8; atol = rtol / 100 in a)")
     g.add_argument("--record-every", type=int, default=10,
                    help="frames every record_every * dt in tau (fixed-step methods: steps between frames, dt "
@@ -245,7 +263,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "estimated transition time + 600, extended by 600 up to 4 times while an ensemble "
                           "is not yet periodic)")
     cyc.add_argument("--integrator", default="rk45", help="integration method (default rk45, adaptive)")
-    cyc.add_argument("--rtol", type=float, default=1e-8, help="relative tolerance (default 1e-8)")
+    cyc.add_argument("--rtol", type=float, default=None,
+                     help="relative tolerance of adaptive methods (default 1e-8; atol = rtol / 100 in a)")
     cyc.add_argument("--device", default="cpu", help="Warp device (default cpu)")
     cyc.add_argument("--quiet", action="store_true", help="no progress bar")
     cyc.set_defaults(func=_cycle)
