@@ -56,6 +56,14 @@ def test_bad_scene_is_a_clear_error(capsys):
         assert "--rtol is only for adaptive integrators" in capsys.readouterr().err
 
 
+def test_version(capsys):
+    import warp_vortex
+
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(["--version"])
+    assert exit_.value.code == 0 and capsys.readouterr().out.strip() == f"warp-vortex {warp_vortex.__version__}"
+
+
 @pytest.mark.parametrize("args", [["--help"], ["run", "--help"]])
 def test_help(args):
     res = subprocess.run([sys.executable, "-m", "warp_vortex", *args], capture_output=True, text=True)

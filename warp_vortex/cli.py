@@ -221,6 +221,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="warp-vortex",
         description="Spheres circling in an optical vortex, coupled by hydrodynamics (Reichert & Stark 2004).",
     )
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"warp-vortex {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     run = sub.add_parser("run", help="simulate perturbed regular clusters (default: a small embedded scene)",
