@@ -102,8 +102,15 @@ def test_bench_config_file_is_read_and_checked(tmp_path, capsys):
     assert cli.main(["bench", "--config", str(cfg), "--threads", "1", "-o", str(out)]) == 0
     import json
 
-    rows = json.loads(out.read_text())["rows"]
+    record = json.loads(out.read_text())
+    rows = record["rows"]
     assert [(r["n"], r["ensembles"]) for r in rows] == [(2, 4)]
+    import warp as wp
+
+    import warp_vortex
+
+    assert record["warp_version"] == wp.__version__ and record["warp_vortex_version"] == warp_vortex.__version__
+    assert isinstance(record["git_revision"], str)
     assert rows[0]["speedup_vs_numpy"] > 0
     cfg.write_text('[bench]\nn = [2]\nensembles = [4]\nrepeats = 1\nnumpy = false\n')
     assert cli.main(["bench", "--config", str(cfg), "--threads", "1", "-o", str(out)]) == 0

@@ -41,6 +41,10 @@ def test_stability_map_steps_are_confirmed_by_direct_runs(tmp_path):
         for name, ds in f.items():
             assert "units" in ds.attrs and "description" in ds.attrs, name
         np.testing.assert_array_equal(f["largest_stable_dt"][()], result["largest"])
+        import warp as wp
+
+        assert f.attrs["warp_version"] == wp.__version__ and f.attrs["numpy_version"] == np.__version__
+        assert "git_revision" in f.attrs and f.attrs["study"] == "stability_map"
 
 
 def test_line_speeds_equal_the_numpy_transcription_and_twobody_is_exact_for_the_doublet():

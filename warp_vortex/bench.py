@@ -23,6 +23,7 @@ from . import _warp, peers
 from .evaluate import scene_arguments, scene_kernels
 from .integrators import tableau
 from .kernels import STATUS_OK
+from .revision import source_provenance
 from .scene import Scene, perturbed_clusters
 from .simulate import (DEFAULT_DT, KERNEL_LAYOUTS, _fixed_step_kernel, _launch_fixed_step, _preload, _Workspace, host_slices,
                        host_threads)
@@ -313,7 +314,7 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
     return {
         "device": str(dev), "device_name": dev.name, "platform": platform.platform(),
         "processor": platform.processor() or platform.machine(), "cpu_count": os.cpu_count(),
-        **host_cpu(), "warp_version": wp.__version__, "numpy_version": np.__version__,
+        **host_cpu(), **source_provenance(),
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "repeats": repeats, "rows": rows,
     }

@@ -109,12 +109,12 @@ import dataclasses
 import datetime
 import hashlib
 import json
-import os
 import pathlib
-import subprocess
 
 import h5py
 import numpy as np
+
+from .revision import git_revision
 
 LAYOUT_VERSION = 1
 CREATOR = "warp_vortex.results"
@@ -181,17 +181,6 @@ class Summary:
 
 
 # --------------------------------------------------------------------------- provenance
-
-def git_revision() -> str:
-    """``git rev-parse HEAD`` of the repository holding this package's source; "" when unavailable."""
-    try:
-        env = dict(os.environ, GIT_OPTIONAL_LOCKS="0")
-        res = subprocess.run(["git", "rev-parse", "HEAD"], cwd=pathlib.Path(__file__).resolve().parent,
-                             capture_output=True, text=True, timeout=10, env=env)
-        return res.stdout.strip() if res.returncode == 0 else ""
-    except Exception:  # no git, not a repository, timeout: provenance only
-        return ""
-
 
 def _now() -> str:
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="microseconds")

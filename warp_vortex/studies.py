@@ -267,10 +267,10 @@ def write(result: dict, kind: str, study_text: str, path: str) -> None:
     """Store a study's result in HDF5 (needs h5py)."""
     import h5py
 
-    from . import __version__
+    from .revision import source_provenance
 
     with h5py.File(path, "w") as f:
-        f.attrs.update({"study": kind, "study_text": study_text, "warp_vortex_version": __version__,
+        f.attrs.update({"study": kind, "study_text": study_text, **source_provenance(),
                         "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
         if kind == "stability_map":
             f.attrs["models"] = result["models"]
