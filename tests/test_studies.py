@@ -78,6 +78,10 @@ def test_bad_study_paths_and_files_are_refused_before_anything_runs(tmp_path, ca
     no_table.write_text('[study]\nkind = "stability_map"\n[scene]\nn = 3\n')
     broken = tmp_path / "broken.toml"
     broken.write_text('[study\n')
+    misspelt = tmp_path / "misspelt.toml"
+    misspelt.write_text('[study]\nkind = "model_accuracy"\n[accuracy]\nmodels = ["none"]\nring_gapp = 0.5\n')
+    extra = tmp_path / "extra.toml"
+    extra.write_text('[study]\nkind = "model_accuracy"\n[accuracy]\nmodels = ["none"]\n[map]\ngaps = [1e-3]\n')
     sweep_result = tmp_path / "sweep.h5"
     with h5py.File(sweep_result, "w") as f:
         f.attrs["points_total"] = 10
@@ -89,6 +93,8 @@ def test_bad_study_paths_and_files_are_refused_before_anything_runs(tmp_path, ca
         ([str(good), "-o", str(sweep_result)], "exists and is not a study result"),
         ([str(no_table), "-o", str(tmp_path / "x.h5")], r"without its \[map\] table"),
         ([str(broken), "-o", str(tmp_path / "x.h5")], "broken.toml is not valid TOML"),
+        ([str(misspelt), "-o", str(tmp_path / "x.h5")], "accuracy.ring_gapp in .* is unknown"),
+        ([str(extra), "-o", str(tmp_path / "x.h5")], r"\[map\] in .* is unknown for a model_accuracy study"),
     ]
     for args, message in cases:
         assert cli.main(["study", *args]) == 2, args

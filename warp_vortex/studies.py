@@ -458,8 +458,39 @@ def _add_costs(result: dict, path: str) -> None:
             row["cost"][d] = other["cost"][row["model"]][d]
 
 
-SECTIONS = {"stability_map": ("scene", "map"), "speed_accuracy": ("scene", "chart"), "model_accuracy": ("accuracy",)}
-"""The tables a study file of each kind must have."""
+_SCENE_KEYS = ("n", "radius", "stiffness", "mobility")
+SCHEMA = {
+    "stability_map": {"scene": _SCENE_KEYS, "map": ("gaps", "methods", "models", "base_dt", "levels", "probe_time")},
+    "speed_accuracy": {"scene": _SCENE_KEYS,
+                       "chart": ("ensembles", "rtol_ref", "reference_integrator", "mobility", "stiffness", "runs")},
+    "model_accuracy": {"accuracy": ("models", "cost_n", "devices", "ring_n", "ring_gap", "ring_reference",
+                                    "doublet_gap", "cost_ensembles")},
+}
+"""The tables (besides [study], whose one key is ``kind``) that a study file of each kind must have, and the
+keys each may hold."""
+RUN_KEYS = ("integrator", "values", "precision", "mode")
+"""Keys of each ``[[chart.runs]]`` entry of a speed_accuracy study."""
+
+
+def _check_keys(study: dict, kind: str, path: str) -> None:
+    """Refuse a missing table, an unknown table and an unknown (e.g. misspelt) key, naming it."""
+    tables = SCHEMA[kind]
+    missing = [name for name in tables if not isinstance(study.get(name), dict)]
+    if missing:
+        raise ValueError(f"{path} is a {kind} study without its [{'] ['.join(missing)}] table"
+                         f"{'s' if len(missing) > 1 else ''}: a {kind} study needs [{'] ['.join(tables)}]")
+    allowed = {"study": ("kind",), **tables}
+    for name in study:
+        if name not in allowed:
+            raise ValueError(f"[{name}] in {path} is unknown for a {kind} study; allowed tables: "
+                             f"{', '.join(allowed)}")
+        unknown = sorted(set(study[name]) - set(allowed[name]))
+        if unknown:
+            raise ValueError(f"{name}.{unknown[0]} in {path} is unknown; allowed keys: {', '.join(allowed[name])}")
+    for entry in study.get("chart", {}).get("runs", []) if kind == "speed_accuracy" else []:
+        unknown = sorted(set(entry) - set(RUN_KEYS))
+        if unknown:
+            raise ValueError(f"chart.runs.{unknown[0]} in {path} is unknown; allowed keys: {', '.join(RUN_KEYS)}")
 
 
 def _check_paths(path: str, output: str, png: str | None, add_costs: str | None) -> None:
@@ -502,10 +533,7 @@ def run_study(path: str, output: str, png: str | None = None, progress=print, ad
     kind = study.get("study", {}).get("kind")
     if kind not in KINDS:
         raise ValueError(f"study.kind = {kind!r} in {path} is invalid: allowed are {', '.join(KINDS)}")
-    missing = [name for name in SECTIONS[kind] if not isinstance(study.get(name), dict)]
-    if missing:
-        raise ValueError(f"{path} is a {kind} study without its [{'] ['.join(missing)}] table"
-                         f"{'s' if len(missing) > 1 else ''}: a {kind} study needs [{'] ['.join(SECTIONS[kind])}]")
+    _check_keys(study, kind, path)
     if add_costs and kind != "model_accuracy":
         raise ValueError(f"--add-costs is for model_accuracy studies; {path} is a {kind} study")
     result = KINDS[kind](study, progress=progress)
