@@ -403,3 +403,12 @@ def test_bench_record_names_the_host_cpu():
     arm = "processor\t: 0\nBogoMIPS\t: 50.00\nFeatures\t: fp asimd evtstrm aes\nCPU implementer\t: 0x41\n"
     assert host_cpu(arm)["cpu_features"] == ["asimd"]
     assert set(host_cpu()) == {"cpu_model", "cpu_features"}
+
+
+def test_ctrl_c_is_a_one_line_note_and_exit_code_130(monkeypatch, capsys):
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_run", interrupted)
+    assert cli.main(["run"]) == 130
+    assert capsys.readouterr().err.strip() == "warp-vortex: interrupted"

@@ -323,7 +323,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def dispatch(parser: argparse.ArgumentParser, argv=None) -> int:
-    """Parse ``argv`` and run the chosen command; a ValueError becomes a one-line error and exit code 2."""
+    """Parse ``argv`` and run the chosen command; a ValueError becomes a one-line error and exit code 2,
+    Ctrl-C a one-line note and exit code 130 (``sweep`` keeps its finished points and says so itself)."""
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
@@ -333,6 +334,9 @@ def dispatch(parser: argparse.ArgumentParser, argv=None) -> int:
     except ValueError as err:
         print(f"{parser.prog}: error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"\n{parser.prog}: interrupted", file=sys.stderr)
+        return 130
 
 
 def main(argv=None) -> int:
