@@ -412,3 +412,12 @@ def test_ctrl_c_is_a_one_line_note_and_exit_code_130(monkeypatch, capsys):
     monkeypatch.setattr(cli, "_run", interrupted)
     assert cli.main(["run"]) == 130
     assert capsys.readouterr().err.strip() == "warp-vortex: interrupted"
+
+
+@pytest.mark.parametrize("args, named", [(["run", "--ensembles", "0"], "argument --ensembles: '0' is invalid"),
+                                         (["cycle", "--seed", "-1"], "argument --seed: '-1' is invalid"),
+                                         (["run", "--record-every", "x"], "argument --record-every: 'x'")])
+def test_bad_counts_name_their_flag(args, named, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        cli.main(args)
+    assert exit_.value.code == 2 and named in capsys.readouterr().err

@@ -8,6 +8,8 @@ import time
 
 import numpy as np
 
+from .arguments import at_least
+
 
 def _add_scene_arguments(p: argparse.ArgumentParser, n=3, radius=10.0, stiffness=10.0, precision=True):
     from .physics import MODELS
@@ -233,10 +235,10 @@ def build_parser() -> argparse.ArgumentParser:
                                      "over the second half are the cycle's), adaptive rk45, CPU.")
     _add_scene_arguments(run)
     g = run.add_argument_group("run")
-    g.add_argument("--ensembles", type=int, default=4, help="number of independent ensembles E (default 4)")
+    g.add_argument("--ensembles", type=at_least(1), default=4, help="number of independent ensembles E (default 4)")
     g.add_argument("--amplitude", type=float, default=0.01,
                    help="relative size of the random initial displacements (default 0.01)")
-    g.add_argument("--seed", type=int, default=0, help="random seed of the perturbations (default 0)")
+    g.add_argument("--seed", type=at_least(0), default=0, help="random seed of the perturbations (default 0)")
     g.add_argument("--t-end", type=float, default=1200.0, help="reduced end time tau = Omega_1 t (default 1200)")
     g.add_argument("--dt", type=float, default=None,
                    help="reduced step, first trial step of adaptive methods (default pi/180: one degree of orbit)")
@@ -244,7 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="integration method: rk45 (default, adaptive), rk23, ros2, or fixed-step rk4, euler")
     g.add_argument("--rtol", type=float, default=None,
                    help="relative tolerance of adaptive methods (default 1e-8; atol = rtol / 100 in a)")
-    g.add_argument("--record-every", type=int, default=10,
+    g.add_argument("--record-every", type=at_least(1), default=10,
                    help="frames every record_every * dt in tau (fixed-step methods: steps between frames, dt "
                         "shortened so that whole blocks of frames end at --t-end) (default 10)")
     g.add_argument("--device", default="cpu", help="Warp device, e.g. cpu or cuda:0 (default cpu)")
@@ -256,11 +258,11 @@ def build_parser() -> argparse.ArgumentParser:
                                      "<Omega>, its range, the period, omega* and its harmonics, the "
                                      "transition time and the cycle type, per ensemble.")
     _add_scene_arguments(cyc)
-    cyc.add_argument("--ensembles", type=int, default=1, help="number of ensembles (default 1)")
+    cyc.add_argument("--ensembles", type=at_least(1), default=1, help="number of ensembles (default 1)")
     cyc.add_argument("--amplitude", type=float, default=0.01,
                      help="initial perturbation: radial, relative to R, and angular, relative to 2 pi / N "
                           "(default 0.01)")
-    cyc.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    cyc.add_argument("--seed", type=at_least(0), default=0, help="random seed (default 0)")
     cyc.add_argument("--t-end", type=float, default=None,
                      help="reduced end time, > 600: the cycle is analysed over the last 600 tau (default: "
                           "estimated transition time + 600, extended by 600 up to 4 times while an ensemble "

@@ -47,6 +47,8 @@ import sys
 
 import numpy as np
 
+from .arguments import at_least
+
 TWO_PI = 2.0 * math.pi
 
 DEFAULT_SIZES = {
@@ -818,7 +820,7 @@ def add_commands(subparsers) -> None:
     p.add_argument("-o", "--output", required=True, metavar="FIG.png", help="PNG file to write")
     p.add_argument("--size", type=_parse_size, default=None, metavar="WxH",
                    help="image size in pixels (default per figure)")
-    p.add_argument("--dpi", type=int, default=DEFAULT_DPI, help=f"dots per inch (default {DEFAULT_DPI})")
+    p.add_argument("--dpi", type=at_least(1), default=DEFAULT_DPI, help=f"dots per inch (default {DEFAULT_DPI})")
     p.set_defaults(func=_plot_command)
 
 

@@ -11,6 +11,8 @@ import sys
 
 import numpy as np
 
+from .arguments import at_least
+
 _SKIP_ATTRS = {"DIMENSION_LIST", "REFERENCE_LIST", "DIMENSION_LABELS", "CLASS", "NAME", "description", "units"}
 
 
@@ -221,24 +223,11 @@ def add_commands(subparsers) -> None:
                     "group or dataset with all its attributes and descriptions.")
     sh.add_argument("file", metavar="OUT.h5", help="results file")
     sh.add_argument("group", metavar="GROUP", nargs="?", default=None, help="a point index or a path in the file")
-    sh.add_argument("--points", type=_at_least(0), default=1, help="list the datasets of this many points (default 1)")
-    sh.add_argument("--rows", type=_at_least(1), default=40, help="rows of the summary table, >= 1 (default 40)")
+    sh.add_argument("--points", type=at_least(0), default=1, help="list the datasets of this many points (default 1)")
+    sh.add_argument("--rows", type=at_least(1), default=40, help="rows of the summary table, >= 1 (default 40)")
     sh.add_argument("--descriptions", action="store_true", help="print every dataset's description")
     sh.add_argument("--sweep", action="store_true", help="print the stored sweep file text")
     sh.set_defaults(func=_show)
-
-
-def _at_least(minimum: int):
-    """An argparse type: an integer >= ``minimum``."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            value = None
-        if value is None or value < minimum:
-            raise argparse.ArgumentTypeError(f"{text!r} is invalid: expected an integer >= {minimum}")
-        return value
-    return parse
 
 
 def build_parser() -> argparse.ArgumentParser:
