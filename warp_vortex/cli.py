@@ -237,7 +237,8 @@ def build_parser() -> argparse.ArgumentParser:
     g = run.add_argument_group("run")
     g.add_argument("--ensembles", type=at_least(1), default=4, help="number of independent ensembles E (default 4)")
     g.add_argument("--amplitude", type=float, default=0.01,
-                   help="relative size of the random initial displacements (default 0.01)")
+                   help="random initial displacements: radial, relative to R, and angular, relative to "
+                        "2 pi / N (default 0.01)")
     g.add_argument("--seed", type=at_least(0), default=0, help="random seed of the perturbations (default 0)")
     g.add_argument("--t-end", type=float, default=1200.0, help="reduced end time tau = Omega_1 t (default 1200)")
     g.add_argument("--dt", type=float, default=None,
@@ -311,8 +312,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--cupy", action="store_true",
                        help="also time the CuPy peer: the NumPy peer's code on CuPy arrays (needs CuPy and a GPU)")
     bench.add_argument("--layout", default=None,
-                       help="kernel layouts, comma-separated (default auto): auto (what simulate runs: lanes or registers by N, E and "
-                            "precision on CUDA; on the CPU registers for N <= 16, RPY N <= 12), registers (N <= 16), "
+                       help="kernel layouts, comma-separated (default auto): auto (what simulate runs: lanes or "
+                            "registers by N, E and precision on CUDA; on the CPU registers for N <= 16, RPY N <= 12), "
+                            "registers (N <= 16), "
                             "arrays (the general tableau kernel), lanes (one thread per sphere, several for a small "
                             "batch on CUDA); e.g. auto,lanes")
     bench.add_argument("--config", default=None,
