@@ -421,3 +421,12 @@ def test_bad_counts_name_their_flag(args, named, capsys):
     with pytest.raises(SystemExit) as exit_:
         cli.main(args)
     assert exit_.value.code == 2 and named in capsys.readouterr().err
+
+
+def test_warnings_print_as_one_line_without_source():
+    res = subprocess.run([sys.executable, "-m", "warp_vortex", "run", "--mobility", "twobody", "--t-end", "1",
+                          "--quiet"], capture_output=True, text=True)
+    assert res.returncode == 0
+    lines = [line for line in res.stderr.splitlines() if "TwoBodyWarning" in line]
+    assert len(lines) == 1 and lines[0].startswith("warp-vortex: TwoBodyWarning: Scene(mobility='twobody', n=3)")
+    assert "warn(" not in res.stderr

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+import warnings
 
 import numpy as np
 
@@ -328,11 +329,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def dispatch(parser: argparse.ArgumentParser, argv=None) -> int:
     """Parse ``argv`` and run the chosen command; a ValueError becomes a one-line error and exit code 2,
-    Ctrl-C a one-line note and exit code 130 (``sweep`` keeps its finished points and says so itself)."""
+    Ctrl-C a one-line note and exit code 130 (``sweep`` keeps its finished points and says so itself);
+    warnings print as one line, without the source line that raised them."""
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    saved = warnings.formatwarning
+    warnings.formatwarning = lambda message, category, *_, **__: f"{parser.prog}: {category.__name__}: {message}\n"
     try:
         return args.func(args)
     except ValueError as err:
@@ -341,6 +345,8 @@ def dispatch(parser: argparse.ArgumentParser, argv=None) -> int:
     except KeyboardInterrupt:
         print(f"\n{parser.prog}: interrupted", file=sys.stderr)
         return 130
+    finally:
+        warnings.formatwarning = saved
 
 
 def main(argv=None) -> int:
