@@ -172,15 +172,9 @@ BENCH_FLAGS = {"jax": False, "cupy": False, "numpy": True}
 
 def _bench_config(path: str) -> dict:
     """The checked [bench] table of a TOML file."""
-    import pathlib
-    import tomllib
+    from .paths import load_toml
 
-    if not pathlib.Path(path).is_file():
-        raise ValueError(f"--config {path} does not exist")
-    try:
-        table = tomllib.loads(pathlib.Path(path).read_text()).get("bench")
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"{path} is not valid TOML: {err}") from None
+    table = load_toml(path, "--config")[1].get("bench")
     if not isinstance(table, dict):
         raise ValueError(f"--config {path} has no [bench] table")
     allowed = [*BENCH_DEFAULTS, *BENCH_FLAGS]
@@ -195,9 +189,8 @@ def _bench_config(path: str) -> dict:
 
 def _bench(args) -> int:
     """Options given on the command line win over the --config file, which wins over BENCH_DEFAULTS."""
-    import pathlib
-
     from .bench import run_bench, write_record
+    from .paths import check_output
 
     table = _bench_config(args.config) if args.config else {}
     value = {key: getattr(args, key) if getattr(args, key) is not None else table.get(key, default)
@@ -205,9 +198,8 @@ def _bench(args) -> int:
     flags = {key: table.get(key, default) for key, default in BENCH_FLAGS.items()}
     if not isinstance(value["repeats"], int) or isinstance(value["repeats"], bool):
         raise ValueError(f"bench.repeats = {value['repeats']!r} in {args.config} is invalid: must be an integer >= 1")
-    if args.output and not pathlib.Path(args.output).parent.is_dir():
-        raise ValueError(f"-o {args.output} is invalid: its directory {pathlib.Path(args.output).parent} "
-                         f"does not exist")
+    if args.output:
+        check_output(args.output, "-o")
     record = run_bench(device=args.device, threads=args.threads, ns=_ints(value["n"]), es=_ints(value["ensembles"]),
                        precisions=_strs(value["precision"]), models=_strs(value["mobility"]),
                        repeats=value["repeats"], layouts=_strs(value["layout"]),

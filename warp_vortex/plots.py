@@ -48,6 +48,7 @@ import sys
 import numpy as np
 
 from .arguments import at_least
+from .paths import check_output
 
 TWO_PI = 2.0 * math.pi
 
@@ -772,11 +773,7 @@ def plot(results_path, figure: str, output_png, width: int | None = None, height
     The PNG is exactly ``width x height`` pixels (defaults per figure, :data:`DEFAULT_SIZES`).
     Returns the :class:`~matplotlib.figure.Figure` (its axes can be inspected).
     """
-    out = pathlib.Path(output_png)
-    if out.suffix.lower() != ".png":
-        raise PlotError(f"output {out} is invalid: figures are written as PNG, the name must end in .png")
-    if not out.parent.is_dir():
-        raise PlotError(f"output {out} is invalid: its directory {out.parent} does not exist")
+    out = check_output(output_png, "output", suffix=".png", error=PlotError)
     fig = make_figure(results_path, figure, width, height, dpi)
     fig.savefig(out, dpi=dpi, format="png")
     return fig

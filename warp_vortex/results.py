@@ -114,7 +114,7 @@ import pathlib
 import h5py
 import numpy as np
 
-from .revision import git_revision
+from .revision import source_provenance
 
 LAYOUT_VERSION = 1
 CREATOR = "warp_vortex.results"
@@ -188,20 +188,15 @@ def _now() -> str:
 
 def session_provenance(device: str | None = None) -> dict:
     """Versions, device and revision of the running session (plain str values)."""
-    import warp as wp
-
-    from . import __version__, _warp
+    from . import _warp
 
     dev = _warp.device(device)
     return {
-        "warp_vortex_version": __version__,
-        "warp_version": wp.__version__,
+        **source_provenance(),
         "h5py_version": h5py.version.version,
         "hdf5_version": h5py.version.hdf5_version,
-        "numpy_version": np.__version__,
         "device": str(dev),
         "device_name": str(dev.name),
-        "git_revision": git_revision(),
     }
 
 

@@ -27,13 +27,12 @@ marked.
 
 from __future__ import annotations
 
-import pathlib
 import time
-import tomllib
 import warnings
 
 import numpy as np
 
+from .paths import check_input, check_output, load_toml
 from .runs import limit_cycle_run
 from .scene import Scene, default_repulsion_strength
 from .simulate import DEFAULT_DT, EnsembleFailureWarning, Status, simulate
@@ -496,15 +495,12 @@ def _check_keys(study: dict, kind: str, path: str) -> None:
 def _check_paths(path: str, output: str, png: str | None, add_costs: str | None) -> None:
     """Refuse, before any computing, inputs that are missing and outputs that cannot be written or would
     overwrite something that is not a study result."""
-    for what, name in (("study file", path), ("--add-costs file", add_costs)):
-        if name is not None and not pathlib.Path(name).is_file():
-            raise ValueError(f"{what} {name} does not exist")
-    for what, name in (("output", output), ("--png", png)):
-        if name is not None and not pathlib.Path(name).parent.is_dir():
-            raise ValueError(f"{what} {name} is invalid: its directory {pathlib.Path(name).parent} does not exist")
-    if png is not None and pathlib.Path(png).suffix.lower() != ".png":
-        raise ValueError(f"--png {png} is invalid: figures are written as PNG, the name must end in .png")
-    out = pathlib.Path(output)
+    check_input(path, "study file")
+    if add_costs is not None:
+        check_input(add_costs, "--add-costs file")
+    out = check_output(output, "output")
+    if png is not None:
+        check_output(png, "--png", suffix=".png")
     if out.exists():
         import h5py
 
@@ -525,11 +521,7 @@ def run_study(path: str, output: str, png: str | None = None, progress=print, ad
     result.
     """
     _check_paths(path, output, png, add_costs)
-    text = pathlib.Path(path).read_text()
-    try:
-        study = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise ValueError(f"{path} is not valid TOML: {err}") from None
+    text, study = load_toml(path, "study file")
     kind = study.get("study", {}).get("kind")
     if kind not in KINDS:
         raise ValueError(f"study.kind = {kind!r} in {path} is invalid: allowed are {', '.join(KINDS)}")
