@@ -103,3 +103,113 @@ def test_bad_study_paths_and_files_are_refused_before_anything_runs(tmp_path, ca
     assert not (tmp_path / "x.h5").exists()
     with h5py.File(sweep_result, "r") as f:
         assert dict(f.attrs) == {"points_total": 10}
+
+
+class _Interrupt(Exception):
+    pass
+
+
+def _interrupt_on_call(monkeypatch, module, name, call):
+    """Make ``module.name`` raise on its ``call``-th call (1-based); returns the list of calls made."""
+    real, calls = getattr(module, name), []
+
+    def wrapped(*args, **kwargs):
+        calls.append(args)
+        if len(calls) == call:
+            raise _Interrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(module, name, wrapped)
+    return calls
+
+
+def test_an_interrupted_study_keeps_its_finished_cases_and_resumes_to_the_uninterrupted_result(tmp_path, monkeypatch):
+    """Interrupted in its second (model, gap) case, the file keeps the first; the rerun computes only the
+    rest, and its result equals that of a run never interrupted, written to another file."""
+    import h5py
+
+    text = ('[study]\nkind = "stability_map"\n[scene]\nn = 3\nradius = 10.0\nstiffness = 10.0\n'
+            '[map]\nmodels = ["rpy"]\nmethods = ["rk4", "ros2"]\ngaps = [1e-3, 1e-2]\nprobe_time = 20.0\n'
+            'levels = 6\n')
+    spec = tmp_path / "map.toml"
+    spec.write_text(text)
+    whole = studies.run_study(str(spec), str(tmp_path / "whole.h5"), progress=None)
+    out = tmp_path / "map.h5"
+    calls = _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 2)
+    with pytest.raises(_Interrupt):
+        studies.run_study(str(spec), str(out), progress=None)
+    with h5py.File(out, "r") as f:
+        assert not f.attrs["complete"] and f.attrs["study_text"] == text
+        assert list(f["cases"].attrs) == ["rpy gap 0.001"]
+    monkeypatch.undo()
+    calls = _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 0)
+    lines = []
+    resumed = studies.run_study(str(spec), str(out), progress=lines.append)
+    assert len(calls) == 1 and lines[0].startswith(f"resuming {out}: 1 cases")
+    for key in ("largest", "failing", "min_gap"):
+        np.testing.assert_array_equal(resumed[key], whole[key])
+    np.testing.assert_array_equal(resumed["fail_status"], whole["fail_status"])
+    with h5py.File(out, "r") as f, h5py.File(tmp_path / "whole.h5", "r") as g:
+        assert f.attrs["complete"] and "cases" not in f
+        np.testing.assert_array_equal(f["largest_stable_dt"][()], g["largest_stable_dt"][()])
+    # an unfinished file of another study text is refused, and kept
+    calls = _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 1)
+    with pytest.raises(_Interrupt):
+        studies.run_study(str(spec), str(out), progress=None)
+    spec.write_text(text.replace("levels = 6", "levels = 5"))
+    with pytest.raises(ValueError, match="unfinished run of a different study text"):
+        studies.run_study(str(spec), str(out), progress=None)
+    with h5py.File(out, "r") as f:
+        assert f.attrs["study_text"] == text
+
+
+def test_a_resumed_model_accuracy_study_gives_the_types_of_a_fresh_one(tmp_path, monkeypatch):
+    """The costs' N keys and the speed arrays survive the stored round trip (the figure and the file use them)."""
+    import h5py
+
+    text = ('[study]\nkind = "model_accuracy"\n[accuracy]\nmodels = ["none", "rpy"]\ncost_n = [3]\n'
+            'cost_ensembles = 4\nring_n = [3]\nring_reference = "rpy"\n')
+    spec = tmp_path / "ma.toml"
+    spec.write_text(text)
+    out = tmp_path / "ma.h5"
+    _interrupt_on_call(monkeypatch, studies, "line_speeds", 3)  # the second model's doublet
+    with pytest.raises(_Interrupt):
+        studies.run_study(str(spec), str(out), progress=None)
+    monkeypatch.undo()
+    resumed = studies.run_study(str(spec), str(out), png=str(tmp_path / "ma.png"), progress=None)
+    fresh = studies.model_accuracy(studies.load_toml(str(spec), "study")[1], progress=None)
+    assert len(resumed["rows"]) == len(fresh["rows"]) == 2
+    for got, want in zip(resumed["rows"], fresh["rows"]):
+        assert set(got["cost"]["cpu"]) == {3} and got["model"] == want["model"]
+        for key in ("triplet", "error_triplet", "ring", "error_ring"):
+            assert isinstance(got[key], np.ndarray)
+            np.testing.assert_array_equal(got[key], want[key])
+    with h5py.File(out, "r") as f:
+        assert f.attrs["complete"] and list(f["cost_n"][()]) == [3]
+        assert f["triplet_error"].shape == (2, 3, 2)
+
+
+def test_speed_accuracy_rows_are_the_direct_runs_against_the_reference_and_survive_a_resume(tmp_path, monkeypatch):
+    """Each row's error is |<Omega>_run - <Omega>_ref| of limit_cycle_run called directly; interrupted at
+    the second run, the resumed study runs only that one and gives the same rows."""
+    text = ('[study]\nkind = "speed_accuracy"\n[scene]\nn = 3\nradius = 10.0\n[chart]\nensembles = 1\n'
+            'rtol_ref = 1e-8\nstiffness = [10.0]\n[[chart.runs]]\nintegrator = "rk23"\n'
+            'values = [1e-4, 1e-6]\n')
+    spec = tmp_path / "chart.toml"
+    spec.write_text(text)
+    out = tmp_path / "chart.h5"
+    _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 4)  # reference, its check, first run, second
+    with pytest.raises(_Interrupt):
+        studies.run_study(str(spec), str(out), progress=None)
+    monkeypatch.undo()
+    calls = _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 0)
+    rows = studies.run_study(str(spec), str(out), progress=None)["rows"]
+    assert len(calls) == 1 and [r["value"] for r in rows] == [1e-4, 1e-6]
+    scene = wv.Scene(3, 10.0, 10.0)
+    ref = wv.runs.limit_cycle_run(scene, count=1, integrator="rk45", rtol=1e-8, atol=1e-10, threads=1)
+    for row in rows:
+        run = wv.runs.limit_cycle_run(scene, count=1, t_end=ref.traj.t[-1], integrator="rk23",
+                                      rtol=row["value"], atol=row["value"] * 1e-2, threads=1)
+        assert row["ok"] and row["error_mean_frequency"] == abs(run.mean_frequency[0] - ref.mean_frequency[0])
+        assert row["steps"] == run.traj.steps[0]
+    assert rows[1]["error_mean_frequency"] < rows[0]["error_mean_frequency"]

@@ -2,7 +2,9 @@
 
 Both read a TOML study file (``sweeps/stability_map.toml``, ``sweeps/speed_accuracy.toml``),
 write one HDF5 file (every dataset with ``units`` and ``description``) and draw
-one figure.  Run them with ``warp-vortex study FILE.toml -o OUT.h5 [--png FIG.png]``.
+one figure.  Run them with ``warp-vortex study FILE.toml -o OUT.h5 [--png FIG.png]``.  Each finished
+case goes into OUT.h5 as it completes (:class:`Cases`); the same command on an unfinished OUT.h5
+computes only the cases it lacks.
 
 **Stability map.**  For N spheres in the limit cycle (the state at the
 cycle's start, prepared per repulsion strength W by a converged ``ros2``
@@ -27,6 +29,8 @@ marked.
 
 from __future__ import annotations
 
+import json
+import os
 import time
 import warnings
 
@@ -36,6 +40,67 @@ from .paths import check_input, check_output, load_toml
 from .runs import limit_cycle_run
 from .scene import Scene, default_repulsion_strength
 from .simulate import DEFAULT_DT, EnsembleFailureWarning, Status, simulate
+
+
+class Cases:
+    """The finished cases of a study, kept in its output file while it runs so that nothing computed is lost.
+
+    ``case(key, compute)`` returns the value of ``compute()`` (numbers, strings, lists and dicts of them)
+    after a JSON round trip, so a fresh and a resumed run hand the study the same types; each new value is
+    written to ``/cases`` of ``path`` (``complete = False``) before the next case starts.  With
+    ``path=None`` nothing is written.  Opening an unfinished file of the same study text resumes it.
+    """
+
+    def __init__(self, path: str | None = None, text: str = "", kind: str = "", progress=None):
+        self.path, self.done = path, {}
+        if path is None:
+            return
+        import h5py
+
+        from .revision import source_provenance
+
+        if os.path.exists(path):
+            with h5py.File(path, "r") as f:
+                unfinished = "study" in f.attrs and not f.attrs.get("complete", True)
+                if unfinished and f.attrs["study_text"] != text:
+                    raise ValueError(f"output {path} is an unfinished run of a different study text; "
+                                     "remove it or choose another output")
+                if unfinished:
+                    self.done = {k: json.loads(v) for k, v in f["cases"].attrs.items()}
+        if self.done:
+            if progress:
+                progress(f"resuming {path}: {len(self.done)} cases already computed")
+            return
+        with h5py.File(path, "w") as f:
+            f.attrs.update({"study": kind, "study_text": text, "complete": False, **source_provenance(),
+                            "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                            "unfinished": "the attributes of /cases are the finished cases (JSON each); run the "
+                                          "same study file again with this output to compute the rest"})
+            f.create_group("cases")
+
+    def case(self, key: str, compute):
+        if key not in self.done:
+            text = json.dumps(_plain(compute()))
+            if self.path is not None:
+                import h5py
+
+                with h5py.File(self.path, "a") as f:
+                    f["cases"].attrs[key] = text
+            self.done[key] = json.loads(text)
+        return self.done[key]
+
+
+def _plain(value):
+    """``value`` with NumPy arrays and scalars replaced by lists and Python numbers (for JSON)."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
 
 
 def _annotate(ds, units, description):
@@ -50,8 +115,12 @@ def _scene(spec: dict, **changes) -> Scene:
     return Scene(**fields)
 
 
-def stability_map(study: dict, progress=print) -> dict:
-    """Largest stable fixed step per (model, method, gap); see the module docstring."""
+def stability_map(study: dict, progress=print, cases: Cases | None = None) -> dict:
+    """Largest stable fixed step per (model, method, gap); see the module docstring.
+
+    ``cases``: where finished (model, gap) cases are kept and found again (:class:`Cases`).
+    """
+    cases = cases or Cases()
     spec = study["scene"]
     gaps = [float(g) for g in study["map"]["gaps"]]
     methods = list(study["map"]["methods"])
@@ -59,43 +128,50 @@ def stability_map(study: dict, progress=print) -> dict:
     base_dt = float(study["map"].get("base_dt", DEFAULT_DT))
     levels = int(study["map"].get("levels", 13))
     probe = float(study["map"].get("probe_time", 100.0))
-    largest = np.full((len(models), len(methods), len(gaps)), np.nan)
-    failing = np.full_like(largest, np.nan)
-    fail_status = np.full(largest.shape, "", dtype="U16")
-    min_gap = np.full((len(models), len(gaps)), np.nan)
-    for a, model in enumerate(models):
-        for c, gap in enumerate(gaps):
-            scene = _scene(spec, mobility=model, repulsion_strength=default_repulsion_strength(gap=gap))
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", EnsembleFailureWarning)
-                prep = limit_cycle_run(scene, cycle_window=probe, rtol=1e-7, atol=1e-9)
-            if not prep.traj.ok.all():
-                fail_status[a, :, c] = "model: " + Status(prep.traj.status[0]).name
-                if progress:
-                    progress(f"  {model:8s} contact gap {gap:.0e}: the converged reference run itself fails "
-                             f"({Status(prep.traj.status[0]).name}): no step is stable")
-                continue
-            start = prep.traj.positions[np.searchsorted(prep.traj.t, prep.start)]
-            min_gap[a, c] = prep.traj.min_distance[0] - 2.0
-            for b, method in enumerate(methods):
-                for k in range(levels):
-                    dt = base_dt * 2.0**-k
-                    steps = max(1, round(probe / dt))  # run exactly `steps` steps of exactly dt
-                    with warnings.catch_warnings():
-                        warnings.simplefilter("ignore", EnsembleFailureWarning)
-                        traj = simulate(scene, start, steps * dt, dt=dt, integrator=method, record_every=steps,
-                                        adaptive=False)
-                    if traj.ok.all():
-                        largest[a, b, c] = dt
-                        break
-                    failing[a, b, c] = dt
-                    fail_status[a, b, c] = Status(traj.status[0]).name
-                if progress:
-                    progress(f"  {model:8s} {method:6s} contact gap {gap:.0e}: largest stable dtau "
-                             f"{largest[a, b, c]:.3g} ({largest[a, b, c] / DEFAULT_DT:.3g} degree), fails at "
-                             f"{failing[a, b, c]:.3g} with {fail_status[a, b, c] or '-'}")
-    return {"models": models, "methods": methods, "gaps": np.array(gaps), "largest": largest,
-            "failing": failing, "fail_status": fail_status, "min_gap": min_gap, "probe_time": probe}
+
+    def ladder(model, gap):
+        """The largest stable and the failing step and its status per method, and the reference's min gap."""
+        nan = float("nan")
+        out = {"largest": [nan] * len(methods), "failing": [nan] * len(methods), "fail_status": [""] * len(methods),
+               "min_gap": nan}
+        scene = _scene(spec, mobility=model, repulsion_strength=default_repulsion_strength(gap=gap))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", EnsembleFailureWarning)
+            prep = limit_cycle_run(scene, cycle_window=probe, rtol=1e-7, atol=1e-9)
+        if not prep.traj.ok.all():
+            out["fail_status"] = ["model: " + Status(prep.traj.status[0]).name] * len(methods)
+            if progress:
+                progress(f"  {model:8s} contact gap {gap:.0e}: the converged reference run itself fails "
+                         f"({Status(prep.traj.status[0]).name}): no step is stable")
+            return out
+        start = prep.traj.positions[np.searchsorted(prep.traj.t, prep.start)]
+        out["min_gap"] = prep.traj.min_distance[0] - 2.0
+        for b, method in enumerate(methods):
+            for k in range(levels):
+                dt = base_dt * 2.0**-k
+                steps = max(1, round(probe / dt))  # run exactly `steps` steps of exactly dt
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", EnsembleFailureWarning)
+                    traj = simulate(scene, start, steps * dt, dt=dt, integrator=method, record_every=steps,
+                                    adaptive=False)
+                if traj.ok.all():
+                    out["largest"][b] = dt
+                    break
+                out["failing"][b] = dt
+                out["fail_status"][b] = Status(traj.status[0]).name
+            if progress:
+                progress(f"  {model:8s} {method:6s} contact gap {gap:.0e}: largest stable dtau "
+                         f"{out['largest'][b]:.3g} ({out['largest'][b] / DEFAULT_DT:.3g} degree), fails at "
+                         f"{out['failing'][b]:.3g} with {out['fail_status'][b] or '-'}")
+        return out
+
+    done = [[cases.case(f"{model} gap {gap!r}", lambda: ladder(model, gap)) for gap in gaps] for model in models]
+    field = lambda name: np.moveaxis(np.array([[c[name] for c in row] for row in done], dtype=float), 1, 2)
+    return {"models": models, "methods": methods, "gaps": np.array(gaps), "largest": field("largest"),
+            "failing": field("failing"),
+            "fail_status": np.moveaxis(np.array([[c["fail_status"] for c in row] for row in done], dtype="U16"), 1, 2),
+            "min_gap": np.array([[c["min_gap"] for c in row] for row in done], dtype=float),
+            "probe_time": probe}
 
 
 def _worst(difference) -> float:
@@ -104,51 +180,65 @@ def _worst(difference) -> float:
     return float(np.nanmax(d)) if np.isfinite(d).any() else float("nan")
 
 
-def speed_accuracy(study: dict, progress=print) -> dict:
-    """Errors of <Omega> and omega* vs cost per ensemble; see the module docstring."""
+def speed_accuracy(study: dict, progress=print, cases: Cases | None = None) -> dict:
+    """Errors of <Omega> and omega* vs cost per ensemble; see the module docstring.
+
+    ``cases``: where the finished references and runs are kept and found again (:class:`Cases`).
+    """
+    cases = cases or Cases()
     spec = study["scene"]
     cfg = study["chart"]
     count = int(cfg.get("ensembles", 2))
     rtol_ref = float(cfg.get("rtol_ref", 1e-10))
     ref_method = cfg.get("reference_integrator", "rk45")
     rows = []
-    cases = [(float(k), m) for m in cfg.get("mobility", [spec.get("mobility", "rpy")]) for k in cfg["stiffness"]]
-    for stiffness, mobility in cases:
-        base = _scene(spec, stiffness=stiffness, mobility=mobility)
+
+    def reference(base):
         ref = limit_cycle_run(base, count=count, integrator=ref_method, rtol=rtol_ref, atol=rtol_ref * 1e-2,
                               threads=1)
         ref2 = limit_cycle_run(base, count=count, t_end=ref.traj.t[-1], integrator=ref_method,
                                rtol=rtol_ref / 10, atol=rtol_ref * 1e-3, threads=1)
         ref_error = (_worst(ref2.mean_frequency - ref.mean_frequency), _worst(ref2.omega_star - ref.omega_star))
-        t_end = float(ref.traj.t[-1])
         if progress:
-            progress(f"  {mobility} K={stiffness:g} reference {ref_method} rtol {rtol_ref:g}: <Omega> {ref.mean_frequency}, "
-                     f"omega* {ref.omega_star}; against rtol/10: {ref_error[0]:.1e}, {ref_error[1]:.1e}; "
-                     f"cost {ref.cpu_time / count:.1f} CPU s/ensemble")
-        for entry in cfg["runs"]:
-            for value in entry["values"]:
-                opts = {"integrator": entry["integrator"]}
-                precision = entry.get("precision", "float64")
-                if entry.get("mode", "rtol") == "rtol":
-                    opts.update(rtol=float(value), atol=float(value) * 1e-2)
-                else:
-                    opts.update(dt=DEFAULT_DT / float(value), adaptive=False)
-                scene = base.replace(precision=precision)
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", EnsembleFailureWarning)
-                    run = limit_cycle_run(scene, count=count, t_end=t_end, threads=1, **opts)
-                ok = bool(run.traj.ok.all())
-                cost = run.cpu_time / count
-                err_w = _worst(run.mean_frequency - ref.mean_frequency) if ok else np.nan
-                err_s = _worst(run.omega_star - ref.omega_star) if ok else np.nan
-                label = f"{entry['integrator']} {'rtol' if entry.get('mode', 'rtol') == 'rtol' else 'dt=1/'}{value:g}"
-                rows.append({"stiffness": float(stiffness), "mobility": mobility, "integrator": entry["integrator"], "mode": entry.get("mode", "rtol"),
-                             "value": float(value), "precision": precision, "ok": ok, "cost": cost,
-                             "error_mean_frequency": err_w, "error_omega_star": err_s, "label": label,
-                             "reference_error": ref_error, "steps": float(np.mean(run.traj.steps))})
-                if progress:
-                    progress(f"  {mobility} K={stiffness:g} {label:18s} {precision}: {'ok' if ok else 'FAILED':6s} cost "
-                             f"{cost:8.3f} CPU s/ensemble  err <Omega> {err_w:.2e}  err omega* {err_s:.2e}")
+            progress(f"  {base.mobility} K={base.stiffness:g} reference {ref_method} rtol {rtol_ref:g}: <Omega> "
+                     f"{ref.mean_frequency}, omega* {ref.omega_star}; against rtol/10: {ref_error[0]:.1e}, "
+                     f"{ref_error[1]:.1e}; cost {ref.cpu_time / count:.1f} CPU s/ensemble")
+        return {"mean_frequency": ref.mean_frequency, "omega_star": ref.omega_star, "error": ref_error,
+                "t_end": float(ref.traj.t[-1])}
+
+    def chart_row(base, ref, entry, value):
+        opts = {"integrator": entry["integrator"]}
+        precision = entry.get("precision", "float64")
+        if entry.get("mode", "rtol") == "rtol":
+            opts.update(rtol=float(value), atol=float(value) * 1e-2)
+        else:
+            opts.update(dt=DEFAULT_DT / float(value), adaptive=False)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", EnsembleFailureWarning)
+            run = limit_cycle_run(base.replace(precision=precision), count=count, t_end=ref["t_end"], threads=1,
+                                  **opts)
+        ok = bool(run.traj.ok.all())
+        cost = run.cpu_time / count
+        err_w = _worst(run.mean_frequency - np.array(ref["mean_frequency"], dtype=float)) if ok else np.nan
+        err_s = _worst(run.omega_star - np.array(ref["omega_star"], dtype=float)) if ok else np.nan
+        label = f"{entry['integrator']} {'rtol' if entry.get('mode', 'rtol') == 'rtol' else 'dt=1/'}{value:g}"
+        if progress:
+            progress(f"  {base.mobility} K={base.stiffness:g} {label:18s} {precision}: {'ok' if ok else 'FAILED':6s} "
+                     f"cost {cost:8.3f} CPU s/ensemble  err <Omega> {err_w:.2e}  err omega* {err_s:.2e}")
+        return {"stiffness": float(base.stiffness), "mobility": base.mobility, "integrator": entry["integrator"],
+                "mode": entry.get("mode", "rtol"), "value": float(value), "precision": precision, "ok": ok,
+                "cost": cost, "error_mean_frequency": err_w, "error_omega_star": err_s, "label": label,
+                "reference_error": ref["error"], "steps": float(np.mean(run.traj.steps))}
+
+    for mobility in cfg.get("mobility", [spec.get("mobility", "rpy")]):
+        for stiffness in map(float, cfg["stiffness"]):
+            base = _scene(spec, stiffness=stiffness, mobility=mobility)
+            ref = cases.case(f"reference {mobility} K={stiffness!r}", lambda: reference(base))
+            for entry in cfg["runs"]:
+                for value in entry["values"]:
+                    key = (f"{mobility} K={stiffness!r} {entry['integrator']} {entry.get('mode', 'rtol')} "
+                           f"{float(value)!r} {entry.get('precision', 'float64')}")
+                    rows.append(cases.case(key, lambda: chart_row(base, ref, entry, value)))
     return {"rows": rows, "rtol_ref": rtol_ref, "ensembles": count}
 
 
@@ -183,7 +273,7 @@ def _cost_ensembles(cfg: dict, dev) -> int:
     return int(value)
 
 
-def model_accuracy(study: dict, progress=print) -> dict:
+def model_accuracy(study: dict, progress=print, cases: Cases | None = None) -> dict:
     """Errors of the doublet, triplet and ring speeds per model, and the cost of a velocity evaluation.
 
     ``[accuracy]``: ``models``; ``cost_n`` (N of the cost measurements); ``devices``
@@ -191,11 +281,13 @@ def model_accuracy(study: dict, progress=print) -> dict:
     table by device name or by "cpu"/"cuda"); ``ring_n`` and ``ring_gap`` (regular
     clusters whose neighbours are ``ring_gap`` apart: Omega_N is compared with
     ``ring_reference``, default "stokesian", the most complete model here).
+    ``cases``: where the finished models are kept and found again (:class:`Cases`).
     """
     from .bench import _Runner, _time
     from . import _warp
     from .evaluate import regular_frequency
 
+    cases = cases or Cases()
     cfg = study["accuracy"]
     models = list(cfg["models"])
     gaps = sorted(TRIPLET_REFERENCE)
@@ -218,13 +310,10 @@ def model_accuracy(study: dict, progress=print) -> dict:
         return np.array([regular_frequency(Scene(n, ring_radius_for_gap(n, ring_gap), 10.0, mobility=model),
                                            device=here) for n in ring_n])
 
-    reference_rings = ring_frequencies(ring_reference)
-    rows = []
-    for model in models:
+    def measure(model):
         doublet = line_speeds(model, [float(cfg.get("doublet_gap", 1e-6))], 2, here)[0, 0]
         triplet = line_speeds(model, gaps, 3, here)
         want = np.array([TRIPLET_REFERENCE[g] for g in gaps])
-        err_triplet = np.abs(triplet[:, :2] - want) / want
         rings = ring_frequencies(model)
         costs = {}
         for dev in devices:
@@ -234,17 +323,27 @@ def model_accuracy(study: dict, progress=print) -> dict:
                 run = _Runner(scene, _cost_ensembles(cfg, dev), dev, 1)
                 m, times = _time(lambda count: [run.velocity() for _ in range(count)], 5)
                 costs[str(dev)][n] = float(np.median(times)) / (m * run.xy.shape[0])
-        rows.append({"model": model, "doublet": float(doublet),
-                     "error_doublet": abs(doublet - DOUBLET_REFERENCE) / DOUBLET_REFERENCE,
-                     "triplet": triplet, "error_triplet": err_triplet, "cost": costs,
-                     "ring": rings, "error_ring": np.abs(rings - reference_rings) / reference_rings})
+        row = {"model": model, "doublet": float(doublet),
+               "error_doublet": abs(doublet - DOUBLET_REFERENCE) / DOUBLET_REFERENCE,
+               "triplet": triplet, "error_triplet": np.abs(triplet[:, :2] - want) / want, "cost": costs,
+               "ring": rings, "error_ring": np.abs(rings - reference_rings) / reference_rings}
         if progress:
-            progress(f"  {model:9s} doublet {doublet:.4f} (err {rows[-1]['error_doublet']:.2e}); triplet front/middle "
+            progress(f"  {model:9s} doublet {doublet:.4f} (err {row['error_doublet']:.2e}); triplet front/middle "
                      + ", ".join(f"g={g:g}: {t[0]:.4f}/{t[1]:.4f}" for g, t in zip(gaps, triplet))
                      + f"; ring Omega_N (gap {ring_gap:g}) " + ", ".join(f"N={n}: {w:.5f}" for n, w in zip(ring_n, rings))
                      + "; s per velocity evaluation per ensemble: "
                      + "; ".join(f"{d} " + ", ".join(f"N={n}: {c:.2e}" for n, c in per.items())
                                  for d, per in costs.items()))
+        return row
+
+    reference_rings = np.array(cases.case(f"ring reference {ring_reference}",
+                                          lambda: ring_frequencies(ring_reference)))
+    on = ", ".join(str(d) for d in devices)
+    rows = []
+    for model in models:
+        row = cases.case(f"{model} on {on}", lambda: measure(model))
+        rows.append({**row, **{k: np.array(row[k]) for k in ("triplet", "error_triplet", "ring", "error_ring")},
+                     "cost": {d: {int(n): c for n, c in per.items()} for d, per in row["cost"].items()}})
     return {"rows": rows, "gaps": np.array(gaps), "devices": [str(d) for d in devices],
             "device_names": [d.name for d in devices],
             "cost_ensembles": [_cost_ensembles(cfg, d) for d in devices],
@@ -263,13 +362,18 @@ def pareto(cost: np.ndarray, error: np.ndarray) -> np.ndarray:
 
 
 def write(result: dict, kind: str, study_text: str, path: str) -> None:
-    """Store a study's result in HDF5 (needs h5py)."""
+    """Store a study's result in HDF5 (needs h5py), with ``complete = True``.
+
+    The file is written beside ``path`` and then renamed onto it, so an interruption here leaves ``path``
+    as it was (an unfinished study's finished cases stay).
+    """
     import h5py
 
     from .revision import source_provenance
 
-    with h5py.File(path, "w") as f:
-        f.attrs.update({"study": kind, "study_text": study_text, **source_provenance(),
+    partial = f"{path}.writing"
+    with h5py.File(partial, "w") as f:
+        f.attrs.update({"study": kind, "study_text": study_text, "complete": True, **source_provenance(),
                         "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
         if kind == "stability_map":
             f.attrs["models"] = result["models"]
@@ -331,6 +435,8 @@ def write(result: dict, kind: str, study_text: str, path: str) -> None:
             _annotate(f.create_dataset("reference_error", data=np.array([r["reference_error"] for r in rows])),
                       "Omega_1", "reference (rtol_ref) minus a run at rtol_ref/10: <Omega>, omega*")
             f.attrs["rtol_ref"] = result["rtol_ref"]
+
+    os.replace(partial, path)
 
 
 def plot(result: dict, kind: str, png: str, title: str = "") -> None:
@@ -433,6 +539,8 @@ def model_accuracy_costs(path: str) -> dict:
     with h5py.File(path, "r") as f:
         if f.attrs.get("study") != "model_accuracy":
             raise ValueError(f"{path} is not a model_accuracy study file (study = {f.attrs.get('study')!r})")
+        if not f.attrs.get("complete", True):
+            raise ValueError(f"{path} is an unfinished study (complete = False): run it again to finish it")
         devices = [str(d) for d in f.attrs["devices"]]
         ns = [int(n) for n in f["cost_n"][()]]
         cost = f["cost"][()]
@@ -518,7 +626,8 @@ def run_study(path: str, output: str, png: str | None = None, progress=print, ad
 
     ``add_costs``: a model-accuracy HDF5 file whose per-device costs join this one's (model_accuracy only).
     Paths are checked before anything runs; an existing ``output`` is overwritten only if it is a study
-    result.
+    result.  Each finished case is kept in ``output`` as it completes; running the same study file again
+    on an unfinished ``output`` computes only the cases it lacks.
     """
     _check_paths(path, output, png, add_costs)
     text, study = load_toml(path, "study file")
@@ -528,7 +637,7 @@ def run_study(path: str, output: str, png: str | None = None, progress=print, ad
     _check_keys(study, kind, path)
     if add_costs and kind != "model_accuracy":
         raise ValueError(f"--add-costs is for model_accuracy studies; {path} is a {kind} study")
-    result = KINDS[kind](study, progress=progress)
+    result = KINDS[kind](study, progress=progress, cases=Cases(output, text, kind, progress))
     if add_costs:
         _add_costs(result, add_costs)
     write(result, kind, text, output)
@@ -544,7 +653,7 @@ def add_commands(subparsers) -> None:
                               description="Run a study TOML file (sweeps/stability_map.toml, speed_accuracy.toml, "
                                           "model_steps.toml, model_accuracy.toml): HDF5 results and a figure.")
     p.add_argument("file", help="study TOML file")
-    p.add_argument("-o", "--output", required=True, help="HDF5 output file")
+    p.add_argument("-o", "--output", required=True, help="HDF5 output file; an unfinished one of the same study file is resumed")
     p.add_argument("--png", default=None, help="write the figure here")
     p.add_argument("--add-costs", default=None, metavar="H5",
                    help="model_accuracy only: add the per-device costs of this earlier result (e.g. from a GPU machine)")
