@@ -89,6 +89,23 @@ def test_stability_header_names_the_model_the_method_used(capsys):
         cli.main(["stability", "--precision", "float32"])
 
 
+def test_repulsion_exponent_reaches_the_scene_and_sets_the_default_strength(capsys):
+    """With --repulsion-exponent 6 the default W makes -dV/dr (central difference of V = W/((r/2)^6 - 1))
+    equal F_phi = 1 at the contact gap 1e-4; m = 1 is refused naming the field."""
+    import re
+
+    assert cli.main(["run", "--n", "3", "--repulsion-exponent", "6", "--ensembles", "1", "--t-end", "1",
+                     "--quiet"]) == 0
+    header = re.search(r"W=(\S+)\s+m=(\d+)", capsys.readouterr().out)
+    w, m = float(header.group(1)), int(header.group(2))
+    assert m == 6
+    potential = lambda r: w / ((r / 2.0) ** m - 1.0)
+    r, h = 2.0 + 1e-4, 1e-9
+    assert -(potential(r + h) - potential(r - h)) / (2 * h) == pytest.approx(1.0, rel=1e-3)  # W printed to 4 digits
+    assert cli.main(["run", "--repulsion-exponent", "1", "--t-end", "1", "--quiet"]) == 2
+    assert "repulsion_exponent = 1 is invalid" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("command", ["stability", "bench"])
 def test_subcommand_help(command):
     res = subprocess.run([sys.executable, "-m", "warp_vortex", command, "--help"], capture_output=True, text=True)

@@ -24,16 +24,22 @@ def _add_scene_arguments(p: argparse.ArgumentParser, n=3, radius=10.0, stiffness
     g.add_argument("--mobility", choices=list(MODELS), default="rpy", help="hydrodynamic model (default rpy)")
     g.add_argument("--repulsion-strength", type=float, default=None,
                    help="repulsion prefactor W in F_phi a (default: gap ~1e-4 a at contact force F_phi)")
+    g.add_argument("--repulsion-exponent", type=int, default=12, metavar="M",
+                   help="exponent m of the repulsion W / (r - 2a)^m, an integer >= 2 (default 12); "
+                        "the default W follows m")
     if precision:
         g.add_argument("--precision", choices=PRECISIONS, default="float64",
                        help="kernel precision (default float64)")
 
 
-def _scene(args):
+def _scene(args, **changes):
+    """The Scene the scene options describe, with ``changes`` (e.g. n, stiffness) applied."""
     from .scene import Scene
 
-    return Scene(args.n, args.radius, args.stiffness, mobility=args.mobility,
-                 repulsion_strength=args.repulsion_strength, precision=getattr(args, "precision", "float64"))
+    fields = dict(n=args.n, radius=args.radius, stiffness=args.stiffness, mobility=args.mobility,
+                  repulsion_strength=args.repulsion_strength, repulsion_exponent=args.repulsion_exponent,
+                  precision=getattr(args, "precision", "float64"))
+    return Scene(**{**fields, **changes})
 
 
 DEFAULT_RTOL = 1e-8
@@ -60,7 +66,7 @@ def _run(args) -> int:
     initial = wv.perturbed_clusters(scene, args.ensembles, args.amplitude, args.seed)
     tolerances = _tolerances(args)
     print(f"scene: N={scene.n}  R/a={scene.radius:g}  K={scene.stiffness:g}  mobility={scene.mobility}  "
-          f"W={scene.repulsion_strength:.4g}  precision={scene.precision}")
+          f"W={scene.repulsion_strength:.4g}  m={scene.repulsion_exponent}  precision={scene.precision}")
     print(f"ensembles: {args.ensembles} regular clusters perturbed by {args.amplitude:g} (seed {args.seed})")
     start = time.perf_counter()
     traj = wv.simulate(scene, initial, args.t_end, dt=args.dt, integrator=args.integrator,
@@ -94,7 +100,6 @@ def _run(args) -> int:
 
 def _stability(args) -> int:
     from .linear import METHODS, TYPES, stability_many
-    from .scene import Scene
 
     if args.method not in METHODS:
         raise ValueError(f"method = {args.method!r} is unknown; allowed: {', '.join(METHODS)}")
@@ -111,8 +116,7 @@ def _stability(args) -> int:
         raise ValueError(f"--scan-n {args.scan_n[0]} {args.scan_n[1]} is invalid: need 2 <= FROM <= TO")
     ns = range(args.scan_n[0], args.scan_n[1] + 1)
     ks = [float(k) for k in args.scan_k.split(",")]
-    scenes = [Scene(n, args.radius, k, mobility=args.mobility, repulsion_strength=args.repulsion_strength)
-              for n in ns for k in ks]
+    scenes = [_scene(args, n=n, stiffness=k) for n in ns for k in ks]
     results = stability_many(scenes, args.method, args.device)
     print(f"mode table  R/a={args.radius:g}  mobility={model}  method={args.method}")
     print(f"{'N':>3} {'K':>7} " + " ".join(f"{'(' + t + ')':>5}" for t in TYPES) + "   paper")
