@@ -117,6 +117,10 @@ def test_initial_overlap_is_reported_at_time_zero():
     ({"t_end": -1.0}, "t_end"), ({"dt": 0.0}, "dt"), ({"record_every": 0}, "record_every"),
     ({"integrator": "leapfrog"}, "integrator"), ({"initial": np.zeros((2, 3, 3))}, "shape"),
     ({"device": "cuda:7"}, "device"), ({"threads": 0}, "threads = 0"), ({"threads": 1.5}, "threads = 1.5"),
+    ({"rtol": 1e-8}, "rtol is only for adaptive steps; integrator 'rk4' has a fixed step"),
+    ({"integrator": "rk45", "adaptive": False, "atol": 1e-9, "max_steps": 10},
+     "atol, max_steps are only for adaptive steps; integrator 'rk45' runs at the fixed step"),
+    ({"integrator": "rk45", "rtol": 0.0}, "rtol = 0.0 is invalid"),
 ])
 def test_bad_run_arguments_are_refused(kwargs, match):
     scene = wv.Scene(2, 10.0, 1.0)

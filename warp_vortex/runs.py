@@ -33,6 +33,7 @@ import numpy as np
 
 from . import analysis
 from .evaluate import regular_frequency
+from .integrators import tableau
 from .linear import stability
 from .scene import Scene, perturbed_clusters
 from .simulate import DEFAULT_DT, Trajectory, simulate
@@ -109,6 +110,10 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
                          f"{cycle_window:g} tau, so t_end must exceed it (or leave t_end out for the "
                          f"estimated transition time + cycle_window)")
     options = {**LIMIT_CYCLE_RUN, **run}
+    if not (tableau(options["integrator"]).adaptive and options.get("adaptive") is not False):
+        for name in ("rtol", "atol"):  # the defaults' tolerances do not apply to a fixed step
+            if name not in run:
+                options.pop(name)
     automatic = t_end is None
     if automatic:
         t_end = transition_estimate(scene, amplitude) + cycle_window

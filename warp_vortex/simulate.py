@@ -314,10 +314,10 @@ def simulate(
     device=None,
     threads: int | None = None,
     progress: bool | None = None,
-    rtol: float = 1e-6,
-    atol: float = 1e-9,
+    rtol: float | None = None,
+    atol: float | None = None,
     h_min: float | None = None,
-    max_steps: int = 2**31 - 1,
+    max_steps: int | None = None,
     adaptive: bool | None = None,
     kernel_layout: str = "auto",
 ) -> Trajectory:
@@ -341,10 +341,12 @@ def simulate(
         (default: the number of cores); ignored on CUDA devices.
     progress : show a progress bar on stderr (default: when stderr is a tty).
     rtol, atol : adaptive methods only: relative and absolute (units ``a``)
-        tolerances of the local error.
+        tolerances of the local error (default 1e-6 and 1e-9).
     h_min : adaptive only: smallest reduced step before the ensemble fails
         with ``STEP_TOO_SMALL`` (default ``1e-10 * dt``).
-    max_steps : adaptive only: attempted steps per ensemble before ``MAX_STEPS``.
+    max_steps : adaptive only: attempted steps per ensemble before ``MAX_STEPS``
+        (default 2^31 - 1).  These four are refused for a fixed step (``"euler"``,
+        ``"rk4"``, or ``adaptive=False``), which would ignore them.
     adaptive : ``False`` runs an adaptive method (``rk23``, ``rk45``, ``ros2``)
         at the fixed step ``dt`` instead; default: adaptive where the method
         has an error estimate.
@@ -369,6 +371,15 @@ def simulate(
     if adaptive and not method.adaptive:
         raise ValueError(f"adaptive = True is invalid for integrator {integrator!r}: it has no error estimate")
     fixed = method.adaptive and adaptive is False
+    controls = [name for name, value in (("rtol", rtol), ("atol", atol), ("h_min", h_min), ("max_steps", max_steps))
+                if value is not None]
+    if controls and not (method.adaptive and not fixed):
+        raise ValueError(f"{', '.join(controls)} {'is' if len(controls) == 1 else 'are'} only for adaptive steps; "
+                         f"integrator {integrator!r} "
+                         + ("runs at the fixed step dt here (adaptive = False)" if fixed else "has a fixed step"))
+    rtol = 1e-6 if rtol is None else rtol
+    atol = 1e-9 if atol is None else atol
+    max_steps = 2**31 - 1 if max_steps is None else max_steps
     if kernel_layout not in KERNEL_LAYOUTS:
         raise ValueError(f"kernel_layout = {kernel_layout!r} is invalid: allowed are "
                          + ", ".join(repr(k) for k in KERNEL_LAYOUTS))
