@@ -18,12 +18,45 @@ def test_main_job_runs_the_default_scene(capsys):
 
 def test_main_job_averages_past_the_transition(capsys):
     """Four different perturbations reach the one drafting cycle; the default window must lie past all
-    four transitions, so their means agree (to tau = 500 they spread over 1.27-1.38 Omega_1)."""
+    four transitions, so their means agree (measured 1.474135-1.474154; to tau = 500 they spread over
+    1.29-1.42 Omega_1)."""
     import re
 
     assert cli.main(["run", "--quiet"]) == 0
     means = [float(m) for m in re.findall(r"second half ([0-9.]+) Omega_1", capsys.readouterr().out)]
-    assert len(means) == 4 and max(means) - min(means) < 2e-3 and min(means) > 1.4
+    assert len(means) == 4 and max(means) - min(means) < 1e-4 and min(means) > 1.4
+
+
+def test_main_job_output_holds_the_direct_simulation_and_the_printed_means(tmp_path, capsys):
+    """``run -o``: the stored trajectory is the one simulate gives for the same perturbations, and the
+    printed and stored means are the least-squares slope (np.polyfit here) of the mean angle over tau >= t_end/2."""
+    import re
+
+    import h5py
+    import numpy as np
+
+    import warp_vortex as wv
+
+    out = tmp_path / "run.h5"
+    args = ["run", "--t-end", "30", "--ensembles", "2", "--amplitude", "0.05", "--seed", "3",
+            "--repulsion-exponent", "8", "--quiet", "-o", str(out)]
+    assert cli.main(args) == 0
+    printed = [float(m) for m in re.findall(r"second half ([0-9.]+) Omega_1", capsys.readouterr().out)]
+    scene = wv.Scene(3, 10.0, 10.0, repulsion_exponent=8)
+    direct = wv.simulate(scene, wv.perturbed_clusters(scene, 2, 0.05, 3), 30.0, integrator="rk45", rtol=1e-8,
+                         atol=1e-10, record_every=10)
+    with h5py.File(out, "r") as f:
+        point = f["points/000000"]
+        np.testing.assert_array_equal(point["positions"][()], direct.positions)
+        stored = point["summary/mean_frequency"][()]
+    late = direct.t >= 15.0
+    phi = np.unwrap(np.arctan2(direct.positions[..., 1], direct.positions[..., 0]), axis=0).mean(axis=-1)
+    slope = [np.polyfit(direct.t[late], phi[late, e], 1)[0] for e in range(2)]
+    np.testing.assert_allclose(stored, slope, rtol=1e-10)
+    np.testing.assert_allclose(printed, slope, atol=5e-7)  # printed to six decimals
+    assert cli.main(args) == 0  # the same command on its own file: resumed, nothing recomputed
+    assert cli.main([*args[:-3], "--seed", "4", "--quiet", "-o", str(out)]) == 2
+    assert "different sweep text" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("ensembles", [1, 4])

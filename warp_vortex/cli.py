@@ -10,6 +10,7 @@ import warnings
 import numpy as np
 
 from .arguments import at_least
+from .paths import check_output
 
 
 def _add_scene_arguments(p: argparse.ArgumentParser, n=3, radius=10.0, stiffness=10.0, precision=True):
@@ -59,32 +60,61 @@ def _tolerances(args) -> dict:
     return {"rtol": rtol, "atol": rtol * 1e-2}
 
 
+def _run_as_sweep(args, scene, tolerances: dict) -> str:
+    """The one-point sweep file (TOML text) that runs what ``run`` runs and stores its second-half means."""
+    fields = {"n": scene.n, "radius": scene.radius, "stiffness": scene.stiffness, "mobility": scene.mobility,
+              "repulsion_exponent": scene.repulsion_exponent, "precision": scene.precision}
+    if args.repulsion_strength is not None:
+        fields["repulsion_strength"] = args.repulsion_strength
+    run = {"t_end": args.t_end, "integrator": args.integrator, "record_every": args.record_every,
+           "device": args.device, **({} if args.dt is None else {"dt": args.dt}), **tolerances}
+    tables = {"scene": fields,
+              "ensembles": {"count": args.ensembles, "perturbation": "random", "amplitude": args.amplitude,
+                            "seed": args.seed},
+              "run": run, "analysis": {"compute": ["mean_frequency"], "start": 0.5 * args.t_end}}
+    value = lambda v: f'"{v}"' if isinstance(v, str) else ("[" + ", ".join(map(value, v)) + "]"
+                                                            if isinstance(v, list) else repr(v))
+    return "# warp-vortex run, written as a one-point sweep\n" + "".join(
+        f"[{name}]\n" + "".join(f"{k} = {value(v)}\n" for k, v in table.items()) for name, table in tables.items())
+
+
 def _run(args) -> int:
     import warp_vortex as wv
+    from .analysis import mean_frequency
 
     scene = _scene(args)
-    initial = wv.perturbed_clusters(scene, args.ensembles, args.amplitude, args.seed)
     tolerances = _tolerances(args)
     print(f"scene: N={scene.n}  R/a={scene.radius:g}  K={scene.stiffness:g}  mobility={scene.mobility}  "
           f"W={scene.repulsion_strength:.4g}  m={scene.repulsion_exponent}  precision={scene.precision}")
     print(f"ensembles: {args.ensembles} regular clusters perturbed by {args.amplitude:g} (seed {args.seed})")
     start = time.perf_counter()
-    traj = wv.simulate(scene, initial, args.t_end, dt=args.dt, integrator=args.integrator,
-                       record_every=args.record_every, device=args.device, progress=not args.quiet,
-                       **tolerances)
+    if args.output:
+        from .results import open_results
+        from .sweep import SweepError, run_sweep
+
+        check_output(args.output, "-o")
+        try:
+            run_sweep(_run_as_sweep(args, scene, tolerances), args.output, progress=not args.quiet)
+        except SweepError as err:
+            raise ValueError(str(err)) from None
+        with open_results(args.output) as res:
+            traj = res.trajectory(0).load()
+    else:
+        initial = wv.perturbed_clusters(scene, args.ensembles, args.amplitude, args.seed)
+        traj = wv.simulate(scene, initial, args.t_end, dt=args.dt, integrator=args.integrator,
+                           record_every=args.record_every, device=args.device, progress=not args.quiet,
+                           **tolerances)
     wall = time.perf_counter() - start
     per_ensemble = np.asarray(traj.steps)
     omega_n = wv.regular_frequency(scene, device=args.device)
-    phi = np.unwrap(np.arctan2(traj.positions[..., 1], traj.positions[..., 0]), axis=0).mean(axis=-1)
-    half = len(traj.t) // 2
-    averaged = len(traj.t) >= 3
-    omega = (phi[-1] - phi[half]) / (traj.t[-1] - traj.t[half]) if averaged else np.full(len(initial), np.nan)
+    averaged = np.count_nonzero(traj.t >= 0.5 * args.t_end) >= 2
+    omega = mean_frequency(traj, start=0.5 * args.t_end) if averaged else np.full(len(traj.status), np.nan)
     step_text = f"dtau={traj.dt:.6g}" if not tolerances else f"rtol={tolerances['rtol']:g}, adaptive"
     counts = f"{per_ensemble.min()}" if per_ensemble.min() == per_ensemble.max() else \
         f"{per_ensemble.min()}-{per_ensemble.max()}"
     print(f"run: {counts} {traj.integrator} steps per ensemble ({step_text}) to tau={traj.t[-1]:g} "
           f"on {traj.provenance['device']} in {wall:.2f} s wall "
-          f"({per_ensemble.sum() / wall:.3g} ensemble-steps/s incl. compile)")
+          f"({per_ensemble.sum() / wall:.3g} ensemble-steps/s incl. compile{' and writing' if args.output else ''})")
     if not tolerances and traj.dt < 0.95 * (args.dt or wv.DEFAULT_DT):
         print(f"note: dtau shortened to {traj.dt:.6g} so that whole blocks of --record-every {args.record_every} "
               f"steps end at tau = {args.t_end:g}")
@@ -95,6 +125,8 @@ def _run(args) -> int:
             speed = f"n/a ({len(traj.t)} frames: raise --t-end or lower --record-every)"
         print(f"  ensemble {e}: mean angular velocity over the second half {speed}, "
               f"smallest gap {d - 2:.3e} a, status {wv.Status(s).name}")
+    if args.output:
+        print(f"wrote {args.output} (a one-point sweep file: warp-vortex show {args.output})")
     return 0 if traj.ok.all() else 1
 
 
@@ -194,7 +226,6 @@ def _bench_config(path: str) -> dict:
 def _bench(args) -> int:
     """Options given on the command line win over the --config file, which wins over BENCH_DEFAULTS."""
     from .bench import run_bench, write_record
-    from .paths import check_output
 
     table = _bench_config(args.config) if args.config else {}
     value = {key: getattr(args, key) if getattr(args, key) is not None else table.get(key, default)
@@ -249,6 +280,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "shortened so that whole blocks of frames end at --t-end) (default 10)")
     g.add_argument("--device", default="cpu", help="Warp device, e.g. cpu or cuda:0 (default cpu)")
     g.add_argument("--quiet", action="store_true", help="no progress bar")
+    g.add_argument("-o", "--output", default=None, metavar="OUT.h5",
+                   help="also store the trajectories and the means in this HDF5 file, as a one-point sweep "
+                        "(the same command again on it resumes; another run's file is refused)")
     run.set_defaults(func=_run)
 
     cyc = sub.add_parser("cycle", help="run perturbed regular clusters into the limit cycle and analyse it",
