@@ -10,7 +10,7 @@ import warnings
 import numpy as np
 
 from .arguments import at_least
-from .paths import check_output
+from .paths import check_keys, check_output
 
 
 def _add_scene_arguments(p: argparse.ArgumentParser, n=3, radius=10.0, stiffness=10.0, precision=True):
@@ -213,10 +213,7 @@ def _bench_config(path: str) -> dict:
     table = load_toml(path, "--config")[1].get("bench")
     if not isinstance(table, dict):
         raise ValueError(f"--config {path} has no [bench] table")
-    allowed = [*BENCH_DEFAULTS, *BENCH_FLAGS]
-    unknown = sorted(set(table) - set(allowed))
-    if unknown:
-        raise ValueError(f"bench.{unknown[0]} in {path} is unknown; allowed keys: {', '.join(allowed)}")
+    check_keys("bench", table, [*BENCH_DEFAULTS, *BENCH_FLAGS], path)
     for key in BENCH_FLAGS:
         if key in table and not isinstance(table[key], bool):
             raise ValueError(f"bench.{key} = {table[key]!r} in {path} is invalid: must be true or false")

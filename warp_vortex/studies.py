@@ -36,7 +36,7 @@ import warnings
 
 import numpy as np
 
-from .paths import check_input, check_output, load_toml
+from .paths import check_input, check_keys, check_output, load_toml
 from .runs import limit_cycle_run
 from .scene import Scene, default_repulsion_strength
 from .simulate import DEFAULT_DT, EnsembleFailureWarning, Status, simulate
@@ -591,13 +591,9 @@ def _check_keys(study: dict, kind: str, path: str) -> None:
         if name not in allowed:
             raise ValueError(f"[{name}] in {path} is unknown for a {kind} study; allowed tables: "
                              f"{', '.join(allowed)}")
-        unknown = sorted(set(study[name]) - set(allowed[name]))
-        if unknown:
-            raise ValueError(f"{name}.{unknown[0]} in {path} is unknown; allowed keys: {', '.join(allowed[name])}")
+        check_keys(name, study[name], allowed[name], path)
     for entry in study.get("chart", {}).get("runs", []) if kind == "speed_accuracy" else []:
-        unknown = sorted(set(entry) - set(RUN_KEYS))
-        if unknown:
-            raise ValueError(f"chart.runs.{unknown[0]} in {path} is unknown; allowed keys: {', '.join(RUN_KEYS)}")
+        check_keys("chart.runs", entry, RUN_KEYS, path)
 
 
 def _check_paths(path: str, output: str, png: str | None, add_costs: str | None) -> None:

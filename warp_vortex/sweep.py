@@ -101,6 +101,7 @@ from typing import Callable
 
 import numpy as np
 
+from .paths import check_keys
 from .scene import Scene, perturbed_clusters
 from .simulate import Status, simulate
 
@@ -247,12 +248,6 @@ class Sweep:
                 f"dt = {dt}, {self.run.integrator}, every {self.run.record_every} steps; analyses: {an}")
 
 
-def _check_keys(table: str, given: dict, allowed: dict) -> None:
-    for key in given:
-        if key not in allowed:
-            raise SweepError(f"[{table}] unknown key {key!r}; allowed keys: {', '.join(allowed)}")
-
-
 def _check_scalar(table: str, key: str, value, kind):
     if not _is_type(value, kind):
         raise SweepError(f"[{table}] {key} = {value!r} ({_typename(value)}) is invalid: expected {kind}")
@@ -278,7 +273,7 @@ def parse_sweep(text: str, source: str = "<text>") -> Sweep:
     if "run" not in data:
         raise SweepError("the table [run] is required (with at least t_end)")
     for table, allowed in _TABLES.items():
-        _check_keys(table, data.get(table, {}), allowed)
+        check_keys(table, data.get(table, {}), allowed, source, SweepError)
 
     # [scene]: scalars or non-empty lists; the grid axes in Scene field order
     scene = data["scene"]
