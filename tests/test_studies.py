@@ -34,6 +34,7 @@ def test_stability_map_steps_are_confirmed_by_direct_runs(tmp_path):
             steps = round(40.0 / dt)
             assert wv.simulate(scene, start, steps * dt, dt=dt, record_every=steps).ok.all() == ok
     path = tmp_path / "map.h5"
+    result["fail_status"] = np.array([[["model: " + wv.Status.STEP_TOO_SMALL.name]]])  # the longest one written
     studies.write(result, "stability_map", "[study]", str(path))
     import h5py
 
@@ -41,6 +42,7 @@ def test_stability_map_steps_are_confirmed_by_direct_runs(tmp_path):
         for name, ds in f.items():
             assert "units" in ds.attrs and "description" in ds.attrs, name
         np.testing.assert_array_equal(f["largest_stable_dt"][()], result["largest"])
+        assert f["fail_status"][0, 0, 0].decode() == "model: STEP_TOO_SMALL"
         import warp as wp
 
         assert f.attrs["warp_version"] == wp.__version__ and f.attrs["numpy_version"] == np.__version__
@@ -141,6 +143,9 @@ def test_an_interrupted_study_keeps_its_finished_cases_and_resumes_to_the_uninte
     with h5py.File(out, "r") as f:
         assert not f.attrs["complete"] and f.attrs["study_text"] == text
         assert list(f["cases"].attrs) == ["rpy gap 0.001"]
+    from warp_vortex.sweep_cli import show_lines
+
+    assert show_lines(str(out))[0] == f"{out}: warp_vortex study 'stability_map' (UNFINISHED, 1 cases kept)"
     monkeypatch.undo()
     calls = _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 0)
     lines = []
@@ -152,6 +157,9 @@ def test_an_interrupted_study_keeps_its_finished_cases_and_resumes_to_the_uninte
     with h5py.File(out, "r") as f, h5py.File(tmp_path / "whole.h5", "r") as g:
         assert f.attrs["complete"] and "cases" not in f
         np.testing.assert_array_equal(f["largest_stable_dt"][()], g["largest_stable_dt"][()])
+    shown = show_lines(str(out))
+    values = shown[shown.index(next(line for line in shown if line.startswith("  contact_gap"))) + 1]
+    assert shown[0].endswith("(complete)") and [float(v) for v in values.strip(" []").split()] == [1e-3, 1e-2]
     # an unfinished file of another study text is refused, and kept
     calls = _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 1)
     with pytest.raises(_Interrupt):

@@ -169,7 +169,7 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
     field = lambda name: np.moveaxis(np.array([[c[name] for c in row] for row in done], dtype=float), 1, 2)
     return {"models": models, "methods": methods, "gaps": np.array(gaps), "largest": field("largest"),
             "failing": field("failing"),
-            "fail_status": np.moveaxis(np.array([[c["fail_status"] for c in row] for row in done], dtype="U16"), 1, 2),
+            "fail_status": np.moveaxis(np.array([[c["fail_status"] for c in row] for row in done], dtype=str), 1, 2),
             "min_gap": np.array([[c["min_gap"] for c in row] for row in done], dtype=float),
             "probe_time": probe}
 
@@ -384,7 +384,7 @@ def write(result: dict, kind: str, study_text: str, path: str) -> None:
                       "largest fixed step (models x methods x gaps) that ran probe_time from the cycle with status OK")
             _annotate(f.create_dataset("failing_dt", data=result["failing"]), "tau",
                       "the next larger step tried, which failed (NaN: none failed)")
-            _annotate(f.create_dataset("fail_status", data=result["fail_status"].astype("S16")), "none",
+            _annotate(f.create_dataset("fail_status", data=np.char.encode(result["fail_status"], "ascii")), "none",
                       "status name of the failing step ('model: ...' when the reference run itself failed)")
             _annotate(f.create_dataset("min_gap", data=result["min_gap"]), "a",
                       "smallest gap reached in the converged reference run (models x gaps)")

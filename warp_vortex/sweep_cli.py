@@ -124,31 +124,76 @@ def _summary_table(res, max_rows: int) -> list[str]:
     return lines
 
 
+STUDY_VALUES = 48
+"""Datasets of a study file up to this many elements are printed with their values."""
+
+
+def _study_lines(f, path, descriptions: bool, study_text: bool) -> list[str]:
+    """``show`` for a file of ``warp-vortex study`` (root attribute ``study``): its datasets and their values."""
+    import h5py
+
+    complete = bool(f.attrs.get("complete", True))
+    cases = f.get("cases")
+    state = "complete" if complete else f"UNFINISHED, {len(cases.attrs) if cases is not None else 0} cases kept"
+    out = [f"{path}: warp_vortex study {_fmt(f.attrs['study'])} ({state})"]
+    for k, v in f.attrs.items():
+        if k not in ("study", "study_text", "complete"):
+            out.append(f"  @{k} = {_fmt(v)}")
+    text = str(f.attrs.get("study_text", ""))
+    out.append(f"  @study_text = {len(text.splitlines())} lines" + ("" if study_text else " (--sweep prints it)"))
+    if study_text:
+        out += ["    | " + line for line in text.splitlines()]
+    for name, item in f.items():
+        if isinstance(item, h5py.Group):
+            out.append(f"  {name}/  " + ", ".join(item.attrs) if name == "cases" else f"  {name}/")
+            continue
+        out += _dataset_line(name, item, "  ", descriptions)
+        if item.size <= STUDY_VALUES:
+            values = item[()]
+            if values.dtype.kind == "S":
+                values = values.astype(str)
+            out += ["      " + line for line in np.array2string(values, precision=6, max_line_width=100).splitlines()
+                    if line.strip()]
+    return out
+
+
 def show_lines(path, group: str | None = None, points: int = 1, rows: int = 40, descriptions: bool = False,
                sweep_text: bool = False) -> list[str]:
-    """The text that ``show`` prints (a list of lines)."""
+    """The text that ``show`` prints (a list of lines): a sweep results file, or a study file."""
     import h5py
 
     from .results import POINTS, is_complete, open_results, point_name
 
+    def item_lines(f, key):
+        if key not in f:
+            raise KeyError(f"no group or dataset {group!r} in {path}")
+        item = f[key]
+        lines = [f"{path}:/{key.strip('/')}"]
+        if isinstance(item, h5py.Dataset):
+            lines += _dataset_line(item.name.rsplit("/", 1)[-1], item, "  ", True)
+            if item.size <= 24:
+                lines.append(f"  values: {item[()]}")
+        else:
+            lines += [f"  @{k} = {_fmt(v)}" for k, v in item.attrs.items()]
+            lines += _group_lines(item, "  ", True, True)
+        return lines
+
+    from .paths import check_input
+
+    check_input(path, "results file")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as err:
+        raise ValueError(f"{path} is not a readable HDF5 file ({err})") from None
+    with f:
+        if "study" in f.attrs:
+            return _study_lines(f, path, descriptions, sweep_text) if group is None else \
+                item_lines(f, group.strip("/") or "/")
     out = []
     with open_results(path) as res:
         f = res.file
         if group is not None:
-            key = f"{POINTS}/{point_name(int(group))}" if group.isdigit() else group.strip("/") or "/"
-            if key not in f:
-                raise KeyError(f"no group or dataset {group!r} in {path}")
-            item = f[key]
-            out.append(f"{path}:/{key.strip('/')}")
-            if isinstance(item, h5py.Dataset):
-                out += _dataset_line(item.name.rsplit("/", 1)[-1], item, "  ", True)
-                if item.size <= 24:
-                    out.append(f"  values: {item[()]}")
-            else:
-                for k, v in item.attrs.items():
-                    out.append(f"  @{k} = {_fmt(v)}")
-                out += _group_lines(item, "  ", True, True)
-            return out
+            return item_lines(f, f"{POINTS}/{point_name(int(group))}" if group.isdigit() else group.strip("/") or "/")
         prov = res.provenance
         n_done, total = len(res.points()), res.points_total
         out.append(f"{path}: warp_vortex results, layout_version {prov.get('layout_version')}, "
@@ -216,9 +261,10 @@ def add_commands(subparsers) -> None:
     sw.set_defaults(func=_sweep)
 
     sh = subparsers.add_parser(
-        "show", help="list a sweep results file: provenance, groups, datasets with shapes and units, summaries",
+        "show", help="list a results or study file: provenance, groups, datasets with shapes and units, summaries",
         description="Print the provenance, the tree of groups and datasets (shape, dtype, units, key "
-                    "attributes) and a summary table of a results file written by `sweep`. With GROUP "
+                    "attributes) and a summary table of a results file written by `sweep` or `run -o`; "
+                    "for a file of `study`, its datasets with their values. With GROUP "
                     "(a point index such as 3, or a path such as points/000003/summary) list only that "
                     "group or dataset with all its attributes and descriptions.")
     sh.add_argument("file", metavar="OUT.h5", help="results file")
@@ -226,7 +272,7 @@ def add_commands(subparsers) -> None:
     sh.add_argument("--points", type=at_least(0), default=1, help="list the datasets of this many points (default 1)")
     sh.add_argument("--rows", type=at_least(1), default=40, help="rows of the summary table, >= 1 (default 40)")
     sh.add_argument("--descriptions", action="store_true", help="print every dataset's description")
-    sh.add_argument("--sweep", action="store_true", help="print the stored sweep file text")
+    sh.add_argument("--sweep", action="store_true", help="print the stored sweep (or study) file text")
     sh.set_defaults(func=_show)
 
 
