@@ -179,6 +179,33 @@ def test_bench_refuses_a_bad_option_before_timing(options, named, capsys):
     assert named in err and "invalid" in err and "N=" not in err
 
 
+def test_an_interrupted_bench_keeps_the_rows_it_measured(tmp_path, monkeypatch):
+    """Ctrl-C while the second row is reported: -o holds the first, marked complete = false."""
+    import json
+
+    from warp_vortex import bench
+
+    real, calls = bench.format_row, []
+
+    def interrupt_second(row):
+        calls.append(row)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(row)
+
+    monkeypatch.setattr(bench, "format_row", interrupt_second)
+    out = tmp_path / "bench.json"
+    assert cli.main(["bench", "--n", "2,3", "--ensembles", "2", "--repeats", "1", "--no-numpy", "--threads", "1",
+                     "-o", str(out)]) == 130
+    record = json.loads(out.read_text())
+    assert record["complete"] is False and [r["n"] for r in record["rows"]] == [2]
+    assert record["device"] == "cpu" and "git_revision" in record
+    monkeypatch.undo()
+    assert cli.main(["bench", "--n", "2", "--ensembles", "2", "--repeats", "1", "--no-numpy", "--threads", "1",
+                     "-o", str(out)]) == 0
+    assert json.loads(out.read_text())["complete"] is True
+
+
 def test_bench_config_takes_a_scalar_or_a_comma_string_for_a_list(tmp_path):
     import json
 

@@ -311,12 +311,18 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                         progress(format_row(row))
                     if on_row:
                         on_row(row)
+    return {**record_header(dev, repeats), "rows": rows}
+
+
+def record_header(device, repeats: int) -> dict:
+    """Where and when a record is measured: device, host, source provenance, date (UTC), repeats."""
+    dev = _warp.device(device)
     return {
         "device": str(dev), "device_name": dev.name, "platform": platform.platform(),
         "processor": platform.processor() or platform.machine(), "cpu_count": os.cpu_count(),
         **host_cpu(), **source_provenance(),
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "repeats": repeats, "rows": rows,
+        "repeats": repeats,
     }
 
 
@@ -466,5 +472,8 @@ def format_row(row: dict) -> str:
 
 
 def write_record(record: dict, path: str) -> None:
-    with open(path, "w") as fh:
+    """Write ``record`` as JSON to ``path`` (beside it first, then renamed: a reader never sees half a file)."""
+    partial = f"{path}.writing"
+    with open(partial, "w") as fh:
         json.dump(record, fh, indent=1)
+    os.replace(partial, path)

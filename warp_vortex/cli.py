@@ -222,7 +222,7 @@ def _bench_config(path: str) -> dict:
 
 def _bench(args) -> int:
     """Options given on the command line win over the --config file, which wins over BENCH_DEFAULTS."""
-    from .bench import run_bench, write_record
+    from .bench import record_header, run_bench, write_record
 
     table = _bench_config(args.config) if args.config else {}
     value = {key: getattr(args, key) if getattr(args, key) is not None else table.get(key, default)
@@ -230,15 +230,22 @@ def _bench(args) -> int:
     flags = {key: table.get(key, default) for key, default in BENCH_FLAGS.items()}
     if not isinstance(value["repeats"], int) or isinstance(value["repeats"], bool):
         raise ValueError(f"bench.repeats = {value['repeats']!r} in {args.config} is invalid: must be an integer >= 1")
+    rows, on_row = [], None
     if args.output:
         check_output(args.output, "-o")
+        header = {**record_header(args.device, value["repeats"]), "complete": False}
+
+        def on_row(row):  # each row is kept as it is measured: an interrupted bench loses only the current one
+            rows.append(row)
+            write_record({**header, "rows": rows}, args.output)
+
     record = run_bench(device=args.device, threads=args.threads, ns=_ints(value["n"]), es=_ints(value["ensembles"]),
                        precisions=_strs(value["precision"]), models=_strs(value["mobility"]),
                        repeats=value["repeats"], layouts=_strs(value["layout"]),
                        jax_peer=args.jax or flags["jax"], cupy_peer=args.cupy or flags["cupy"],
-                       numpy_peer=not args.no_numpy and flags["numpy"])
+                       numpy_peer=not args.no_numpy and flags["numpy"], on_row=on_row)
     if args.output:
-        write_record(record, args.output)
+        write_record({**record, "complete": True}, args.output)
         print(f"wrote {args.output}")
     return 0
 
