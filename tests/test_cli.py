@@ -72,11 +72,13 @@ def test_main_job_reports_steps_per_ensemble(capsys, ensembles):
 
 
 def test_main_job_says_when_it_cannot_average_or_shortened_the_step(capsys):
-    assert cli.main(["run", "--t-end", "0.001", "--quiet"]) == 0
+    with pytest.warns(UserWarning, match="frame interval record_every \\* dt is shortened"):
+        assert cli.main(["run", "--t-end", "0.001", "--quiet"]) == 0
     out = capsys.readouterr().out
     assert out.count("n/a (2 frames") == 4 and "nan" not in out
-    assert cli.main(["run", "--integrator", "rk4", "--t-end", "1", "--record-every", "1000", "--quiet"]) == 0
-    assert "note: dtau shortened to 0.001" in capsys.readouterr().out  # 1000 steps of 1e-3, not 58 of pi/180
+    with pytest.warns(UserWarning, match=r"shortened from 17.4533 to 1 tau \(dt 0.0174533 -> 0.001\)"):
+        assert cli.main(["run", "--integrator", "rk4", "--t-end", "1", "--record-every", "1000", "--quiet"]) == 0
+    # 1000 steps of 1e-3, not 58 of pi/180
 
 
 def test_bad_scene_is_a_clear_error(capsys):

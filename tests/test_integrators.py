@@ -182,3 +182,17 @@ def test_step_budget_failures_are_named():
     with pytest.warns(wv.EnsembleFailureWarning, match="STEP_TOO_SMALL"):
         traj = wv.simulate(scene, x0, 5.0, integrator="rk23", rtol=1e-12, atol=1e-14, h_min=0.01)
     assert np.all(traj.status == wv.Status.STEP_TOO_SMALL)
+
+
+def test_step_budget_holds_when_every_frame_takes_one_step():
+    """At a loose tolerance and record_every = 1 each frame is one (clipped) step; the budget of 5 steps
+    must still end the run at the 5th frame, tau = 5 dtau (it once went unchecked on frame-ending steps)."""
+    scene = wv.Scene(3, 10.0, 10.0)
+    x0 = wv.perturbed_clusters(scene, 2, 0.05, seed=1)
+    with pytest.warns(wv.EnsembleFailureWarning, match="MAX_STEPS"):
+        traj = wv.simulate(scene, x0, 5.0, integrator="rk45", rtol=1e-3, atol=1e-5, max_steps=5)
+    assert np.all(traj.status == wv.Status.MAX_STEPS) and np.all(traj.steps == 5)
+    np.testing.assert_allclose(traj.fail_time, 5 * traj.dt, rtol=1e-12)
+    with pytest.warns(wv.EnsembleFailureWarning, match="STEP_TOO_SMALL"):
+        traj = wv.simulate(scene, x0, 5.0, integrator="rk45", rtol=1e-3, atol=1e-5, h_min=1.0)
+    assert np.all(traj.status == wv.Status.STEP_TOO_SMALL) and np.all(traj.fail_time < 5.0)

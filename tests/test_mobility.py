@@ -85,3 +85,24 @@ def test_integer_power_by_squaring_equals_numpy_power(m):
 
     for x in (0.5, 1.0, 1.0005, 1.7, 3.25):
         assert physics.integer_power(x, m) == pytest.approx(np.power(x, m), rel=1e-14)
+
+
+def test_coincident_centres_and_unknown_names_are_refused_by_name():
+    """Two spheres at one centre made NaN velocities (every model divides by r); float16 was a KeyError."""
+    import re
+
+    import warp_vortex as wv
+
+    scene = wv.Scene(3, 10.0, 10.0)
+    x = np.stack([wv.regular_cluster(scene)] * 2)
+    x[1, 2] = x[1, 0]
+    with pytest.raises(ValueError, match=re.escape("spheres 0 and 2 share a centre in configuration (1,)")):
+        wv.velocities(scene, x)
+    with pytest.raises(ValueError, match="spheres 0 and 2 share a centre"):
+        wv.mobility_matrix(x[1], "rpy")
+    with pytest.raises(ValueError, match="precision = 'float16' is unknown; allowed: float32, float64"):
+        wv.mobility_matrix(x[0], "rpy", precision="float16")
+    from warp_vortex.evaluate import model_table
+
+    with pytest.raises(ValueError, match="model = 'foo' is unknown"):
+        model_table("foo", "float64", "cpu")

@@ -121,12 +121,34 @@ def test_initial_overlap_is_reported_at_time_zero():
     ({"integrator": "rk45", "adaptive": False, "atol": 1e-9, "max_steps": 10},
      "atol, max_steps are only for adaptive steps; integrator 'rk45' runs at the fixed step"),
     ({"integrator": "rk45", "rtol": 0.0}, "rtol = 0.0 is invalid"),
+    ({"integrator": "rk45", "max_steps": -5}, "max_steps = -5 is invalid"),
+    ({"integrator": "rk45", "h_min": float("nan")}, "h_min = nan is invalid"),
+    ({"integrator": "rk45", "adaptive": "no"}, "adaptive = 'no' is invalid"), ({"threads": True}, "threads = True"),
+    ({"initial": np.zeros((0, 2, 3))}, r"initial has shape \(0, 2, 3\); expected \(E, 2, 3\) with E >= 1"),
+    ({"t_end": 5.0, "dt": 1e-12}, r"the trajectory would hold 5000000000001 frames .* GiB"),
 ])
 def test_bad_run_arguments_are_refused(kwargs, match):
     scene = wv.Scene(2, 10.0, 1.0)
     args = {"initial": wv.regular_cluster(scene), "t_end": 1.0, **kwargs}
     with pytest.raises(ValueError, match=match):
         wv.simulate(scene, **args)
+
+
+def test_numpy_scalars_are_valid_run_arguments():
+    """np.int64 / np.float32 from array arithmetic are numbers like any other (they were refused)."""
+    scene = wv.Scene(2, 10.0, 1.0)
+    x0 = wv.regular_cluster(scene)
+    want = wv.simulate(scene, x0, 1.0, dt=0.125, record_every=2)
+    got = wv.simulate(scene, x0, np.float32(1.0), dt=np.float64(0.125), record_every=np.int64(2))
+    np.testing.assert_array_equal(got.positions, want.positions)
+
+
+def test_a_much_shortened_step_is_announced():
+    """t_end = 1 with record_every = 1000: the one frame of 1000 steps makes dt 1e-3, 17x below pi/180."""
+    scene = wv.Scene(2, 10.0, 1.0)
+    with pytest.warns(UserWarning, match=r"shortened from 17.4533 to 1 tau"):
+        traj = wv.simulate(scene, wv.regular_cluster(scene), 1.0, record_every=1000)
+    assert traj.dt == pytest.approx(1e-3, rel=1e-12)
 
 
 @pytest.mark.parametrize("model, n", [("rpy", 3), ("oseen", 6), ("none", 4)])

@@ -63,9 +63,17 @@ def cpu_flags_without_slp_cap() -> str | None:
     return None if flags is None else SLP_DEPTH_CAP.sub("", flags)
 
 
+def _known(precision: str) -> str:
+    if precision not in _SCALARS:
+        raise ValueError(f"precision = {precision!r} is unknown; allowed: {', '.join(_SCALARS)}")
+    return precision
+
+
 def scalar_type(precision: str):
-    return _SCALARS[precision]
+    """The Warp scalar type of ``precision`` ("float32" or "float64")."""
+    return _SCALARS[_known(precision)]
 
 
 def numpy_dtype(precision: str):
-    return _NUMPY[precision]
+    """The NumPy dtype of ``precision`` ("float32" or "float64")."""
+    return _NUMPY[_known(precision)]

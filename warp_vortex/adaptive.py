@@ -257,9 +257,10 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
                     else:
                         rejected[e] = rejected[e] + 1
                         step[e] = h * wp.max(scalar(0.2), scalar(0.9) * wp.pow(err, error_exponent))
-                    if running and step[e] < h_min:
+                    # also after the step that ends a frame: with one step a frame, every step does
+                    if status[e] == STATUS_OK and step[e] < h_min:
                         status[e] = STATUS_STEP_TOO_SMALL
-                    if running and accepted[e] + rejected[e] >= max_steps:
+                    if status[e] == STATUS_OK and accepted[e] + rejected[e] >= max_steps:
                         status[e] = STATUS_MAX_STEPS
                     if status[e] != STATUS_OK:
                         fail_time[e] = start_time + scalar(frame) * frame_time + t

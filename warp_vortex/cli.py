@@ -115,9 +115,6 @@ def _run(args) -> int:
     print(f"run: {counts} {traj.integrator} steps per ensemble ({step_text}) to tau={traj.t[-1]:g} "
           f"on {traj.provenance['device']} in {wall:.2f} s wall "
           f"({per_ensemble.sum() / wall:.3g} ensemble-steps/s incl. compile{' and writing' if args.output else ''})")
-    if not tolerances and traj.dt < 0.95 * (args.dt or wv.DEFAULT_DT):
-        print(f"note: dtau shortened to {traj.dt:.6g} so that whole blocks of --record-every {args.record_every} "
-              f"steps end at tau = {args.t_end:g}")
     print(f"Omega_N/Omega_1 of the regular cluster: {omega_n:.9f}")
     for e, (w, s, d, ft) in enumerate(zip(omega, traj.status, traj.min_distance, traj.fail_time)):
         speed = f"{w:.6f} Omega_1" if s == wv.Status.OK else f"n/a (frozen at tau = {ft:.1f})"

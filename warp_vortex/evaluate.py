@@ -13,8 +13,20 @@ from .physics import MODELS
 from .scene import Scene, regular_cluster
 
 
+def distinct_centres(p: np.ndarray) -> None:
+    """ValueError naming the first pair of spheres that share a centre in positions (..., N, D) (units a):
+    every model divides by the centre distance."""
+    d = np.linalg.norm(p[..., :, None, :] - p[..., None, :, :], axis=-1)
+    d[..., np.arange(p.shape[-2]), np.arange(p.shape[-2])] = np.inf
+    if np.any(d == 0.0):
+        where = np.argwhere(d == 0.0)[0]
+        raise ValueError(f"spheres {where[-2]} and {where[-1]} share a centre"
+                         + (f" in configuration {tuple(int(i) for i in where[:-2])}" if len(where) > 2 else "")
+                         + ": their pair mobility and repulsion are undefined")
+
+
 def planar(positions, n: int | None = None) -> np.ndarray:
-    """Validate positions (..., N, 3) in the plane z = 0 and return their (x, y) part."""
+    """Validate positions (..., N, 3) (units a) in the plane z = 0 and return their (x, y) part (..., N, 2)."""
     p = np.asarray(positions, dtype=np.float64)
     if p.ndim < 2 or p.shape[-1] != 3 or (n is not None and p.shape[-2] != n):
         want = f"(E, {n}, 3)" if n is not None else "(..., N, 3)"
@@ -29,6 +41,8 @@ def planar(positions, n: int | None = None) -> np.ndarray:
 @functools.cache
 def model_table(model: str, precision: str, device_name: str):
     """The model's coefficient table on the device (a one-element dummy for models without one)."""
+    if model not in MODELS:
+        raise ValueError(f"model = {model!r} is unknown; allowed: {', '.join(MODELS)}")
     loader = MODELS[model].table
     data = loader() if loader is not None else np.zeros(1)
     return wp.array(data.astype(_warp.numpy_dtype(precision)), dtype=_warp.scalar_type(precision),
@@ -47,7 +61,7 @@ def scene_kernels(scene: Scene):
 
 
 def velocities(scene: Scene, positions, device=None) -> np.ndarray:
-    """Velocities ``dr_i/dt`` of E ensembles, (E, N, 3), for positions (E, N, 3).
+    """Velocities ``dr_i/dt`` of E ensembles, (E, N, 3), for positions (E, N, 3) in units of ``a``.
 
     Units: ``mu_t F_phi`` (a lone sphere on the ring moves at speed 1);
     divide the tangential part by ``R`` for angular velocity in ``Omega_1``.
@@ -55,7 +69,11 @@ def velocities(scene: Scene, positions, device=None) -> np.ndarray:
     """
     p = np.asarray(positions, dtype=np.float64)
     single = p.ndim == 2
-    xy = planar(p[None] if single else p, scene.n)
+    if p.ndim not in (2, 3):
+        raise ValueError(f"positions have shape {p.shape}; expected (E, {scene.n}, 3) or ({scene.n}, 3)")
+    xy = planar(p, scene.n)
+    xy = xy[None] if single else xy
+    distinct_centres(xy)
     dev = _warp.device(device)
     k = scene_kernels(scene)
     e, n = xy.shape[:2]
@@ -69,7 +87,7 @@ def velocities(scene: Scene, positions, device=None) -> np.ndarray:
 
 
 def mobility_matrix(positions, model: str, precision: str = "float64", device=None) -> np.ndarray:
-    """The (3N, 3N) translational mobility matrix of N spheres at positions (N, 3).
+    """The (3N, 3N) translational mobility matrix of N spheres at positions (N, 3) (units ``a``).
 
     Block ``(i, j)`` is ``mu_ij`` in units of ``mu_t``; any 3D configuration
     is accepted.  ``model`` is one of :func:`warp_vortex.mobility_models`;
@@ -81,6 +99,7 @@ def mobility_matrix(positions, model: str, precision: str = "float64", device=No
     p = np.asarray(positions, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3 or not np.all(np.isfinite(p)):
         raise ValueError(f"positions must be a finite (N, 3) array, got shape {p.shape}")
+    distinct_centres(p)
     n = p.shape[0]
     dev = _warp.device(device)
     table = model_table(model, precision, str(dev))

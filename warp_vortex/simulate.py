@@ -17,6 +17,7 @@ import numpy as np
 import warp as wp
 
 from . import _warp, lanes
+from .arguments import positive_integer, positive_real
 from . import kernels as kmod
 from .evaluate import planar, scene_arguments, scene_kernels
 from .fast import MAX_N, UNROLLED_STAGES_MAX_N, register_rk4
@@ -90,15 +91,25 @@ class Trajectory:
 
 
 def _step_plan(t_end: float, dt: float | None, record_every: int) -> tuple[int, float]:
-    if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
-        raise ValueError(f"t_end = {t_end!r} is invalid: must be a finite reduced time > 0")
-    dt = DEFAULT_DT if dt is None else dt
-    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-        raise ValueError(f"dt = {dt!r} is invalid: must be a finite reduced step > 0")
-    if isinstance(record_every, bool) or not isinstance(record_every, int) or record_every < 1:
-        raise ValueError(f"record_every = {record_every!r} is invalid: must be an integer >= 1")
+    """(frames after the first, reduced step): whole frames of ``record_every`` steps end at ``t_end``."""
+    t_end = positive_real("t_end", t_end, "must be a finite reduced time > 0")
+    dt = positive_real("dt", DEFAULT_DT if dt is None else dt, "must be a finite reduced step > 0")
+    record_every = positive_integer("record_every", record_every)
     frames = max(1, math.ceil(t_end / (dt * record_every) - 1e-9))
     return frames, t_end / (frames * record_every)
+
+
+SHORTENED_STEP_WARNING = 0.1
+"""``simulate`` warns when whole frames shorten the step (or an adaptive method's frame interval) by more
+than this fraction."""
+
+
+def _physical_memory() -> int:
+    """Bytes of physical memory, 0 where unknown."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        return 0
 
 
 class _Progress:
@@ -179,7 +190,8 @@ rest (one slice per thread gave 1.71-1.87x on 2 cores where two one-thread proce
 def host_threads(threads: int | None, ensembles: int, dev) -> int:
     """Host threads that run ``ensembles`` ensembles on ``dev``: on the CPU ``threads`` (None: every core),
     at most one an ensemble; one on CUDA.  Refuses a ``threads`` that is not an integer >= 1."""
-    if threads is not None and not (isinstance(threads, numbers.Integral) and threads >= 1):
+    if threads is not None and (isinstance(threads, bool) or not (isinstance(threads, numbers.Integral)
+                                                                   and threads >= 1)):
         raise ValueError(f"threads = {threads!r} is invalid: host threads must be an integer >= 1 "
                          "(None: all cores)")
     return max(1, min(threads or os.cpu_count() or 1, ensembles)) if dev.is_cpu else 1
@@ -370,6 +382,8 @@ def simulate(
     method = tableau(integrator)
     if adaptive and not method.adaptive:
         raise ValueError(f"adaptive = True is invalid for integrator {integrator!r}: it has no error estimate")
+    if adaptive is not None and not isinstance(adaptive, bool):
+        raise ValueError(f"adaptive = {adaptive!r} is invalid: must be True, False or None (the method's default)")
     fixed = method.adaptive and adaptive is False
     controls = [name for name, value in (("rtol", rtol), ("atol", atol), ("h_min", h_min), ("max_steps", max_steps))
                 if value is not None]
@@ -379,16 +393,34 @@ def simulate(
                          + ("runs at the fixed step dt here (adaptive = False)" if fixed else "has a fixed step"))
     rtol = 1e-6 if rtol is None else rtol
     atol = 1e-9 if atol is None else atol
-    max_steps = 2**31 - 1 if max_steps is None else max_steps
+    max_steps = 2**31 - 1 if max_steps is None else positive_integer("max_steps", max_steps)
+    if h_min is not None:
+        h_min = positive_real("h_min", h_min, "the smallest reduced step must be a finite number > 0")
     if kernel_layout not in KERNEL_LAYOUTS:
         raise ValueError(f"kernel_layout = {kernel_layout!r} is invalid: allowed are "
                          + ", ".join(repr(k) for k in KERNEL_LAYOUTS))
     p = np.asarray(initial, dtype=np.float64)
-    xy = planar(p[None] if p.ndim == 2 else p, scene.n)
+    if p.ndim not in (2, 3) or p.shape[0] == 0:
+        raise ValueError(f"initial has shape {p.shape}; expected (E, {scene.n}, 3) with E >= 1, or ({scene.n}, 3)")
+    xy = planar(p, scene.n)
+    xy = xy[None] if p.ndim == 2 else xy
     frames, dtau = _step_plan(t_end, dt, record_every)
     for name, value in (("rtol", rtol), ("atol", atol)):
-        if not (math.isfinite(value) and value > 0):
-            raise ValueError(f"{name} = {value!r} is invalid: must be a finite number > 0")
+        positive_real(name, value)
+    asked = DEFAULT_DT if dt is None else float(dt)
+    if dtau < (1.0 - SHORTENED_STEP_WARNING) * asked:
+        what = "frame interval record_every * dt" if method.adaptive and not fixed else "step dt"
+        warnings.warn(f"the {what} is shortened from {asked * record_every:.6g} to {dtau * record_every:.6g} tau "
+                      f"(dt {asked:.6g} -> {dtau:.6g}) so that {frames} whole frames of record_every = "
+                      f"{record_every} steps end at t_end = {t_end:g}; a t_end that is a multiple of record_every * dt "
+                      "keeps dt",
+                      stacklevel=2)
+    trajectory_bytes = (frames + 1) * xy.shape[0] * scene.n * 3 * 8
+    memory = _physical_memory()
+    if memory and trajectory_bytes > memory:
+        raise ValueError(f"the trajectory would hold {frames + 1} frames of {xy.shape[0]} ensembles "
+                         f"({trajectory_bytes / 2**30:.3g} GiB), more than this machine's {memory / 2**30:.3g} GiB; "
+                         f"raise record_every or dt, or shorten t_end")
     dev = _warp.device(device)
     k = scene_kernels(scene)
     np_dtype = _warp.numpy_dtype(scene.precision)
