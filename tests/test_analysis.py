@@ -484,3 +484,45 @@ def test_mean_frequency_of_a_simulated_regular_cluster_is_omega_n():
     traj = wv.simulate(scene, wv.regular_cluster(scene), t_end=50.0, dt=0.005, record_every=10)
     assert abs(an.mean_frequency(traj)[0] - wv.regular_frequency(scene)) < 1e-9
     assert an.cycle_type(traj)[0] == "regular"
+
+
+def _probe_traj():
+    t = grid(6)
+    return make_traj(t, *drafting(t, n=3))
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda tr: an.spectrum(tr, particle=3), r"particle = 3 is invalid: must be an integer in \[0, 3\)"),
+    (lambda tr: an.fit_harmonics(tr, particle=-1), r"particle = -1 is invalid"),
+    (lambda tr: an.spectrum(tr, omega_mean=np.ones(5)), r"omega_mean has shape \(5,\); expected a finite scalar"),
+    (lambda tr: an.fit_harmonics(tr, omega=0.0), r"omega = 0.0 is invalid: a starting fundamental must lie in \(0, "),
+    (lambda tr: an.fit_harmonics(tr, pad=0), "pad = 0 is invalid"),
+    (lambda tr: an.fit_harmonics(tr, iterations=-3), "iterations = -3 is invalid"),
+    (lambda tr: an.fit_harmonics(tr, peak_threshold=float("nan")), "peak_threshold = nan is invalid"),
+    (lambda tr: an.harmonic_ratios(tr, harmonics="5"), "harmonics = '5' is invalid"),
+    (lambda tr: an.limit_cycle(tr, min_returns=1.5), "min_returns = 1.5 is invalid"),
+    (lambda tr: an.limit_cycle(tr, omega_n=-5.0), "omega_n = -5.0 is invalid"),
+    (lambda tr: an.mean_frequency(tr, start="a"), "start = 'a' is invalid"),
+    (lambda tr: an.mean_frequency(tr, start=1e4), r"the window start = 10000, stop = .* holds 0 frames of the run \[0, "),
+    (lambda tr: an.spectrum(tr, window=np.ones(3)), r"a window array must have shape \("),
+    (lambda tr: an.mean_frequency(wv.Trajectory(**{**tr.__dict__, "status": np.zeros(5, np.int32)})),
+     r"trajectory status has shape \(5,\); expected \(E,\) = \(1,\)"),
+])
+def test_bad_analysis_arguments_are_refused_by_name(call, message):
+    with pytest.raises(ValueError, match=message):
+        call(_probe_traj())
+
+
+def test_analysis_of_something_that_is_not_a_trajectory_is_a_type_error():
+    for f in (an.angle, an.radial_displacement, an.mean_frequency):
+        with pytest.raises(TypeError, match="traj must be a Trajectory"):
+            f("traj")
+
+
+def test_a_window_given_as_a_list_is_the_same_taper_as_the_array():
+    tr = _probe_traj()
+    m = len(tr.t)
+    taper = np.hanning(m)
+    np.testing.assert_array_equal(an.spectrum(tr, window=list(taper))[1], an.spectrum(tr, window=taper)[1])
+    omega = an.fit_harmonics(tr).omega
+    np.testing.assert_allclose(an.fit_harmonics(tr, harmonics=np.int64(5)).omega, omega, rtol=0)

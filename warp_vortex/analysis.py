@@ -38,9 +38,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 
 import numpy as np
 
+from .arguments import positive_integer, positive_real
 from .simulate import Status
 
 TWO_PI = 2.0 * math.pi
@@ -55,11 +57,18 @@ __all__ = [
 # --------------------------------------------------------------------------- helpers
 
 def _grid(traj) -> tuple[np.ndarray, float]:
-    """The (T,) time grid and its uniform step; validates the positions' shape."""
+    """The (T,) time grid and its uniform step; validates the positions' and per-ensemble shapes."""
+    if not all(hasattr(traj, name) for name in ("t", "positions", "status")):
+        raise TypeError(f"traj must be a Trajectory (from simulate or Results.trajectory), not "
+                        f"{type(traj).__name__}")
     t = np.asarray(traj.t, dtype=np.float64)
     p = np.shape(traj.positions)
     if t.ndim != 1 or len(p) != 4 or p[0] != t.size or p[3] != 3:
         raise ValueError(f"trajectory has t {t.shape} and positions {p}; expected (T,) and (T, E, N, 3)")
+    for name in ("status", "fail_time", "min_distance"):
+        shape = np.shape(getattr(traj, name, np.zeros(p[1])))
+        if shape != (p[1],):
+            raise ValueError(f"trajectory {name} has shape {shape}; expected (E,) = ({p[1]},) like its positions")
     if t.size < 2:
         raise ValueError("the trajectory needs at least two frames")
     step = (t[-1] - t[0]) / (t.size - 1)
@@ -71,13 +80,34 @@ def _grid(traj) -> tuple[np.ndarray, float]:
 def _frames(traj, start, stop, min_frames: int = 3) -> slice:
     """Frames with ``start <= t <= stop`` (reduced times; None = the ends of the run)."""
     t, step = _grid(traj)
+    for name, value in (("start", start), ("stop", stop)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, numbers.Real)
+                                  or math.isnan(value)):
+            raise ValueError(f"{name} = {value!r} is invalid: a window bound is a reduced time tau (or None)")
     lo = t[0] if start is None else float(start)
     hi = t[-1] if stop is None else float(stop)
     slack = 1e-9 * step
     idx = np.nonzero((t >= lo - slack) & (t <= hi + slack))[0]
     if idx.size < min_frames:
-        raise ValueError(f"the window [{lo:g}, {hi:g}] holds {idx.size} frames; at least {min_frames} are needed")
+        raise ValueError(f"the window start = {lo:g}, stop = {hi:g} holds {idx.size} frames of the run "
+                         f"[{t[0]:g}, {t[-1]:g}] (frames every {step:.4g} tau); at least {min_frames} are needed")
     return slice(int(idx[0]), int(idx[-1]) + 1)
+
+
+def _particle(traj, particle) -> int:
+    """``particle`` as an index into the N spheres of ``traj``, or a ValueError naming it."""
+    n = np.shape(traj.positions)[2]
+    if isinstance(particle, bool) or not isinstance(particle, numbers.Integral) or not 0 <= particle < n:
+        raise ValueError(f"particle = {particle!r} is invalid: must be an integer in [0, {n}) (the N = {n} spheres)")
+    return int(particle)
+
+
+def _omega_array(name: str, value, ensembles: int) -> np.ndarray:
+    """A frequency ``value`` (scalar or (E,), units Omega_1) checked finite and broadcast to (E,)."""
+    v = np.asarray(value, dtype=np.float64)
+    if v.shape not in ((), (ensembles,)) or not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} has shape {v.shape}; expected a finite scalar or ({ensembles},) (one per ensemble)")
+    return np.broadcast_to(v, (ensembles,)).copy()
 
 
 def _failed(traj) -> np.ndarray:
@@ -116,10 +146,11 @@ def _window_weights(window, m: int) -> np.ndarray:
     """Taper of length m: None/"boxcar" (ones), an array, or any ``scipy.signal.get_window`` name."""
     if window is None or (isinstance(window, str) and window in ("boxcar", "rect", "rectangular", "none")):
         return np.ones(m)
-    if isinstance(window, np.ndarray):
-        if window.shape != (m,):
-            raise ValueError(f"a window array must have shape ({m},), got {window.shape}")
-        return np.asarray(window, dtype=np.float64)
+    if not isinstance(window, (str, tuple)):
+        w = np.asarray(window, dtype=np.float64)
+        if w.shape != (m,):
+            raise ValueError(f"a window array must have shape ({m},) (the frames of the window), got {w.shape}")
+        return w
     from scipy.signal import get_window
 
     return np.asarray(get_window(window, m, fftbins=True), dtype=np.float64)
@@ -174,6 +205,7 @@ def angle(traj) -> np.ndarray:
 
 def radial_displacement(traj) -> np.ndarray:
     """Relative radial displacements ``r_i / R - 1``, shape (T, E, N), dimensionless."""
+    _grid(traj)
     p = np.asarray(traj.positions, dtype=np.float64)
     return np.hypot(p[..., 0], p[..., 1]) / traj.scene.radius - 1.0
 
@@ -256,9 +288,10 @@ def spectrum(traj, particle: int = 0, start=None, stop=None, window="hann", pad:
     t, step = _grid(traj)
     tw = t[sl]
     m = tw.size
-    if isinstance(pad, bool) or not isinstance(pad, int) or pad < 1:
-        raise ValueError(f"pad = {pad!r} is invalid: must be an integer >= 1")
-    phi = angle(traj)[sl, :, particle]
+    pad = positive_integer("pad", pad)
+    phi = angle(traj)[sl, :, _particle(traj, particle)]
+    if omega_mean is not None:
+        omega_mean = _omega_array("omega_mean", omega_mean, phi.shape[1])
     x, _, _ = _detrend(tw, phi, omega_mean)
     w = _window_weights(window, m)
     n = pad * m
@@ -470,8 +503,14 @@ def fit_harmonics(traj, particle: int = 0, start=None, stop=None, harmonics: int
     HarmonicFit with (E,) / (H, E) arrays; NaN for failed ensembles and where
     no fundamental is found.
     """
-    if isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 1:
-        raise ValueError(f"harmonics = {harmonics!r} is invalid: must be an integer >= 1")
+    harmonics = positive_integer("harmonics", harmonics)
+    iterations = positive_integer("iterations", iterations)
+    pad = positive_integer("pad", pad)
+    max_multiple = positive_integer("max_multiple", max_multiple)
+    for name, value in (("min_cycles", min_cycles), ("peak_threshold", peak_threshold),
+                        ("peak_tolerance", peak_tolerance), ("min_amplitude", min_amplitude)):
+        positive_real(name, value)
+    particle = _particle(traj, particle)
     sl = _frames(traj, start, stop, min_frames=2 * harmonics + 4)
     t, step = _grid(traj)
     tw = t[sl]
@@ -482,7 +521,11 @@ def fit_harmonics(traj, particle: int = 0, start=None, stop=None, harmonics: int
         guess = _fundamental_guess(tw, x, step, window, pad, min_cycles, peak_threshold, max_multiple,
                                    peak_tolerance)
     else:
-        guess = np.broadcast_to(np.asarray(omega, dtype=np.float64), (e,)).copy()
+        guess = _omega_array("omega", omega, e)
+        nyquist = math.pi / step
+        if not np.all((guess > 0) & (guess < nyquist)):
+            raise ValueError(f"omega = {omega!r} is invalid: a starting fundamental must lie in (0, {nyquist:.4g}) "
+                             f"Omega_1 (below the Nyquist frequency pi / dtau of the frames)")
     bad = _failed(traj) | ~np.isfinite(guess) | ~np.all(np.isfinite(x), axis=0)
     tm = 0.5 * (tw[0] + tw[-1])
     half = 0.5 * (tw[-1] - tw[0])
@@ -546,9 +589,9 @@ def harmonic_ratios(traj, start=None, stop=None, particle: int = 0, **kwargs) ->
     default 5); amplitude = ``hypot(a_h, b_h)`` in radians.  NaN where the
     fit is NaN.
     """
-    kwargs.setdefault("harmonics", 5)
+    kwargs["harmonics"] = positive_integer("harmonics", kwargs.get("harmonics", 5))
     if kwargs["harmonics"] < 3:
-        raise ValueError("harmonic_ratios needs harmonics >= 3")
+        raise ValueError(f"harmonics = {kwargs['harmonics']} is invalid: harmonic_ratios needs harmonics >= 3")
     amp = fit_harmonics(traj, particle=particle, start=start, stop=stop, **kwargs).amplitude
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.stack([amp[1] / amp[0], amp[2] / amp[0]], axis=-1)
@@ -693,10 +736,11 @@ def _trailing_true(ok: np.ndarray) -> np.ndarray:
 
 def _limit_cycle(traj, start, stop, tolerance, omega_n, min_returns, max_lag, transition,
                  polar=None) -> LimitCycle:
-    if not (tolerance > 0 and math.isfinite(tolerance)):
-        raise ValueError(f"tolerance = {tolerance!r} is invalid: must be a finite number > 0")
-    if min_returns < 1 or max_lag < 1:
-        raise ValueError("min_returns and max_lag must be >= 1")
+    positive_real("tolerance", tolerance)
+    positive_integer("min_returns", min_returns)
+    positive_integer("max_lag", max_lag)
+    if omega_n is not None:
+        positive_real("omega_n", omega_n, "Omega_N / Omega_1 must be a finite number > 0 (or None: computed)")
     t, step = _grid(traj)
     sl = _frames(traj, start, stop, min_frames=6)
     phi, rad = _polar(traj) if polar is None else polar
