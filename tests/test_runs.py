@@ -59,6 +59,12 @@ def test_a_run_too_short_for_its_window_or_an_amplitude_without_an_estimate_is_r
     for amplitude in (0.0, 0.3):
         with pytest.raises(ValueError, match=f"amplitude = {amplitude} is invalid"):
             runs.limit_cycle_run(SCENE, amplitude=amplitude)
+    for kwargs, message in (({"t_end": 3.0, "cycle_window": 2.0, "dt": 0.0}, "dt = 0.0 is invalid"),
+                            ({"cycle_window": float("inf")}, "cycle_window = inf is invalid"),
+                            ({"t_end": 3.0, "cycle_window": 0.2}, r"at least 6 frames .* every 0.1047 tau"),
+                            ({"t_end": "5"}, "t_end = '5' is invalid")):
+        with pytest.raises(ValueError, match=message):
+            runs.limit_cycle_run(SCENE, **kwargs)
 
 
 def test_transition_estimate_refuses_stable_and_marginal_clusters():

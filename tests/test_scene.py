@@ -74,3 +74,18 @@ def test_perturbed_clusters_are_regular_clusters_displaced_within_the_amplitude(
         wv.perturbed_clusters(scene, 2, -0.1)
     with pytest.raises(ValueError, match="count"):
         wv.perturbed_clusters(scene, 0, 0.1)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"exponent": 0}, "exponent = 0 is invalid"), ({"exponent": 12.5}, "exponent = 12.5 is invalid"),
+    ({"gap": -2.0}, "gap = -2.0 is invalid"), ({"gap": 0.0}, "gap = 0.0 is invalid"),
+    ({"gap": float("nan")}, "gap = nan is invalid"),
+])
+def test_default_repulsion_strength_refuses_what_has_no_contact_balance(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        wv.default_repulsion_strength(**kwargs)
+
+
+def test_perturbed_clusters_names_a_bad_seed():
+    with pytest.raises(ValueError, match="seed = -1 is invalid"):
+        wv.perturbed_clusters(wv.Scene(3, 10.0, 10.0), 2, 0.01, seed=-1)

@@ -147,5 +147,35 @@ def test_mode_perturbation_has_the_requested_amplitude():
     assert size == pytest.approx(1e-3, rel=1e-9)
     with pytest.raises(ValueError, match="mode_index"):
         wv.mode_perturbation(scene, 8, 1e-3)
+    for bad, name in (({"mode_index": 1.5}, "mode_index = 1.5"), ({"amplitude": float("nan")}, "amplitude = nan"),
+                      ({"phase": float("nan")}, "phase = nan")):
+        with pytest.raises(ValueError, match=name):
+            wv.mode_perturbation(scene, **{"mode_index": 6, "amplitude": 1e-3, **bad})
+    result = wv.stability(scene)
+    real = next(k for k in range(8) if result.eigenvalues[k].imag == 0 and np.abs(result.modes[:, k].imag).max() == 0)
+    with pytest.raises(ValueError, match=f"leaves no real part of mode {real}"):  # cos(pi/2) v: rounding noise
+        wv.mode_perturbation(scene, real, 1e-3, phase=np.pi / 2)
     with pytest.raises(ValueError, match="method"):
         wv.stability(scene, method="maple")
+
+
+@pytest.mark.parametrize("call, message", [
+    (lambda: st.jacobians([wv.Scene(3, 10.0, 10.0)], h=0.0), r"h = 0.0 is invalid: the stencil step must lie in \(0, 0.1\]"),
+    (lambda: st.classify(np.array([0.0, -1.0]), float("nan")), "tolerance = nan is invalid"),
+    (lambda: st.n3_first_order(0.0, 10.0), "stiffness = 0.0 is invalid"),
+    (lambda: st.co_rotating_coordinates(wv.Scene(3, 10.0, 10.0), np.zeros(5), np.zeros((4, 3, 3))),
+     r"t has shape \(5,\) and positions \(4, 3, 3\)"),
+    (lambda: st.co_rotating_coordinates(wv.Scene(1, 10.0, 10.0), np.zeros(4), np.zeros((4, 3, 3))),
+     r"expected \(T,\) and \(T, ..., 1, 3\)"),
+])
+def test_bad_linear_analysis_arguments_are_refused_by_name(call, message):
+    with pytest.raises(ValueError, match=message):
+        call()
+
+
+def test_a_free_radius_is_announced():
+    """K = 0 makes the zero eigenvalue a Jordan block: rounding splits it, so the classification warns."""
+    with pytest.warns(st.FreeRadiusWarning, match="K = 0"):
+        result = wv.stability(wv.Scene(3, 10.0, 0.0))
+    zero_pair = np.sort(np.abs(result.eigenvalues))[:2]
+    assert zero_pair.max() < 1e-5 * np.abs(result.jacobian).max()  # both near zero, split by rounding only

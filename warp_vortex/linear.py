@@ -19,6 +19,8 @@ in the tests (R/a = 1000, K = 100) are ~1e-7 of ``max|J|``, two orders above.
 from __future__ import annotations
 
 import dataclasses
+import math
+import numbers
 
 import numpy as np
 import warp as wp
@@ -66,6 +68,9 @@ def jacobians(scenes, h: float = STENCIL_STEP, device=None) -> list[np.ndarray]:
     repulsion on/off and exponent are linearised together in one launch,
     with their parameters per ensemble.
     """
+    if isinstance(h, bool) or not isinstance(h, numbers.Real) or not 0.0 < h <= 0.1:
+        raise ValueError(f"h = {h!r} is invalid: the stencil step must lie in (0, 0.1] (units a; default "
+                         f"{STENCIL_STEP:g})")
     scenes = list(scenes)
     dev = _warp.device(device)
     out: list[np.ndarray | None] = [None] * len(scenes)
@@ -157,6 +162,9 @@ def n3_first_order(stiffness: float, radius: float) -> np.ndarray:
     package's forms (the error falls as eps^2; see tests/test_stability.py).
     Returned sorted as (l1, l2, l3, l4, l5, l6).
     """
+    for name, value in (("stiffness", stiffness), ("radius", radius)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not 0.0 < value < math.inf:
+            raise ValueError(f"{name} = {value!r} is invalid: the expansion needs a finite {name} > 0")
     eps, K, r3 = 1.0 / radius, stiffness, np.sqrt(3.0)
     l2 = -K * (1 - 5 * r3 / 8 * eps)
     re34 = -K - (5 * r3 * K / 16 + 27 * r3 / (32 * K)) * eps
@@ -191,15 +199,28 @@ class Stability:
 
 
 def classify(eigenvalues: np.ndarray, tolerance: float) -> np.ndarray:
-    """Types "i".."v" of eigenvalues with the absolute ``tolerance`` (see module docstring)."""
+    """Types "i".."v", shape (M,), of eigenvalues (M,) in Omega_1 with the absolute ``tolerance`` (Omega_1,
+    finite, >= 0; see module docstring)."""
+    if isinstance(tolerance, bool) or not isinstance(tolerance, numbers.Real) or not 0.0 <= tolerance < math.inf:
+        raise ValueError(f"tolerance = {tolerance!r} is invalid: must be a finite number >= 0 (Omega_1)")
     lam = np.asarray(eigenvalues)
     real = np.abs(lam.imag) <= tolerance
     types = np.where(lam.real < 0, np.where(real, "ii", "iv"), np.where(real, "iii", "v"))
     return np.where(np.abs(lam) <= tolerance, "i", types).astype("<U3")
 
 
+class FreeRadiusWarning(UserWarning):
+    """K = 0: the ring radius is free, the zero eigenvalue is a Jordan block and rounding splits it."""
+
+
 def analyse(scene: Scene, jacobian: np.ndarray, method: str) -> Stability:
-    """Eigenvalues, sorted modes and classification of one Jacobian."""
+    """Eigenvalues, sorted modes and classification of one Jacobian (2N, 2N), units Omega_1."""
+    if scene.stiffness == 0.0:
+        import warnings
+
+        warnings.warn(f"{scene}: with K = 0 the ring radius is free; the zero eigenvalue is then a Jordan block "
+                      "(the phase drifts with the radius), which rounding splits into a pair ~1e-7 apart: "
+                      "its two modes are not classified reliably", FreeRadiusWarning, stacklevel=3)
     tol = 1e-9 * np.abs(jacobian).max()
     lam, vec = np.linalg.eig(jacobian)
     types = classify(lam, tol)
@@ -235,16 +256,27 @@ def stability_many(scenes, method: str = "numeric", device=None) -> list[Stabili
 
 def mode_perturbation(scene: Scene, mode_index: int, amplitude: float, phase: float = 0.0,
                       method: str = "numeric") -> np.ndarray:
-    """Positions (N, 3) of the regular cluster displaced along one eigenmode.
+    """Positions (N, 3), units ``a``, of the regular cluster displaced along one eigenmode.
 
-    The displacement is ``Re(exp(i phase) v)`` for the mode ``v`` of
-    ``stability(scene).modes[:, mode_index]``, scaled so that
-    ``max_i(|delta rho_i|, |delta phi_i| / (2 pi / N)) = amplitude``.
+    The displacement is ``Re(exp(i phase) v)`` (``phase`` in radians) for the mode ``v`` of
+    ``stability(scene).modes[:, mode_index]``, ``mode_index`` in ``[0, 2N)``, scaled so that
+    ``max_i(|delta rho_i|, |delta phi_i| / (2 pi / N)) = amplitude`` (relative radial and angular
+    displacement, in ``[0, 1)``).  A phase that leaves no real part (``pi / 2`` for a real mode) is refused.
     """
+    if isinstance(mode_index, bool) or not isinstance(mode_index, numbers.Integral) \
+            or not 0 <= mode_index < 2 * scene.n:
+        raise ValueError(f"mode_index = {mode_index!r} is invalid: must be an integer in [0, {2 * scene.n})")
+    if isinstance(amplitude, bool) or not isinstance(amplitude, numbers.Real) or not 0.0 <= amplitude < 1.0:
+        raise ValueError(f"amplitude = {amplitude!r} is invalid: the relative displacement must lie in [0, 1)")
+    if isinstance(phase, bool) or not isinstance(phase, numbers.Real) or not math.isfinite(phase):
+        raise ValueError(f"phase = {phase!r} is invalid: must be a finite angle in radians")
     st = stability(scene, method)
-    if not (0 <= mode_index < 2 * scene.n):
-        raise ValueError(f"mode_index = {mode_index} is invalid: must be in [0, {2 * scene.n})")
-    d = np.real(np.exp(1j * phase) * st.modes[:, mode_index])
+    v = st.modes[:, mode_index]
+    d = np.real(np.exp(1j * phase) * v)
+    if np.max(np.abs(d)) <= 1e-8 * np.max(np.abs(v)):
+        raise ValueError(f"phase = {phase!r} leaves no real part of mode {mode_index} (eigenvalue "
+                         f"{st.eigenvalues[mode_index]:.4g}): its displacement would be rounding noise; for a "
+                         f"real mode use phase 0 or pi")
     n = scene.n
     scale = np.max(np.abs(np.concatenate([d[:n], d[n:] / (2 * np.pi / n)])))
     d = d * (amplitude / scale)
@@ -254,7 +286,13 @@ def mode_perturbation(scene: Scene, mode_index: int, amplitude: float, phase: fl
 
 
 def co_rotating_coordinates(scene: Scene, t: np.ndarray, positions: np.ndarray, omega_n: float | None = None):
-    """(delta rho, delta phi) of positions (T, ..., N, 3) at reduced times t (T,), each (T, ..., N)."""
+    """(delta rho, delta phi) of positions (T, ..., N, 3) (units a) at reduced times t (T,), each (T, ..., N):
+    ``r / R - 1`` (dimensionless) and the angle (radians, in (-pi, pi]) from the regular cluster rotating at
+    ``omega_n`` (Omega_N / Omega_1; default :func:`regular_frequency`)."""
+    t, positions = np.asarray(t, dtype=np.float64), np.asarray(positions, dtype=np.float64)
+    if positions.ndim < 3 or positions.shape[-2:] != (scene.n, 3) or t.shape != positions.shape[:1]:
+        raise ValueError(f"t has shape {t.shape} and positions {positions.shape}; expected (T,) and "
+                         f"(T, ..., {scene.n}, 3) for the N = {scene.n} spheres of the scene")
     omega_n = regular_frequency(scene) if omega_n is None else omega_n
     r = np.hypot(positions[..., 0], positions[..., 1])
     phi = np.arctan2(positions[..., 1], positions[..., 0])

@@ -32,6 +32,7 @@ import time
 import numpy as np
 
 from . import analysis
+from .arguments import positive_real
 from .evaluate import regular_frequency
 from .integrators import tableau
 from .linear import stability
@@ -103,8 +104,11 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
     differently on the unstable modes, so some take longer than the estimate.
     The analysis always uses the last ``cycle_window``.
     """
-    if not cycle_window > 0.0:
-        raise ValueError(f"cycle_window = {cycle_window!r} is invalid: the analysed window must be > 0 (tau)")
+    cycle_window = positive_real("cycle_window", cycle_window, "the analysed window must be a finite reduced time > 0")
+    if t_end is not None:
+        t_end = positive_real("t_end", t_end, "must be a finite reduced time > 0")
+    if "dt" in run:
+        run["dt"] = positive_real("dt", run["dt"], "must be a finite reduced step > 0")
     if t_end is not None and not t_end > cycle_window:
         raise ValueError(f"t_end = {t_end!r} is invalid: the cycle is analysed over the last cycle_window = "
                          f"{cycle_window:g} tau, so t_end must exceed it (or leave t_end out for the "
@@ -119,6 +123,9 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
         t_end = transition_estimate(scene, amplitude) + cycle_window
     dt = options.pop("dt", DEFAULT_DT)
     every = max(1, round(RECORD_INTERVAL / dt)) if "record_every" not in options else options.pop("record_every")
+    if cycle_window < 6 * every * dt:
+        raise ValueError(f"cycle_window = {cycle_window!r} is invalid: the analysis needs at least 6 frames and "
+                         f"frames come every {every * dt:.4g} tau, so cycle_window >= {6 * every * dt:.4g}")
     x0 = perturbed_clusters(scene, count, amplitude, seed) if initial is None else initial
     clock, cpu = time.perf_counter(), time.process_time()
     traj = simulate(scene, x0, t_end, dt=dt, record_every=every, device=device, progress=progress, **options)

@@ -38,6 +38,10 @@ def default_repulsion_strength(exponent: int = 12, gap: float = DEFAULT_CONTACT_
     the contact forces are a fraction of ``F_phi``, so the gaps reached are of
     the same order or somewhat larger.
     """
+    if isinstance(exponent, bool) or not isinstance(exponent, Integral) or exponent < 2:
+        raise ValueError(f"exponent = {exponent!r} is invalid: the exponent m must be an integer >= 2")
+    if isinstance(gap, bool) or not isinstance(gap, Real) or not 0.0 < gap < math.inf:
+        raise ValueError(f"gap = {gap!r} is invalid: the contact gap must be a finite number > 0 (units a)")
     x = 1.0 + 0.5 * gap
     return 2.0 * (x**exponent - 1.0) ** 2 / (exponent * x ** (exponent - 1))
 
@@ -163,6 +167,8 @@ def perturbed_clusters(scene: Scene, count: int, amplitude: float, seed: int | N
         raise ValueError(f"count = {count!r} is invalid: the number of ensembles must be an integer >= 1")
     if not (isinstance(amplitude, Real) and math.isfinite(amplitude) and 0.0 <= amplitude < 1.0):
         raise ValueError(f"amplitude = {amplitude!r} is invalid: must be a finite number in [0, 1)")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, Integral) or seed < 0):
+        raise ValueError(f"seed = {seed!r} is invalid: must be an integer >= 0 (or None for fresh entropy)")
     rng = np.random.default_rng(seed)
     u = rng.uniform(-1.0, 1.0, size=(count, scene.n))
     v = rng.uniform(-1.0, 1.0, size=(count, scene.n))
