@@ -184,6 +184,37 @@ def test_summaries_need_metadata_and_one_value_per_ensemble(tmp_path):
         assert ds.attrs["units"] == "tau" and ds.attrs["description"] == "my own summary"
 
 
+@pytest.mark.parametrize("change, message", [
+    ({"scene": wv.Scene(4, 10.0, 10.0)}, r"positions have shape \(9, 3, 3, 3\); expected \(T, E, 4, 3\)"),
+    ({"summaries": {"passings": np.array([np.nan, 2.7, 1.0])}}, "'passings' .* cannot be stored as int64"),
+    ({"summaries": {"limit_cycle": np.array([0.3, np.nan, 1.0])}}, "'limit_cycle' .* cannot be stored as bool"),
+    ({"summaries": {"cycle_type": np.array([1.5, 2.5, 1.0])}}, "'cycle_type' .* cannot be stored as S9"),
+    ({"spectrum": (np.zeros(3), np.zeros((4, 3)), np.zeros((4, 3)), {})}, r"spectrum has omega \(3,\), a \(4, 3\)"),
+    ({"index": 7.9}, "point index 7.9 is invalid"), ({"index": -3}, "point index -3 is invalid"),
+])
+def test_a_point_that_cannot_be_stored_faithfully_is_refused_before_writing(tmp_path, change, message):
+    path = tmp_path / "r.h5"
+    new_file(path)
+    args = {"index": 0, "scene": SCENE, "traj": fake_trajectory(), "summaries": {}, "spectrum": None, **change}
+    with pytest.raises(ValueError, match=message):
+        results.write_point(path, args["index"], args["scene"], args["traj"], args["summaries"],
+                            spectrum=args["spectrum"])
+    with h5py.File(path, "r") as f:
+        assert len(f["points"]) == 0  # nothing half-written
+
+
+def test_create_results_checks_before_creating_and_points_are_found_by_digits(tmp_path, written):
+    for text, total, message in ((None, 2, "sweep_text = None is invalid"), ("x", -4, "points_total = -4")):
+        with pytest.raises(ValueError, match=message):
+            results.create_results(tmp_path / "new.h5", text, points_total=total)
+        assert not (tmp_path / "new.h5").exists()
+    path, name, *_ = written
+    with results.open_results(path) as res:
+        assert res.group("1").name == res.group(1).name == res.group(name).name == f"/points/{name}"
+        with pytest.raises(ValueError, match="point index 0.7 is invalid"):
+            res.trajectory(0.7)
+
+
 def test_not_a_results_file_is_refused(tmp_path):
     path = tmp_path / "other.h5"
     with h5py.File(path, "w") as f:

@@ -109,6 +109,7 @@ import dataclasses
 import datetime
 import hashlib
 import json
+import numbers
 import pathlib
 
 import h5py
@@ -203,8 +204,34 @@ def session_provenance(device: str | None = None) -> dict:
 # --------------------------------------------------------------------------- writing
 
 def point_name(index: int) -> str:
-    """Group name of grid point ``index`` below ``/points`` (zero-padded)."""
+    """Group name of grid point ``index`` (an integer >= 0) below ``/points`` (zero-padded)."""
+    if isinstance(index, bool) or not isinstance(index, numbers.Integral) or index < 0:
+        raise ValueError(f"point index {index!r} is invalid: must be an integer >= 0")
     return f"{int(index):0{INDEX_DIGITS}d}"
+
+
+def _summary_values(key: str, item, ensembles: int):
+    """(values in the stored dtype, units, description, attrs) of one summary; refuses a lossy cast."""
+    item = item if isinstance(item, Summary) else Summary(np.asarray(item))
+    meta = SUMMARY_FIELDS.get(key)
+    units = item.units if item.units is not None else (meta.units if meta else None)
+    desc = item.description if item.description is not None else (meta.description if meta else None)
+    if units is None or desc is None:
+        raise ValueError(f"summary {key!r} is not in SUMMARY_FIELDS: pass Summary(values, units, description)")
+    values = np.asarray(item.values)
+    if values.shape != (ensembles,):
+        raise ValueError(f"summary {key!r} has shape {values.shape}; expected ({ensembles},), one value per ensemble")
+    if meta is not None:
+        kind = np.dtype(meta.dtype).kind
+        lossy = (kind == "S" and values.dtype.kind not in "USO") or \
+            (kind == "b" and not (values.dtype.kind == "b" or np.isin(values, (0, 1)).all())) or \
+            (kind in "iu" and not (values.dtype.kind in "iub" or (np.isfinite(values).all()
+                                                                  and (values == np.round(values)).all())))
+        if lossy:
+            raise ValueError(f"summary {key!r} = {values!r} cannot be stored as {meta.dtype} without loss")
+        values = np.char.encode(values.astype(str), "utf-8").astype(meta.dtype) if kind == "S" \
+            else values.astype(meta.dtype)
+    return values, units, desc, item.attrs
 
 
 def _annotate(ds, units: str, description: str, **attrs):
@@ -228,6 +255,10 @@ def _str_array(values) -> np.ndarray:
 def create_results(path, sweep_text: str, *, device: str | None = None, precision: str = "",
                    integrator: str = "", grid_axes=(), points_total: int = 1) -> None:
     """Create a new results file at ``path`` (refusing to overwrite) with the root provenance attributes."""
+    if not isinstance(sweep_text, str):
+        raise ValueError(f"sweep_text = {sweep_text!r} is invalid: must be the sweep file's text (str)")
+    if isinstance(points_total, bool) or not isinstance(points_total, numbers.Integral) or points_total < 1:
+        raise ValueError(f"points_total = {points_total!r} is invalid: must be an integer >= 1")
     prov = session_provenance(device)
     with h5py.File(path, "w-", track_order=True) as f:
         f.attrs["layout_version"] = LAYOUT_VERSION
@@ -295,8 +326,21 @@ def write_point(file, index: int, scene, traj, summaries: dict, stability=None, 
                                grid_index=grid_index, compression=compression, _before_complete=_before_complete)
     from .simulate import Status
 
-    pts = file.require_group(POINTS)
     name = point_name(index)
+    pos = np.asarray(traj.positions, dtype=np.float64)
+    if pos.ndim != 4 or pos.shape[2:] != (scene.n, 3):
+        raise ValueError(f"trajectory positions have shape {pos.shape}; expected (T, E, {scene.n}, 3) for "
+                         f"the N = {scene.n} spheres of the scene")
+    e = pos.shape[1]
+    summaries = dict(summaries or {})
+    summaries.setdefault("min_gap", np.asarray(traj.min_distance, dtype=np.float64) - 2.0)
+    stored = {key: _summary_values(key, item, e) for key, item in summaries.items()}
+    if spectrum is not None:
+        omega, a, b = (np.asarray(x) for x in spectrum[:3])
+        if omega.ndim != 1 or np.shape(a) != (omega.size, e) or np.shape(b) != (omega.size, e):
+            raise ValueError(f"spectrum has omega {omega.shape}, a {np.shape(a)}, b {np.shape(b)}; expected "
+                             f"(F,), (F, {e}), (F, {e})")
+    pts = file.require_group(POINTS)
     if name in pts:
         if pts[name].attrs.get("complete", False):
             raise ValueError(f"point {name} of {file.filename} is complete; finished points are never rewritten")
@@ -329,8 +373,6 @@ def write_point(file, index: int, scene, traj, summaries: dict, stability=None, 
         g.attrs[key] = value
 
     t = np.asarray(traj.t, dtype=np.float64)
-    pos = np.asarray(traj.positions, dtype=np.float64)
-    e = pos.shape[1]
     ts = _dataset(g, "t", t, UNITS_TIME, "reduced time tau = Omega_1 t of each frame "
                   "(Omega_1 = 1/R: angular velocity of a lone sphere)")
     ts.make_scale("tau")
@@ -363,26 +405,10 @@ def write_point(file, index: int, scene, traj, summaries: dict, stability=None, 
     for key, data, units, desc, extra in per_ensemble:
         _dataset(g, key, data, units, desc, extra).dims[0].label = "ensemble"
 
-    summaries = dict(summaries or {})
-    summaries.setdefault("min_gap", np.asarray(traj.min_distance, dtype=np.float64) - 2.0)
     sg = g.create_group("summary", track_order=True)
     sg.attrs["description"] = "per-ensemble summaries, one (E,) dataset each, axis = ensemble"
-    for key, item in summaries.items():
-        item = item if isinstance(item, Summary) else Summary(np.asarray(item))
-        meta = SUMMARY_FIELDS.get(key)
-        units = item.units if item.units is not None else (meta.units if meta else None)
-        desc = item.description if item.description is not None else (meta.description if meta else None)
-        if units is None or desc is None:
-            raise ValueError(f"summary {key!r} is not in SUMMARY_FIELDS: pass Summary(values, units, description)")
-        values = np.asarray(item.values)
-        if meta is not None:
-            if meta.dtype.startswith("S"):
-                values = np.char.encode(values.astype(str), "utf-8").astype(meta.dtype)
-            else:
-                values = values.astype(meta.dtype)
-        if values.shape != (e,):
-            raise ValueError(f"summary {key!r} has shape {values.shape}; expected ({e},), one value per ensemble")
-        _dataset(sg, key, values, units, desc, item.attrs).dims[0].label = "ensemble"
+    for key, (values, units, desc, extra) in stored.items():
+        _dataset(sg, key, values, units, desc, extra).dims[0].label = "ensemble"
 
     if stability is not None:
         _write_stability(g, stability)
@@ -622,8 +648,9 @@ class Results:
         return [i for i in range(self.points_total) if i not in have]
 
     def group(self, point) -> h5py.Group:
-        """The h5py group of ``point`` (an index or a group name)."""
-        name = point_name(point) if not isinstance(point, str) else point
+        """The h5py group of ``point`` (an index, its digits as a string, or a group name such as "000003")."""
+        name = point_name(int(point)) if isinstance(point, str) and point.isdigit() and len(point) < INDEX_DIGITS \
+            else (point if isinstance(point, str) else point_name(point))
         try:
             return self.file[POINTS][name]
         except KeyError:
