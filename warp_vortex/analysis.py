@@ -493,8 +493,15 @@ def fit_harmonics(traj, particle: int = 0, start=None, stop=None, harmonics: int
 
     Parameters
     ----------
-    omega : None, or a starting value of ``w`` (scalar or (E,)) that skips step 1.
+    traj : Trajectory, positions (T, E, N, 3).
+    particle : the sphere analysed, in ``[0, N)``.
+    start, stop : window in reduced time tau (default: the whole run).
+    omega : None, or a starting value of ``w`` (scalar or (E,), units Omega_1, below the frames'
+        Nyquist frequency ``pi / dtau``) that skips step 1.
     harmonics : number ``H`` of harmonics fitted (>= 1).
+    window, pad : taper and zero-padding factor of the spectral guess (as in :func:`spectrum`).
+    min_cycles, peak_threshold, max_multiple, peak_tolerance : the choice of the fundamental (above).
+    iterations : Gauss-Newton steps (>= 1).
     min_amplitude : where the largest fitted amplitude is below this (radians),
         there is no relative motion to speak of and ``omega`` is NaN.
 
@@ -663,7 +670,7 @@ def limit_cycle(traj, start=None, stop=None, tolerance: float = 1e-3, omega_n: f
     Relative coordinates ``q`` (2N per ensemble): ``r_i / R - 1`` and
     ``psi_i = phi_i - Phi`` (radians), invariant under the rigid rotation.
 
-    Periodicity test (over the frames in ``[start, stop]``, default the whole
+    Periodicity test (over the frames in ``[start, stop]``, reduced times tau, default the whole
     run; a transient at its beginning is allowed):
 
     1. Over the second half of the window, the coordinate with the largest

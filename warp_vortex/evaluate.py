@@ -57,6 +57,7 @@ def scene_arguments(scene: Scene, k, dev) -> list:
 
 
 def scene_kernels(scene: Scene):
+    """The cached kernel family of ``scene``'s precision, mobility model and repulsion (on or off)."""
     return kernels(scene.precision, scene.mobility, scene.repulsion_strength > 0.0)
 
 

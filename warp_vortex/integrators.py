@@ -35,10 +35,12 @@ class Tableau:
 
     @property
     def stages(self) -> int:
+        """Number of stages s (the length of b)."""
         return len(self.b)
 
     @property
     def adaptive(self) -> bool:
+        """Whether the method has an embedded error estimate (b_err) for step-size control."""
         return self.error_order is not None
 
 

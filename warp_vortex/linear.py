@@ -62,6 +62,9 @@ def _rates(xy: np.ndarray, v: np.ndarray, radius) -> np.ndarray:
 def jacobians(scenes, h: float = STENCIL_STEP, device=None) -> list[np.ndarray]:
     """Numeric Jacobians (2N, 2N) of the full velocity field of each scene, in units of Omega_1.
 
+    Rows and columns are ``(delta rho_1..N, delta phi_1..N)`` (relative radial and angular
+    displacements, as :attr:`Stability.modes`); ``h`` is the stencil step in units of ``a``.
+
     Fourth-order central differences ``[8 (f(+h) - f(-h)) - (f(+2h) - f(-2h))] / 12h``
     of the Warp velocity kernel (the scene's own mobility model and
     repulsion), always evaluated in float64.  Scenes that share N, model,
@@ -99,7 +102,7 @@ def jacobians(scenes, h: float = STENCIL_STEP, device=None) -> list[np.ndarray]:
 
 
 def oseen_jacobian(scene: Scene) -> np.ndarray:
-    """The Jacobian (2N, 2N) of the linearised Oseen equations, derived by hand (no repulsion).
+    """The Jacobian (2N, 2N), units Omega_1, of the linearised Oseen equations, derived by hand (no repulsion).
 
     Each pair term of partner j on sphere i is ``3 / (4 X_ij)`` times a
     function of ``Phi = Phi_ij = 2 pi (j - i) / N`` (c = cos Phi, s = sin Phi,
@@ -195,6 +198,7 @@ class Stability:
 
     @property
     def counts(self) -> dict[str, int]:
+        """Number of eigenvalues of each type, "i".."v"."""
         return {t: int(np.sum(self.types == t)) for t in TYPES}
 
 
@@ -236,7 +240,8 @@ METHODS = ("numeric", "oseen-analytic")
 
 
 def stability(scene: Scene, method: str = "numeric", device=None) -> Stability:
-    """Linear stability of the regular cluster of ``scene``.
+    """Linear stability of the regular cluster of ``scene``: a :class:`Stability` with eigenvalues (2N,) in
+    Omega_1, modes (2N, 2N) over ``(delta rho, delta phi)`` and their types.
 
     ``method="numeric"``: Jacobian of the scene's own velocity field
     (:func:`jacobians`); ``"oseen-analytic"``: :func:`oseen_jacobian`
@@ -246,7 +251,8 @@ def stability(scene: Scene, method: str = "numeric", device=None) -> Stability:
 
 
 def stability_many(scenes, method: str = "numeric", device=None) -> list[Stability]:
-    """:func:`stability` of many scenes, the numeric Jacobians batched into few launches."""
+    """:func:`stability` of many scenes (a list of :class:`Stability`, one per scene, in order), the numeric
+    Jacobians batched into few launches."""
     if method not in METHODS:
         raise ValueError(f"method = {method!r} is unknown; allowed: {', '.join(METHODS)}")
     scenes = list(scenes)

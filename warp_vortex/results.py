@@ -493,6 +493,7 @@ def read_scene(group):
 
 
 def is_complete(group) -> bool:
+    """Whether a point group was fully written (its ``complete`` attribute is set last)."""
     return bool(group.attrs.get("complete", False))
 
 
@@ -521,6 +522,7 @@ class LazyTrajectory:
 
     @property
     def shape(self) -> tuple:
+        """(T, E, N, 3) of the stored positions."""
         return self.positions.shape
 
     def load(self):
@@ -538,7 +540,8 @@ class LazyTrajectory:
 
 
 def read_trajectory(group, lazy: bool = True):
-    """The trajectory of a point group: a :class:`LazyTrajectory`, or (``lazy=False``) a Trajectory."""
+    """The trajectory of a point group: a :class:`LazyTrajectory`, or (``lazy=False``) a Trajectory: t (T,) in
+    tau, positions (T, E, N, 3) in a, status / fail_time (tau) / min_distance (a), each (E,)."""
     attrs = {k: _plain(v) for k, v in group.attrs.items()}
     prov = {k: attrs[k] for k in ("device", "device_name", "warp_vortex_version", "warp_version", "steps_total",
                                   "threads", "rtol", "atol", "simulated_at", "wall_time_s") if k in attrs}
@@ -550,7 +553,8 @@ def read_trajectory(group, lazy: bool = True):
 
 
 def read_summary(group) -> dict[str, np.ndarray]:
-    """The per-ensemble summaries of a point group: name -> (E,) array (strings decoded)."""
+    """The per-ensemble summaries of a point group: name -> (E,) array (strings decoded); units in each
+    dataset's ``units`` attribute and :data:`SUMMARY_FIELDS`."""
     out = {}
     if "summary" not in group:
         return out
@@ -563,7 +567,8 @@ def read_summary(group) -> dict[str, np.ndarray]:
 
 
 def read_stability(group) -> dict | None:
-    """Stability of a point group as a dict (eigenvalues, types, modes, jacobian, method, ...), or None."""
+    """Stability of a point group as a dict, or None: eigenvalues (2N,) complex and jacobian (2N, 2N) in
+    Omega_1, types (2N,), modes (2N, 2N) over (delta rho, delta phi), method, tolerance, counts."""
     if "stability" not in group:
         return None
     g = group["stability"]
@@ -574,7 +579,8 @@ def read_stability(group) -> dict | None:
 
 
 def read_spectrum(group) -> dict | None:
-    """Spectrum of a point group as a dict (omega, a, b and the attributes), or None."""
+    """Spectrum of a point group as a dict, or None: omega (F,) in Omega_1, a and b (F, E) in radians, and the
+    group's attributes (particle, window)."""
     if "spectrum" not in group:
         return None
     g = group["spectrum"]
@@ -607,6 +613,7 @@ class Results:
         self.close()
 
     def close(self) -> None:
+        """Close the file (``with open_results(...)`` does this)."""
         self.file.close()
 
     def __repr__(self) -> str:
@@ -625,10 +632,12 @@ class Results:
 
     @property
     def sweep_text(self) -> str:
+        """The full text of the sweep file that made this file."""
         return _plain(self.file.attrs["sweep_text"])
 
     @property
     def points_total(self) -> int:
+        """Number of grid points of the sweep (finished or not)."""
         return int(self.file.attrs.get("points_total", 0))
 
     # points
@@ -664,6 +673,7 @@ class Results:
         return [(point_name(i), read_scene(self.group(i))) for i in self.points(complete_only)]
 
     def scene(self, point):
+        """The :class:`~warp_vortex.scene.Scene` of ``point`` (index or group name)."""
         return read_scene(self.group(point))
 
     def trajectory(self, point, lazy: bool = True):
@@ -671,12 +681,15 @@ class Results:
         return read_trajectory(self.group(point), lazy=lazy)
 
     def stability(self, point) -> dict | None:
+        """The stored stability of ``point`` (see :func:`read_stability`), None if not computed."""
         return read_stability(self.group(point))
 
     def spectrum(self, point) -> dict | None:
+        """The stored spectrum of ``point`` (see :func:`read_spectrum`), None if not computed."""
         return read_spectrum(self.group(point))
 
     def point_summary(self, point) -> dict[str, np.ndarray]:
+        """The (E,) summaries of ``point`` by name (see :func:`read_summary`)."""
         return read_summary(self.group(point))
 
     def summary_units(self) -> dict[str, str]:

@@ -95,8 +95,9 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
                     device=None, progress: bool | None = None, extensions: int = 4, **run) -> CycleRun:
     """Simulate ``count`` randomly perturbed regular clusters into the limit cycle and analyse it.
 
-    ``run`` overrides :data:`LIMIT_CYCLE_RUN` (any :func:`simulate` keyword);
-    ``initial`` replaces the random perturbation.  Without ``t_end`` the run
+    ``amplitude``: relative random displacement (:func:`perturbed_clusters`); ``t_end`` and
+    ``cycle_window``: reduced times tau.  ``run`` overrides :data:`LIMIT_CYCLE_RUN` (any :func:`simulate`
+    keyword); ``initial`` (E, N, 3) or (N, 3) positions in units a replace the random perturbation.  Without ``t_end`` the run
     lasts :func:`transition_estimate` + ``cycle_window`` and is continued by
     another ``cycle_window`` (up to ``extensions`` times) while some running
     ensemble is not yet periodic over the last window (its periodic tail must
@@ -172,18 +173,26 @@ def _join(first: Trajectory, more: Trajectory) -> Trajectory:
 
 
 def dynamic_transition(stiffness: float, radius: float = 10.0, mobility: str = "rpy", **kwargs) -> CycleRun:
-    """N = 3 from a perturbed regular cluster into the limit cycle (the paper's Fig. 4: K = 10, 100)."""
+    """N = 3 from a perturbed regular cluster into the limit cycle (the paper's Fig. 4: K = 10, 100).
+
+    ``stiffness``: K = K_r R / F_phi; ``radius``: R/a; ``kwargs`` go to :func:`limit_cycle_run`.
+    """
     return limit_cycle_run(Scene(3, radius, stiffness, mobility=mobility), **kwargs)
 
 
 def omega_star_vs_radius(radii, stiffnesses, mobility: str = "rpy", **kwargs) -> np.ndarray:
-    """omega* of the N = 3 limit cycle, (len(stiffnesses), len(radii)), ensemble 0 of each run."""
+    """omega* (units Omega_1) of the N = 3 limit cycle, (len(stiffnesses), len(radii)), ensemble 0 of each run
+    (``radii`` R/a, ``stiffnesses`` K)."""
     return np.array([[dynamic_transition(k, r, mobility, **kwargs).omega_star[0] for r in radii]
                      for k in stiffnesses])
 
 
 def limit_cycle_velocity_vs_radius(radii, stiffnesses, mobility: str = "rpy", **kwargs) -> dict:
-    """<Omega> in the N = 3 limit cycle with its range, and Omega_3 of the regular cluster, vs R/a."""
+    """<Omega> in the N = 3 limit cycle with its range, and Omega_3 of the regular cluster, vs R/a.
+
+    Returns ``mean_frequency`` (len(stiffnesses), len(radii)), ``velocity_range`` (len(stiffnesses),
+    len(radii), 2) (min and max of dPhi/dtau) and ``omega_3`` (len(radii),), all in Omega_1.
+    """
     runs = [[dynamic_transition(k, r, mobility, **kwargs) for r in radii] for k in stiffnesses]
     return {
         "mean_frequency": np.array([[c.mean_frequency[0] for c in row] for row in runs]),
@@ -193,5 +202,8 @@ def limit_cycle_velocity_vs_radius(radii, stiffnesses, mobility: str = "rpy", **
 
 
 def four_spheres(stiffness: float, radius: float = 10.0, **kwargs) -> CycleRun:
-    """N = 4 in weak (K ~ 1) and medium traps: compact rotating clusters, passing and worm cycles."""
+    """N = 4 in weak (K ~ 1) and medium traps: compact rotating clusters, passing and worm cycles.
+
+    ``stiffness``: K; ``radius``: R/a; ``kwargs`` go to :func:`limit_cycle_run`.
+    """
     return limit_cycle_run(Scene(4, radius, stiffness), **kwargs)

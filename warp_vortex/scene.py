@@ -149,13 +149,13 @@ class Scene:
 
 
 def regular_cluster(scene: Scene) -> np.ndarray:
-    """Positions (N, 3) of the regular cluster: ``r_i = R``, ``phi_i = 2 pi i / N``, ``z = 0``."""
+    """Positions (N, 3), units ``a``, of the regular cluster: ``r_i = R``, ``phi_i = 2 pi i / N``, ``z = 0``."""
     phi = 2.0 * np.pi * np.arange(scene.n) / scene.n
     return np.stack([scene.radius * np.cos(phi), scene.radius * np.sin(phi), np.zeros_like(phi)], axis=-1)
 
 
 def perturbed_clusters(scene: Scene, count: int, amplitude: float, seed: int | None = 0) -> np.ndarray:
-    """Regular clusters with random radial and angular displacements, (E, N, 3).
+    """Regular clusters with random radial and angular displacements: positions (E, N, 3), units ``a``.
 
     Sphere ``i`` of ensemble ``e`` sits at ``r = R (1 + amplitude * u)`` and
     ``phi = 2 pi i / N + amplitude * (2 pi / N) * v`` with ``u, v`` independent
