@@ -59,6 +59,37 @@ def test_main_job_output_holds_the_direct_simulation_and_the_printed_means(tmp_p
     assert "different sweep text" in capsys.readouterr().err
 
 
+def test_cycle_output_holds_the_printed_numbers_and_the_trajectory_they_come_from(tmp_path, capsys):
+    """``cycle -o``: the stored omega* and <Omega> are the printed ones, and the analysis functions run on
+    the stored trajectory over the stored window give them again; an existing file is refused."""
+    import re
+
+    import numpy as np
+
+    from warp_vortex import analysis, open_results
+
+    out = tmp_path / "cycle.h5"
+    assert cli.main(["cycle", "--rtol", "1e-6", "--quiet", "-o", str(out)]) == 0
+    text = capsys.readouterr().out
+    mean, star = (float(re.search(pattern, text).group(1)) for pattern in (r"<Omega> = ([0-9.]+)",
+                                                                           r"omega\* = ([0-9.]+)"))
+    with open_results(out) as res:
+        traj = res.trajectory(0).load()
+        summary = res.point_summary(0)
+        window = res.group(0)["summary/omega_star"].attrs["window"]
+        omega_n = res.group(0).attrs["omega_n"]
+    assert summary["cycle_type"][0] == "drafting" and summary["limit_cycle"][0]
+    assert summary["cycle_frequency"][0] == pytest.approx(mean, abs=5e-7)
+    assert summary["omega_star"][0] == pytest.approx(star, abs=5e-7)
+    assert window[1] - window[0] == pytest.approx(600.0)
+    lc = analysis.limit_cycle(traj, start=window[0], omega_n=omega_n)
+    np.testing.assert_allclose(summary["cycle_frequency"], lc.mean_frequency, rtol=1e-12)
+    np.testing.assert_allclose(summary["omega_star"], analysis.characteristic_frequency(traj, start=window[0]),
+                               rtol=1e-12)
+    assert cli.main(["cycle", "--rtol", "1e-6", "--quiet", "-o", str(out)]) == 2
+    assert "exists" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("ensembles", [1, 4])
 def test_main_job_reports_steps_per_ensemble(capsys, ensembles):
     """Fixed-step RK4 to tau = 1: each ensemble takes t_end / dtau steps, whatever E (the count was once the

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import pathlib
 import sys
 import time
 import warnings
@@ -164,6 +165,10 @@ def _cycle(args) -> int:
     scene = _scene(args)
     tolerances = _tolerances(args)
     options = {"integrator": args.integrator, **tolerances}
+    if args.output:
+        check_output(args.output, "-o")
+        if pathlib.Path(args.output).exists():
+            raise ValueError(f"-o {args.output} exists: cycle writes a new file (remove it or choose another name)")
     result = limit_cycle_run(scene, count=args.ensembles, amplitude=args.amplitude, seed=args.seed,
                              t_end=args.t_end, device=args.device, progress=not args.quiet, **options)
     traj = result.traj
@@ -174,6 +179,10 @@ def _cycle(args) -> int:
     print(f"cost: {result.wall_time:.2f} s wall, {int(traj.steps.sum())} accepted steps over the "
           f"{len(traj.steps)} ensembles")
     print("\n".join(result.table()))
+    if args.output:
+        result.write(args.output, "# written by: warp-vortex " + " ".join(sys.argv[1:]) + "\n# (a limit-cycle run, "
+                     "not a sweep file: it cannot be resumed)\n")
+        print(f"wrote {args.output} (warp-vortex show {args.output})")
     return 0 if traj.ok.all() else 1
 
 
@@ -305,6 +314,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="relative tolerance of adaptive methods (default 1e-8; atol = rtol / 100 in a)")
     cyc.add_argument("--device", default="cpu", help="Warp device (default cpu)")
     cyc.add_argument("--quiet", action="store_true", help="no progress bar")
+    cyc.add_argument("-o", "--output", default=None, metavar="OUT.h5",
+                     help="also store the trajectories and every number printed in this new HDF5 results file")
     cyc.set_defaults(func=_cycle)
 
     stab = sub.add_parser("stability", help="eigenvalues and mode types of a regular cluster",

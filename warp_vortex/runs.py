@@ -64,6 +64,29 @@ class CycleRun:
     wall_time: float
     cpu_time: float                    # process CPU seconds: robust to other jobs on the machine
 
+    def write(self, path, note: str) -> None:
+        """Store the run and its numbers as a one-point results file at ``path`` (new; ``warp-vortex show``
+        and :func:`warp_vortex.open_results` read it).  ``note`` (e.g. the command line) takes the place of
+        the sweep text; the summaries carry the names and units of :data:`warp_vortex.results.SUMMARY_FIELDS`
+        (``cycle_frequency`` is the <Omega> printed here, over whole periods)."""
+        from .results import Summary, create_results, write_point
+
+        scene, traj = self.traj.scene, self.traj
+        window = {"window": np.array([self.start, traj.t[-1]]), "analysis": "limit_cycle_run"}
+        summaries = {key: Summary(np.asarray(values), attrs=window) for key, values in (
+            ("limit_cycle", self.periodic), ("cycle_frequency", self.mean_frequency), ("period", self.period),
+            ("omega_star", self.omega_star), ("harmonic_ratio_2", self.harmonic_ratios[:, 0]),
+            ("harmonic_ratio_3", self.harmonic_ratios[:, 1]), ("transition_time", self.transition_time),
+            ("cycle_type", self.cycle_type))}
+        for k, which in enumerate(("min", "max")):
+            summaries[f"velocity_{which}"] = Summary(self.velocity_range[:, k], "Omega_1",
+                                                     f"{which} of the mean angular velocity dPhi/dtau in the cycle",
+                                                     window)
+        create_results(path, note, device=traj.provenance.get("device"), precision=scene.precision,
+                       integrator=traj.integrator, points_total=1)
+        write_point(path, 0, scene, traj, summaries, attrs={"t_end": float(traj.t[-1]), "omega_n": self.omega_n,
+                                                           "cycle_start": self.start})
+
     def table(self) -> list[str]:
         """One line per ensemble."""
         lines = []
