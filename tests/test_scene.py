@@ -89,3 +89,12 @@ def test_default_repulsion_strength_refuses_what_has_no_contact_balance(kwargs, 
 def test_perturbed_clusters_names_a_bad_seed():
     with pytest.raises(ValueError, match="seed = -1 is invalid"):
         wv.perturbed_clusters(wv.Scene(3, 10.0, 10.0), 2, 0.01, seed=-1)
+
+
+def test_perturbed_clusters_that_start_overlapping_are_announced():
+    """Neighbours 2.7 a apart and 90 % of the spacing as random angular shift: some ensembles start in contact."""
+    scene = wv.Scene(3, 2.7 / np.sqrt(3.0), 10.0)
+    with pytest.warns(UserWarning, match="of 200 perturbed clusters start with overlapping spheres"):
+        x = wv.perturbed_clusters(scene, 200, 0.9)
+    d = np.linalg.norm(x[:, :, None] - x[:, None, :], axis=-1) + 3 * np.eye(3)
+    assert (d.min(axis=(1, 2)) < 2.0).any()

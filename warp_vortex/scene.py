@@ -174,4 +174,11 @@ def perturbed_clusters(scene: Scene, count: int, amplitude: float, seed: int | N
     v = rng.uniform(-1.0, 1.0, size=(count, scene.n))
     r = scene.radius * (1.0 + amplitude * u)
     phi = 2.0 * np.pi / scene.n * (np.arange(scene.n) + amplitude * v)
-    return np.stack([r * np.cos(phi), r * np.sin(phi), np.zeros_like(r)], axis=-1)
+    x = np.stack([r * np.cos(phi), r * np.sin(phi), np.zeros_like(r)], axis=-1)
+    d = np.linalg.norm(x[:, :, None] - x[:, None, :], axis=-1) + 3.0 * np.eye(scene.n)
+    overlapping = int(np.count_nonzero(d.min(axis=(1, 2)) < 2.0))
+    if overlapping:
+        warnings.warn(f"{overlapping} of {count} perturbed clusters start with overlapping spheres (centres < 2a "
+                      f"apart; amplitude {amplitude:g} at neighbour distance {scene.neighbour_distance:.4g} a): "
+                      "simulate reports them as OVERLAP at tau = 0", stacklevel=2)
+    return x
