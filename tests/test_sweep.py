@@ -461,3 +461,12 @@ def test_module_entry_point(reference):
     res = subprocess.run([sys.executable, "-m", "warp_vortex.sweep_cli", "sweep", "--help"], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0 and "resumes" in res.stdout
+
+
+def test_a_real_mode_at_a_quarter_phase_is_refused_naming_the_ensemble(tmp_path, no_crash_hooks):
+    """count = 4 puts ensemble 1 at phase pi/2, where a real mode has no real part (it gave scaled noise)."""
+    scene = wv.Scene(3, 10.0, 10.0)
+    real = int(np.flatnonzero(np.abs(wv.stability(scene).modes.imag).max(axis=0) == 0)[0])
+    text = TINY.replace("count = 2", "count = 4").replace("mode = 4", f"mode = {real}")
+    with pytest.raises(SweepError, match=r"ensemble 1 starts at phase .* = 1.5708: .* count <= 2"):
+        run_sweep(text, tmp_path / "real.h5", progress=False)

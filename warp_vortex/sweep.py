@@ -168,9 +168,15 @@ class Ensembles:
             return perturbed_clusters(scene, self.count, self.amplitude, self.seed)
         from .linear import mode_perturbation
 
-        return np.stack([mode_perturbation(scene, self.mode, self.amplitude,
-                                           phase=self.phase + 2.0 * math.pi * e / self.count)
-                         for e in range(self.count)])
+        out = []
+        for e in range(self.count):
+            phase = self.phase + 2.0 * math.pi * e / self.count
+            try:
+                out.append(mode_perturbation(scene, self.mode, self.amplitude, phase=phase))
+            except ValueError as err:
+                raise SweepError(f"[ensembles] ensemble {e} starts at phase + 2 pi e / count = {phase:.6g}: {err} "
+                                 "(a real mode has only the directions +v and -v: count <= 2)") from None
+        return np.stack(out)
 
     def attrs(self) -> dict:
         return {"ensembles": self.count, "perturbation": self.perturbation, "amplitude": float(self.amplitude),
