@@ -159,9 +159,34 @@ def test_ros2_runs_the_touching_pair_at_the_papers_step():
     assert traj.steps[0] < reference.steps[0] / 10
 
 
+def test_rk4_past_the_pressed_pairs_linear_limit_keeps_status_ok_but_gets_the_transient_wrong():
+    """The linear limit, derived: at the gap g = 1e-4 the repulsion's stiffness is 2 F / g (F = F_phi), the
+    RPY relative mobility along the line at contact 2 (1 - 3/4 + 1/8) = 3/4, so the rate is 1.5e4 per unit
+    time, R times that per tau, and RK4's real-axis bound |z| <= 2.7853 gives dtau <= 1/940 degree.  Past it,
+    at 1/512 degree, the first steps amplify the gap's error and push the pair open: no overlap (status
+    OK) but at tau = 0.2 the gap is 30 % off the converged one; inside it, at 1/1024, it agrees to 1e-3."""
+    scene, x0 = _touching_pair()
+    z = np.roots([1 / 24, 1 / 6, 1 / 2, 1])  # 1 + z + z^2/2 + z^3/6 + z^4/24 = 1, z != 0: the real-axis edge
+    bound = -min(r.real for r in z if abs(r.imag) < 1e-9)
+    rate = scene.radius * 0.75 * 2.0 * 1.0 / 1e-4
+    limit_degrees = bound / rate / wv.DEFAULT_DT
+    assert bound == pytest.approx(2.7853, abs=1e-4) and 1 / 1024 < limit_degrees < 1 / 512
+
+    def gap(divisor):
+        traj = wv.simulate(scene, x0, 0.2, dt=wv.DEFAULT_DT / divisor, record_every=divisor // 8)
+        assert traj.ok.all()
+        return np.linalg.norm(traj.positions[-1, 0, 0] - traj.positions[-1, 0, 1]) - 2.0
+
+    reference = gap(8192)
+    assert gap(4096) == pytest.approx(reference, rel=1e-5)
+    assert gap(1024) == pytest.approx(reference, rel=1e-3)
+    assert abs(gap(512) - reference) > 0.2 * reference
+
+
 def test_fixed_step_ros2_is_stable_where_rk4_is_not():
     """Fixed-step ros2 holds the pressed pair at dt = 1/4 degree, where RK4 fails.  (Not asserted, measured
-    2026-12-17: fixed-step ros2 fails at 1 and 1/2 degree; RK4 fails at 1/256 degree and holds at 1/512.)"""
+    2026-12-17: fixed-step ros2 fails at 1 and 1/2 degree; RK4 overlaps at 1/256 degree, runs but wrongly at
+    1/512 and is accurate from its linear limit, 1/940, down: see the test above.)"""
     scene, x0 = _touching_pair()
     dt = wv.DEFAULT_DT / 4
     traj = wv.simulate(scene, x0, 5.0, integrator="ros2", adaptive=False, dt=dt, record_every=4)

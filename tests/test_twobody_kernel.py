@@ -76,8 +76,8 @@ PRESSED_PAIR = np.array([[10 - 1.00005, 0.0, 0.0], [10 + 1.00005, 0.0, 0.0]])  #
 
 def test_lubrication_lets_rk4_run_a_pressed_pair_at_the_papers_step():
     """RK4 at one degree holds the pressed pair with twobody (measured error 5.5e-3 a at tau = 5, 1.9e-6 at
-    a quarter degree) and fails with RPY.  (Not asserted, measured 2026-12-17: RPY fails at 1/256 degree
-    and holds at 1/512.)"""
+    a quarter degree) and fails with RPY.  (Not asserted, measured 2026-12-17: RPY overlaps at 1/256 degree
+    and is accurate below its linear limit of 1/940 degree: tests/test_integrators.py.)"""
     scene = wv.Scene(2, 10.0, 10.0, mobility="twobody")
     exact = wv.simulate(scene, PRESSED_PAIR, 5.0, integrator="rk45", rtol=1e-10, atol=1e-12, dt=1e-3)
     for div, tol in ((1, 2e-2), (4, 1e-5)):
