@@ -126,9 +126,12 @@ def _interrupt_on_call(monkeypatch, module, name, call):
 
 
 def test_an_interrupted_study_keeps_its_finished_cases_and_resumes_to_the_uninterrupted_result(tmp_path, monkeypatch):
-    """Interrupted in its second (model, gap) case, the file keeps the first; the rerun computes only the
-    rest, and its result equals that of a run never interrupted, written to another file."""
+    """Interrupted in its second (model, gap) case, OUT.unfinished keeps the first and a finished OUT from an
+    earlier run is left as it was; the rerun computes only the rest, and its result equals that of a run
+    never interrupted, written to another file."""
     import h5py
+
+    from warp_vortex.sweep_cli import show_lines
 
     text = ('[study]\nkind = "stability_map"\n[scene]\nn = 3\nradius = 10.0\nstiffness = 10.0\n'
             '[map]\nmodels = ["rpy"]\nmethods = ["rk4", "ros2"]\ngaps = [1e-3, 1e-2]\nprobe_time = 20.0\n'
@@ -137,38 +140,53 @@ def test_an_interrupted_study_keeps_its_finished_cases_and_resumes_to_the_uninte
     spec.write_text(text)
     whole = studies.run_study(str(spec), str(tmp_path / "whole.h5"), progress=None)
     out = tmp_path / "map.h5"
+    (tmp_path / "whole.h5").rename(out)  # a finished result the next run would replace
+    before = out.read_bytes()
     calls = _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 2)
     with pytest.raises(_Interrupt):
         studies.run_study(str(spec), str(out), progress=None)
-    with h5py.File(out, "r") as f:
+    assert out.read_bytes() == before
+    unfinished = tmp_path / "map.h5.unfinished"
+    with h5py.File(unfinished, "r") as f:
         assert not f.attrs["complete"] and f.attrs["study_text"] == text
         assert list(f["cases"].attrs) == ["rpy gap 0.001"]
-    from warp_vortex.sweep_cli import show_lines
-
-    assert show_lines(str(out))[0] == f"{out}: warp_vortex study 'stability_map' (UNFINISHED, 1 cases kept)"
+    assert show_lines(str(unfinished))[0] == f"{unfinished}: warp_vortex study 'stability_map' (UNFINISHED, 1 cases kept)"
     monkeypatch.undo()
     calls = _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 0)
     lines = []
     resumed = studies.run_study(str(spec), str(out), progress=lines.append)
-    assert len(calls) == 1 and lines[0].startswith(f"resuming {out}: 1 cases")
+    assert len(calls) == 1 and lines[0].startswith(f"resuming {unfinished}: 1 cases")
     for key in ("largest", "failing", "min_gap"):
         np.testing.assert_array_equal(resumed[key], whole[key])
     np.testing.assert_array_equal(resumed["fail_status"], whole["fail_status"])
-    with h5py.File(out, "r") as f, h5py.File(tmp_path / "whole.h5", "r") as g:
+    assert not unfinished.exists()
+    with h5py.File(out, "r") as f:
         assert f.attrs["complete"] and "cases" not in f
-        np.testing.assert_array_equal(f["largest_stable_dt"][()], g["largest_stable_dt"][()])
+        np.testing.assert_array_equal(f["largest_stable_dt"][()], whole["largest"])
     shown = show_lines(str(out))
     values = shown[shown.index(next(line for line in shown if line.startswith("  contact_gap"))) + 1]
     assert shown[0].endswith("(complete)") and [float(v) for v in values.strip(" []").split()] == [1e-3, 1e-2]
-    # an unfinished file of another study text is refused, and kept
-    calls = _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 1)
+    # unfinished cases of another study text are refused, and kept
+    calls = _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 2)
     with pytest.raises(_Interrupt):
         studies.run_study(str(spec), str(out), progress=None)
     spec.write_text(text.replace("levels = 6", "levels = 5"))
-    with pytest.raises(ValueError, match="unfinished run of a different study text"):
+    with pytest.raises(ValueError, match="holds the unfinished cases of a different study text"):
         studies.run_study(str(spec), str(out), progress=None)
-    with h5py.File(out, "r") as f:
+    with h5py.File(unfinished, "r") as f:
         assert f.attrs["study_text"] == text
+
+
+def test_cases_computed_by_other_code_are_resumed_with_a_warning(tmp_path):
+    import h5py
+
+    cases = studies.Cases(str(tmp_path / "x.h5"), "[study]", "stability_map")
+    cases.case("a", lambda: 1.5)
+    with h5py.File(tmp_path / "x.h5.unfinished", "a") as f:
+        f.attrs["git_revision"] = "0123abc"
+    with pytest.warns(UserWarning, match=r"computed by other code \(git_revision 0123abc -> "):
+        again = studies.Cases(str(tmp_path / "x.h5"), "[study]", "stability_map")
+    assert again.case("a", lambda: 2.0) == 1.5
 
 
 def test_a_resumed_model_accuracy_study_gives_the_types_of_a_fresh_one(tmp_path, monkeypatch):

@@ -3,8 +3,8 @@
 Both read a TOML study file (``sweeps/stability_map.toml``, ``sweeps/speed_accuracy.toml``),
 write one HDF5 file (every dataset with ``units`` and ``description``) and draw
 one figure.  Run them with ``warp-vortex study FILE.toml -o OUT.h5 [--png FIG.png]``.  Each finished
-case goes into OUT.h5 as it completes (:class:`Cases`); the same command on an unfinished OUT.h5
-computes only the cases it lacks.
+case goes into ``OUT.h5.unfinished`` as it completes (:class:`Cases`); the same command again computes
+only the cases it lacks, and OUT.h5 is written (and the unfinished file removed) when all are done.
 
 **Stability map.**  For N spheres in the limit cycle (the state at the
 cycle's start, prepared per repulsion strength W by a converged ``ros2``
@@ -43,51 +43,65 @@ from .simulate import DEFAULT_DT, EnsembleFailureWarning, Status, simulate
 
 
 class Cases:
-    """The finished cases of a study, kept in its output file while it runs so that nothing computed is lost.
+    """The finished cases of a study, kept beside its output while it runs so that nothing computed is lost.
 
     ``case(key, compute)`` returns the value of ``compute()`` (numbers, strings, lists and dicts of them)
-    after a JSON round trip, so a fresh and a resumed run hand the study the same types; each new value is
-    written to ``/cases`` of ``path`` (``complete = False``) before the next case starts.  With
-    ``path=None`` nothing is written.  Opening an unfinished file of the same study text resumes it.
+    after a JSON round trip, so a fresh and a resumed run hand the study the same types.  Each new value is
+    written to ``/cases`` of ``OUTPUT.unfinished`` (a study file with ``complete = False``, created with the
+    first case) before the next case starts; the output itself is untouched until the study ends and
+    :meth:`finish` removes the unfinished file.  Running the same study text again resumes from it (with a
+    warning if another revision of the code computed its cases).  With ``output=None`` nothing is written.
     """
 
-    def __init__(self, path: str | None = None, text: str = "", kind: str = "", progress=None):
-        self.path, self.done = path, {}
-        if path is None:
+    def __init__(self, output: str | None = None, text: str = "", kind: str = "", progress=None):
+        self.path = None if output is None else f"{output}.unfinished"
+        self.text, self.kind, self.done = text, kind, {}
+        if self.path is None or not os.path.exists(self.path):
             return
         import h5py
 
         from .revision import source_provenance
 
-        if os.path.exists(path):
-            with h5py.File(path, "r") as f:
-                unfinished = "study" in f.attrs and not f.attrs.get("complete", True)
-                if unfinished and f.attrs["study_text"] != text:
-                    raise ValueError(f"output {path} is an unfinished run of a different study text; "
-                                     "remove it or choose another output")
-                if unfinished:
-                    self.done = {k: json.loads(v) for k, v in f["cases"].attrs.items()}
-        if self.done:
-            if progress:
-                progress(f"resuming {path}: {len(self.done)} cases already computed")
-            return
-        with h5py.File(path, "w") as f:
-            f.attrs.update({"study": kind, "study_text": text, "complete": False, **source_provenance(),
-                            "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-                            "unfinished": "the attributes of /cases are the finished cases (JSON each); run the "
-                                          "same study file again with this output to compute the rest"})
-            f.create_group("cases")
+        with h5py.File(self.path, "r") as f:
+            if f.attrs.get("study_text") != text:
+                raise ValueError(f"{self.path} holds the unfinished cases of a different study text; remove it "
+                                 "or choose another output")
+            self.done = {k: json.loads(v) for k, v in f["cases"].attrs.items()}
+            before = {k: str(f.attrs.get(k, "")) for k in ("git_revision", "warp_vortex_version", "warp_version")}
+        now = {k: str(v) for k, v in source_provenance().items() if k in before}
+        changed = [f"{k} {before[k] or '?'} -> {now[k] or '?'}" for k in before if before[k] != now.get(k, "")]
+        if changed:
+            warnings.warn(f"resuming {self.path}: its {len(self.done)} cases were computed by other code "
+                          f"({'; '.join(changed)}); remove it to compute every case with this one", stacklevel=3)
+        if progress:
+            progress(f"resuming {self.path}: {len(self.done)} cases already computed")
 
     def case(self, key: str, compute):
         if key not in self.done:
             text = json.dumps(_plain(compute()))
             if self.path is not None:
-                import h5py
-
-                with h5py.File(self.path, "a") as f:
-                    f["cases"].attrs[key] = text
+                self._store(key, text)
             self.done[key] = json.loads(text)
         return self.done[key]
+
+    def _store(self, key: str, text: str) -> None:
+        import h5py
+
+        from .revision import source_provenance
+
+        with h5py.File(self.path, "a") as f:
+            if "cases" not in f:
+                f.attrs.update({"study": self.kind, "study_text": self.text, "complete": False,
+                                **source_provenance(), "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                                "unfinished": "the attributes of /cases are the finished cases (JSON each); run "
+                                              "the same study file again with the same output to compute the rest"})
+                f.create_group("cases")
+            f["cases"].attrs[key] = text
+
+    def finish(self) -> None:
+        """Remove the unfinished file (the final output has been written)."""
+        if self.path is not None and os.path.exists(self.path):
+            os.remove(self.path)
 
 
 def _plain(value):
@@ -128,6 +142,9 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
     base_dt = float(study["map"].get("base_dt", DEFAULT_DT))
     levels = int(study["map"].get("levels", 13))
     probe = float(study["map"].get("probe_time", 100.0))
+    for name, values in (("map.gaps", gaps), ("map.methods", methods), ("map.models", models)):
+        if not values:
+            raise ValueError(f"{name} is empty: a stability map needs at least one")
 
     def ladder(model, gap):
         """The largest stable and the failing step and its status per method, and the reference's min gap."""
@@ -622,8 +639,8 @@ def run_study(path: str, output: str, png: str | None = None, progress=print, ad
 
     ``add_costs``: a model-accuracy HDF5 file whose per-device costs join this one's (model_accuracy only).
     Paths are checked before anything runs; an existing ``output`` is overwritten only if it is a study
-    result.  Each finished case is kept in ``output`` as it completes; running the same study file again
-    on an unfinished ``output`` computes only the cases it lacks.
+    result.  Each finished case is kept in ``output.unfinished`` as it completes (:class:`Cases`); running
+    the same study file again with the same ``output`` computes only the cases it lacks.
     """
     _check_paths(path, output, png, add_costs)
     text, study = load_toml(path, "study file")
@@ -633,10 +650,12 @@ def run_study(path: str, output: str, png: str | None = None, progress=print, ad
     _check_keys(study, kind, path)
     if add_costs and kind != "model_accuracy":
         raise ValueError(f"--add-costs is for model_accuracy studies; {path} is a {kind} study")
-    result = KINDS[kind](study, progress=progress, cases=Cases(output, text, kind, progress))
+    cases = Cases(output, text, kind, progress)
+    result = KINDS[kind](study, progress=progress, cases=cases)
     if add_costs:
         _add_costs(result, add_costs)
     write(result, kind, text, output)
+    cases.finish()
     if png:
         spec = study.get("scene", {})
         plot(result, kind, png, f"N={spec['n']} R/a={spec['radius']:g}"
@@ -649,7 +668,9 @@ def add_commands(subparsers) -> None:
                               description="Run a study TOML file (sweeps/stability_map.toml, speed_accuracy.toml, "
                                           "model_steps.toml, model_accuracy.toml): HDF5 results and a figure.")
     p.add_argument("file", help="study TOML file")
-    p.add_argument("-o", "--output", required=True, help="HDF5 output file; an unfinished one of the same study file is resumed")
+    p.add_argument("-o", "--output", required=True,
+                   help="HDF5 output file, written at the end; finished cases are kept in OUTPUT.unfinished "
+                        "meanwhile, and the same command resumes from them")
     p.add_argument("--png", default=None, help="write the figure here")
     p.add_argument("--add-costs", default=None, metavar="H5",
                    help="model_accuracy only: add the per-device costs of this earlier result (e.g. from a GPU machine)")
