@@ -494,7 +494,7 @@ def _probe_traj():
 @pytest.mark.parametrize("call, message", [
     (lambda tr: an.spectrum(tr, particle=3), r"particle = 3 is invalid: must be an integer in \[0, 3\)"),
     (lambda tr: an.fit_harmonics(tr, particle=-1), r"particle = -1 is invalid"),
-    (lambda tr: an.spectrum(tr, omega_mean=np.ones(5)), r"omega_mean has shape \(5,\); expected a finite scalar"),
+    (lambda tr: an.spectrum(tr, omega_mean=np.ones(5)), r"omega_mean has shape \(5,\); expected a scalar or \(1,\)"),
     (lambda tr: an.fit_harmonics(tr, omega=0.0), r"omega = 0.0 is invalid: a starting fundamental must lie in \(0, "),
     (lambda tr: an.fit_harmonics(tr, pad=0), "pad = 0 is invalid"),
     (lambda tr: an.fit_harmonics(tr, iterations=-3), "iterations = -3 is invalid"),
@@ -526,3 +526,19 @@ def test_a_window_given_as_a_list_is_the_same_taper_as_the_array():
     np.testing.assert_array_equal(an.spectrum(tr, window=list(taper))[1], an.spectrum(tr, window=taper)[1])
     omega = an.fit_harmonics(tr).omega
     np.testing.assert_allclose(an.fit_harmonics(tr, harmonics=np.int64(5)).omega, omega, rtol=0)
+
+
+def test_a_nan_frequency_marks_an_ensemble_without_one():
+    """mean_frequency gives NaN for a failed ensemble; passing it on as omega_mean or omega must leave that
+    ensemble NaN and the other as with a scalar (not refuse the array)."""
+    t = grid(6)
+    phi, r = drafting(t, n=3)
+    tr = make_traj(t, np.concatenate([phi, phi], axis=1), np.concatenate([r, r], axis=1))
+    _, a, _ = an.spectrum(tr, omega_mean=np.array([OMEGA, np.nan]))
+    _, a1, _ = an.spectrum(tr, omega_mean=OMEGA)
+    assert np.isnan(a[:, 1]).all()
+    np.testing.assert_array_equal(a[:, 0], a1[:, 0])
+    fit = an.fit_harmonics(tr, omega=np.array([W, np.nan]))
+    assert np.isnan(fit.omega[1]) and fit.omega[0] == pytest.approx(W, rel=1e-6)
+    with pytest.raises(ValueError, match="must be finite"):
+        an.spectrum(tr, omega_mean=np.array([OMEGA, np.inf]))

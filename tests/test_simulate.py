@@ -141,6 +141,10 @@ def test_numpy_scalars_are_valid_run_arguments():
     want = wv.simulate(scene, x0, 1.0, dt=0.125, record_every=2)
     got = wv.simulate(scene, x0, np.float32(1.0), dt=np.float64(0.125), record_every=np.int64(2))
     np.testing.assert_array_equal(got.positions, want.positions)
+    got = wv.simulate(scene, x0, np.array(1.0), dt=np.array(0.125), record_every=np.array(2))  # 0-d arrays
+    np.testing.assert_array_equal(got.positions, want.positions)
+    adaptive = wv.simulate(scene, x0, 1.0, integrator="rk45", adaptive=np.False_, dt=0.125, record_every=2)
+    assert adaptive.integrator == "rk45 (fixed step)"
 
 
 def test_a_much_shortened_step_is_announced():

@@ -81,6 +81,7 @@ def _frames(traj, start, stop, min_frames: int = 3) -> slice:
     """Frames with ``start <= t <= stop`` (reduced times; None = the ends of the run)."""
     t, step = _grid(traj)
     for name, value in (("start", start), ("stop", stop)):
+        value = value.item() if isinstance(value, np.ndarray) and value.ndim == 0 else value
         if value is not None and (isinstance(value, bool) or not isinstance(value, numbers.Real)
                                   or math.isnan(value)):
             raise ValueError(f"{name} = {value!r} is invalid: a window bound is a reduced time tau (or None)")
@@ -103,10 +104,13 @@ def _particle(traj, particle) -> int:
 
 
 def _omega_array(name: str, value, ensembles: int) -> np.ndarray:
-    """A frequency ``value`` (scalar or (E,), units Omega_1) checked finite and broadcast to (E,)."""
+    """A frequency ``value`` (scalar or (E,), units Omega_1; NaN marks an ensemble without one, as
+    :func:`mean_frequency` gives failed ones) broadcast to (E,); a wrong shape or an infinity is refused."""
     v = np.asarray(value, dtype=np.float64)
-    if v.shape not in ((), (ensembles,)) or not np.all(np.isfinite(v)):
-        raise ValueError(f"{name} has shape {v.shape}; expected a finite scalar or ({ensembles},) (one per ensemble)")
+    if v.shape not in ((), (ensembles,)):
+        raise ValueError(f"{name} has shape {v.shape}; expected a scalar or ({ensembles},) (one per ensemble)")
+    if np.isinf(v).any():
+        raise ValueError(f"{name} = {value!r} is invalid: frequencies must be finite (NaN: none for that ensemble)")
     return np.broadcast_to(v, (ensembles,)).copy()
 
 
@@ -530,7 +534,7 @@ def fit_harmonics(traj, particle: int = 0, start=None, stop=None, harmonics: int
     else:
         guess = _omega_array("omega", omega, e)
         nyquist = math.pi / step
-        if not np.all((guess > 0) & (guess < nyquist)):
+        if not np.all(np.isnan(guess) | ((guess > 0) & (guess < nyquist))):
             raise ValueError(f"omega = {omega!r} is invalid: a starting fundamental must lie in (0, {nyquist:.4g}) "
                              f"Omega_1 (below the Nyquist frequency pi / dtau of the frames)")
     bad = _failed(traj) | ~np.isfinite(guess) | ~np.all(np.isfinite(x), axis=0)

@@ -22,13 +22,20 @@ def at_least(minimum: int):
 def positive_real(name: str, value, rule: str = "must be a finite number > 0") -> float:
     """``value`` as a float if it is a finite real number > 0 (NumPy scalars included), else a ValueError
     naming ``name``, the value and ``rule``."""
+    value = _scalar(value)
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or value <= 0:
         raise ValueError(f"{name} = {value!r} is invalid: {rule}")
     return float(value)
 
 
+def _scalar(value):
+    """A 0-d NumPy array as its Python scalar; anything else as it is."""
+    return value.item() if getattr(value, "ndim", None) == 0 and hasattr(value, "item") else value
+
+
 def positive_integer(name: str, value, rule: str = "must be an integer >= 1") -> int:
     """``value`` as an int if it is an integer >= 1 (NumPy integers included), else a ValueError naming it."""
+    value = _scalar(value)
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
         raise ValueError(f"{name} = {value!r} is invalid: {rule}")
     return int(value)

@@ -138,7 +138,7 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
                          f"{cycle_window:g} tau, so t_end must exceed it (or leave t_end out for the "
                          f"estimated transition time + cycle_window)")
     options = {**LIMIT_CYCLE_RUN, **run}
-    if not (tableau(options["integrator"]).adaptive and options.get("adaptive") is not False):
+    if not (tableau(options["integrator"]).adaptive and options.get("adaptive") in (None, True)):
         for name in ("rtol", "atol"):  # the defaults' tolerances do not apply to a fixed step
             if name not in run:
                 options.pop(name)

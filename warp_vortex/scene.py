@@ -167,8 +167,9 @@ def perturbed_clusters(scene: Scene, count: int, amplitude: float, seed: int | N
         raise ValueError(f"count = {count!r} is invalid: the number of ensembles must be an integer >= 1")
     if not (isinstance(amplitude, Real) and math.isfinite(amplitude) and 0.0 <= amplitude < 1.0):
         raise ValueError(f"amplitude = {amplitude!r} is invalid: must be a finite number in [0, 1)")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, Integral) or seed < 0):
-        raise ValueError(f"seed = {seed!r} is invalid: must be an integer >= 0 (or None for fresh entropy)")
+    if isinstance(seed, bool) or (isinstance(seed, Integral) and seed < 0):
+        raise ValueError(f"seed = {seed!r} is invalid: must be an integer >= 0, a numpy SeedSequence or "
+                         "Generator, or None for fresh entropy")
     rng = np.random.default_rng(seed)
     u = rng.uniform(-1.0, 1.0, size=(count, scene.n))
     v = rng.uniform(-1.0, 1.0, size=(count, scene.n))

@@ -382,8 +382,9 @@ def simulate(
     method = tableau(integrator)
     if adaptive and not method.adaptive:
         raise ValueError(f"adaptive = True is invalid for integrator {integrator!r}: it has no error estimate")
-    if adaptive is not None and not isinstance(adaptive, bool):
+    if adaptive is not None and not isinstance(adaptive, (bool, np.bool_)):
         raise ValueError(f"adaptive = {adaptive!r} is invalid: must be True, False or None (the method's default)")
+    adaptive = None if adaptive is None else bool(adaptive)
     fixed = method.adaptive and adaptive is False
     controls = [name for name, value in (("rtol", rtol), ("atol", atol), ("h_min", h_min), ("max_steps", max_steps))
                 if value is not None]
