@@ -55,8 +55,10 @@ def test_main_job_output_holds_the_direct_simulation_and_the_printed_means(tmp_p
     np.testing.assert_allclose(stored, slope, rtol=1e-10)
     np.testing.assert_allclose(printed, slope, atol=5e-7)  # printed to six decimals
     assert cli.main(args) == 0  # the same command on its own file: resumed, nothing recomputed
+    assert "already holds this run: nothing simulated" in capsys.readouterr().out
     assert cli.main([*args[:-3], "--seed", "4", "--quiet", "-o", str(out)]) == 2
-    assert "different sweep text" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "was written by a run with other options" in err and "different sweep text" in err
 
 
 def test_cycle_output_holds_the_printed_numbers_and_the_trajectory_they_come_from(tmp_path, capsys):
@@ -78,6 +80,8 @@ def test_cycle_output_holds_the_printed_numbers_and_the_trajectory_they_come_fro
         summary = res.point_summary(0)
         window = res.group(0)["summary/omega_star"].attrs["window"]
         omega_n = res.group(0).attrs["omega_n"]
+        assert res.sweep_text.startswith(f"# written by: warp-vortex cycle --rtol 1e-06 --quiet -o {out}") or \
+            res.sweep_text.startswith(f"# written by: warp-vortex cycle --rtol 1e-6 --quiet -o {out}")
     assert summary["cycle_type"][0] == "drafting" and summary["limit_cycle"][0]
     assert summary["cycle_frequency"][0] == pytest.approx(mean, abs=5e-7)
     assert summary["omega_star"][0] == pytest.approx(star, abs=5e-7)

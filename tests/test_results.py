@@ -189,6 +189,8 @@ def test_summaries_need_metadata_and_one_value_per_ensemble(tmp_path):
     ({"summaries": {"passings": np.array([np.nan, 2.7, 1.0])}}, "'passings' .* cannot be stored as int64"),
     ({"summaries": {"limit_cycle": np.array([0.3, np.nan, 1.0])}}, "'limit_cycle' .* cannot be stored as bool"),
     ({"summaries": {"cycle_type": np.array([1.5, 2.5, 1.0])}}, "'cycle_type' .* cannot be stored as S9"),
+    ({"summaries": {"cycle_type": np.array(["drafting", "a-much-longer-label", "regular"])}},
+     "'cycle_type' .* cannot be stored as S9"),
     ({"spectrum": (np.zeros(3), np.zeros((4, 3)), np.zeros((4, 3)), {})}, r"spectrum has omega \(3,\), a \(4, 3\)"),
     ({"index": 7.9}, "point index 7.9 is invalid"), ({"index": -3}, "point index -3 is invalid"),
 ])

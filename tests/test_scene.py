@@ -98,3 +98,11 @@ def test_perturbed_clusters_that_start_overlapping_are_announced():
         x = wv.perturbed_clusters(scene, 200, 0.9)
     d = np.linalg.norm(x[:, :, None] - x[:, None, :], axis=-1) + 3 * np.eye(3)
     assert (d.min(axis=(1, 2)) < 2.0).any()
+
+
+def test_min_pair_distance_is_the_smallest_of_all_pairs_in_every_chunk():
+    rng = np.random.default_rng(7)
+    x = rng.normal(size=(10, 5, 3))
+    want = [min(np.linalg.norm(c[i] - c[j]) for i in range(5) for j in range(i)) for c in x]
+    np.testing.assert_allclose(wv.scene.min_pair_distance(x, chunk=3), want, rtol=1e-15)
+    assert wv.scene.min_pair_distance(x[0]).shape == () and wv.scene.min_pair_distance(x[:, :1]).min() == np.inf

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import pathlib
+import shlex
 import sys
 import time
 import warnings
@@ -61,6 +62,13 @@ def _tolerances(args) -> dict:
     return {"rtol": rtol, "atol": rtol * 1e-2}
 
 
+def _second_half_frames(t: np.ndarray, t_end: float) -> int:
+    """Frames of the times t (T,) in run's averaging window tau >= t_end / 2 (as analysis.mean_frequency
+    selects them)."""
+    step = (t[-1] - t[0]) / max(1, len(t) - 1)
+    return int(np.count_nonzero(t >= 0.5 * t_end - 1e-9 * step))
+
+
 def _run_as_sweep(args, scene, tolerances: dict) -> str:
     """The one-point sweep file (TOML text) that runs what ``run`` runs and stores its second-half means."""
     fields = {"n": scene.n, "radius": scene.radius, "stiffness": scene.stiffness, "mobility": scene.mobility,
@@ -73,6 +81,11 @@ def _run_as_sweep(args, scene, tolerances: dict) -> str:
               "ensembles": {"count": args.ensembles, "perturbation": "random", "amplitude": args.amplitude,
                             "seed": args.seed},
               "run": run, "analysis": {"compute": ["mean_frequency"], "start": 0.5 * args.t_end}}
+    from .simulate import _step_plan
+
+    frames, dtau = _step_plan(args.t_end, args.dt, args.record_every)
+    if _second_half_frames(np.arange(frames + 1) * (dtau * args.record_every), args.t_end) < 2:
+        del tables["analysis"]  # too few frames in the second half: no means, as without -o
     value = lambda v: f'"{v}"' if isinstance(v, str) else ("[" + ", ".join(map(value, v)) + "]"
                                                             if isinstance(v, list) else repr(v))
     return "# warp-vortex run, written as a one-point sweep\n" + "".join(
@@ -95,9 +108,14 @@ def _run(args) -> int:
 
         check_output(args.output, "-o")
         try:
-            run_sweep(_run_as_sweep(args, scene, tolerances), args.output, progress=not args.quiet)
+            report = run_sweep(_run_as_sweep(args, scene, tolerances), args.output, progress=not args.quiet)
         except SweepError as err:
+            if "different sweep text" in str(err):
+                raise ValueError(f"-o {args.output} was written by a run with other options (or by a sweep): "
+                                 f"remove it or choose another file\n{err}") from None
             raise ValueError(str(err)) from None
+        if not report.computed:
+            print(f"{args.output} already holds this run: nothing simulated, the numbers below are read from it")
         with open_results(args.output) as res:
             traj = res.trajectory(0).load()
     else:
@@ -108,14 +126,16 @@ def _run(args) -> int:
     wall = time.perf_counter() - start
     per_ensemble = np.asarray(traj.steps)
     omega_n = wv.regular_frequency(scene, device=args.device)
-    averaged = np.count_nonzero(traj.t >= 0.5 * args.t_end) >= 2
+    averaged = _second_half_frames(traj.t, args.t_end) >= 2
     omega = mean_frequency(traj, start=0.5 * args.t_end) if averaged else np.full(len(traj.status), np.nan)
     step_text = f"dtau={traj.dt:.6g}" if not tolerances else f"rtol={tolerances['rtol']:g}, adaptive"
     counts = f"{per_ensemble.min()}" if per_ensemble.min() == per_ensemble.max() else \
         f"{per_ensemble.min()}-{per_ensemble.max()}"
+    cost = "" if args.output and not report.computed else (
+        f" in {wall:.2f} s wall ({per_ensemble.sum() / wall:.3g} ensemble-steps/s incl. compile"
+        f"{' and writing' if args.output else ''})")
     print(f"run: {counts} {traj.integrator} steps per ensemble ({step_text}) to tau={traj.t[-1]:g} "
-          f"on {traj.provenance['device']} in {wall:.2f} s wall "
-          f"({per_ensemble.sum() / wall:.3g} ensemble-steps/s incl. compile{' and writing' if args.output else ''})")
+          f"on {traj.provenance['device']}{cost}")
     print(f"Omega_N/Omega_1 of the regular cluster: {omega_n:.9f}")
     for e, (w, s, d, ft) in enumerate(zip(omega, traj.status, traj.min_distance, traj.fail_time)):
         speed = f"{w:.6f} Omega_1" if s == wv.Status.OK else f"n/a (frozen at tau = {ft:.1f})"
@@ -123,7 +143,7 @@ def _run(args) -> int:
             speed = f"n/a ({len(traj.t)} frames: raise --t-end or lower --record-every)"
         print(f"  ensemble {e}: mean angular velocity over the second half {speed}, "
               f"smallest gap {d - 2:.3e} a, status {wv.Status(s).name}")
-    if args.output:
+    if args.output and report.computed:
         print(f"wrote {args.output} (a one-point sweep file: warp-vortex show {args.output})")
     return 0 if traj.ok.all() else 1
 
@@ -180,8 +200,8 @@ def _cycle(args) -> int:
           f"{len(traj.steps)} ensembles")
     print("\n".join(result.table()))
     if args.output:
-        result.write(args.output, "# written by: warp-vortex " + " ".join(sys.argv[1:]) + "\n# (a limit-cycle run, "
-                     "not a sweep file: it cannot be resumed)\n")
+        result.write(args.output, f"# written by: {args.command_line}\n# (a limit-cycle run, not a sweep file: it "
+                                  "cannot be resumed)\n")
         print(f"wrote {args.output} (warp-vortex show {args.output})")
     return 0 if traj.ok.all() else 1
 
@@ -374,6 +394,7 @@ def dispatch(parser: argparse.ArgumentParser, argv=None) -> int:
     Ctrl-C a one-line note and exit code 130 (``sweep`` keeps its finished points and says so itself);
     warnings print as one line, without the source line that raised them."""
     args = parser.parse_args(argv)
+    args.command_line = shlex.join([parser.prog, *(sys.argv[1:] if argv is None else argv)])
     if not getattr(args, "func", None):
         parser.print_help()
         return 2

@@ -10,18 +10,19 @@ import warp as wp
 from . import _warp, stokesian_device
 from .kernels import kernels
 from .physics import MODELS
-from .scene import Scene, regular_cluster
+from .scene import Scene, min_pair_distance, regular_cluster
 
 
 def distinct_centres(p: np.ndarray) -> None:
     """ValueError naming the first pair of spheres that share a centre in positions (..., N, D) (units a):
     every model divides by the centre distance."""
-    d = np.linalg.norm(p[..., :, None, :] - p[..., None, :, :], axis=-1)
-    d[..., np.arange(p.shape[-2]), np.arange(p.shape[-2])] = np.inf
-    if np.any(d == 0.0):
-        where = np.argwhere(d == 0.0)[0]
-        raise ValueError(f"spheres {where[-2]} and {where[-1]} share a centre"
-                         + (f" in configuration {tuple(int(i) for i in where[:-2])}" if len(where) > 2 else "")
+    shared = min_pair_distance(p) == 0.0
+    if np.any(shared):
+        where = tuple(int(i) for i in np.argwhere(shared)[0]) if shared.ndim else ()
+        q = p[where]
+        d = np.linalg.norm(q[:, None] - q[None, :], axis=-1) + np.diag(np.full(len(q), np.inf))
+        i, j = np.argwhere(d == 0.0)[0]
+        raise ValueError(f"spheres {i} and {j} share a centre" + (f" in configuration {where}" if where else "")
                          + ": their pair mobility and repulsion are undefined")
 
 

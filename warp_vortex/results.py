@@ -223,7 +223,10 @@ def _summary_values(key: str, item, ensembles: int):
         raise ValueError(f"summary {key!r} has shape {values.shape}; expected ({ensembles},), one value per ensemble")
     if meta is not None:
         kind = np.dtype(meta.dtype).kind
-        lossy = (kind == "S" and values.dtype.kind not in "USO") or \
+        too_long = kind == "S" and values.dtype.kind in "USO" and \
+            max((len(str(v).encode()) for v in values.ravel()), default=0) > np.dtype(meta.dtype).itemsize
+        lossy = too_long or (kind == "S" and values.dtype.kind not in "USO") or \
+            (kind in "fiub" and values.dtype.kind == "c" and np.any(values.imag != 0)) or \
             (kind == "b" and not (values.dtype.kind == "b" or np.isin(values, (0, 1)).all())) or \
             (kind in "iu" and not (values.dtype.kind in "iub" or (np.isfinite(values).all()
                                                                   and (values == np.round(values)).all())))

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
 
 import numpy as np
@@ -82,10 +83,14 @@ class CycleRun:
             summaries[f"velocity_{which}"] = Summary(self.velocity_range[:, k], "Omega_1",
                                                      f"{which} of the mean angular velocity dPhi/dtau in the cycle",
                                                      window)
-        create_results(path, note, device=traj.provenance.get("device"), precision=scene.precision,
+        partial = f"{path}.writing"  # renamed onto path once whole: never a half-written results file there
+        if os.path.exists(partial):
+            os.remove(partial)
+        create_results(partial, note, device=traj.provenance.get("device"), precision=scene.precision,
                        integrator=traj.integrator, points_total=1)
-        write_point(path, 0, scene, traj, summaries, attrs={"t_end": float(traj.t[-1]), "omega_n": self.omega_n,
-                                                           "cycle_start": self.start})
+        write_point(partial, 0, scene, traj, summaries, attrs={"t_end": float(traj.t[-1]), "omega_n": self.omega_n,
+                                                              "cycle_start": self.start})
+        os.replace(partial, path)
 
     def table(self) -> list[str]:
         """One line per ensemble."""

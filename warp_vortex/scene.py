@@ -154,6 +154,21 @@ def regular_cluster(scene: Scene) -> np.ndarray:
     return np.stack([scene.radius * np.cos(phi), scene.radius * np.sin(phi), np.zeros_like(phi)], axis=-1)
 
 
+def min_pair_distance(positions, chunk: int = 4096) -> np.ndarray:
+    """Smallest centre distance (units a) between two spheres of each configuration: positions (..., N, D)
+    give (...,) (inf for N < 2); evaluated ``chunk`` configurations at a time to bound the memory."""
+    p = np.asarray(positions, dtype=np.float64)
+    flat = p.reshape(-1, *p.shape[-2:])
+    n = flat.shape[1]
+    out = np.full(flat.shape[0], np.inf)
+    if n >= 2:
+        i, j = np.triu_indices(n, 1)
+        for lo in range(0, flat.shape[0], chunk):
+            block = flat[lo:lo + chunk]
+            out[lo:lo + chunk] = np.linalg.norm(block[:, i] - block[:, j], axis=-1).min(axis=-1)
+    return out.reshape(p.shape[:-2])
+
+
 def perturbed_clusters(scene: Scene, count: int, amplitude: float, seed: int | None = 0) -> np.ndarray:
     """Regular clusters with random radial and angular displacements: positions (E, N, 3), units ``a``.
 
@@ -176,8 +191,7 @@ def perturbed_clusters(scene: Scene, count: int, amplitude: float, seed: int | N
     r = scene.radius * (1.0 + amplitude * u)
     phi = 2.0 * np.pi / scene.n * (np.arange(scene.n) + amplitude * v)
     x = np.stack([r * np.cos(phi), r * np.sin(phi), np.zeros_like(r)], axis=-1)
-    d = np.linalg.norm(x[:, :, None] - x[:, None, :], axis=-1) + 3.0 * np.eye(scene.n)
-    overlapping = int(np.count_nonzero(d.min(axis=(1, 2)) < 2.0))
+    overlapping = int(np.count_nonzero(min_pair_distance(x) < 2.0))
     if overlapping:
         warnings.warn(f"{overlapping} of {count} perturbed clusters start with overlapping spheres (centres < 2a "
                       f"apart; amplitude {amplitude:g} at neighbour distance {scene.neighbour_distance:.4g} a): "

@@ -145,7 +145,9 @@ def _study_lines(f, path, descriptions: bool, study_text: bool) -> list[str]:
         out += ["    | " + line for line in text.splitlines()]
     for name, item in f.items():
         if isinstance(item, h5py.Group):
-            out.append(f"  {name}/  " + ", ".join(item.attrs) if name == "cases" else f"  {name}/")
+            keys = list(item.attrs)
+            out.append(f"  {name}/  {len(keys)} kept: " + ", ".join(keys[:3]) + (", ..." if len(keys) > 3 else "")
+                       if name == "cases" else f"  {name}/")
             continue
         out += _dataset_line(name, item, "  ", descriptions)
         if item.size <= STUDY_VALUES:
