@@ -90,6 +90,12 @@ def test_cycle_output_holds_the_printed_numbers_and_the_trajectory_they_come_fro
     np.testing.assert_allclose(summary["cycle_frequency"], lc.mean_frequency, rtol=1e-12)
     np.testing.assert_allclose(summary["omega_star"], analysis.characteristic_frequency(traj, start=window[0]),
                                rtol=1e-12)
+    # the velocity range, independently: central differences of the mean unwrapped angle over the window
+    late = traj.t >= window[0]
+    phi = np.unwrap(np.arctan2(traj.positions[..., 1], traj.positions[..., 0]), axis=0).mean(axis=-1)[:, 0]
+    speed = np.gradient(phi, traj.t)[late]
+    assert summary["velocity_min"][0] == pytest.approx(speed.min(), abs=1e-9)
+    assert summary["velocity_max"][0] == pytest.approx(speed.max(), abs=1e-9)
     assert cli.main(["cycle", "--rtol", "1e-6", "--quiet", "-o", str(out)]) == 2
     assert "exists" in capsys.readouterr().err
 
