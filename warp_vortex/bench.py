@@ -23,6 +23,7 @@ from . import _warp, peers
 from .evaluate import scene_arguments, scene_kernels
 from .integrators import tableau
 from .kernels import STATUS_OK
+from .paths import written_beside
 from .revision import source_provenance
 from .scene import Scene, perturbed_clusters
 from .simulate import (DEFAULT_DT, KERNEL_LAYOUTS, _fixed_step_kernel, _launch_fixed_step, _preload, _Workspace, host_slices,
@@ -473,7 +474,5 @@ def format_row(row: dict) -> str:
 
 def write_record(record: dict, path: str) -> None:
     """Write ``record`` as JSON to ``path`` (beside it first, then renamed: a reader never sees half a file)."""
-    partial = f"{path}.writing"
-    with open(partial, "w") as fh:
+    with written_beside(path) as partial, open(partial, "w") as fh:
         json.dump(record, fh, indent=1)
-    os.replace(partial, path)

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 import time
 
 import numpy as np
@@ -37,6 +36,7 @@ from .arguments import positive_real
 from .evaluate import regular_frequency
 from .integrators import tableau
 from .linear import stability
+from .paths import written_beside
 from .scene import Scene, perturbed_clusters
 from .simulate import DEFAULT_DT, Trajectory, simulate
 
@@ -83,14 +83,11 @@ class CycleRun:
             summaries[f"velocity_{which}"] = Summary(self.velocity_range[:, k], "Omega_1",
                                                      f"{which} of the mean angular velocity dPhi/dtau in the cycle",
                                                      window)
-        partial = f"{path}.writing"  # renamed onto path once whole: never a half-written results file there
-        if os.path.exists(partial):
-            os.remove(partial)
-        create_results(partial, note, device=traj.provenance.get("device"), precision=scene.precision,
-                       integrator=traj.integrator, points_total=1)
-        write_point(partial, 0, scene, traj, summaries, attrs={"t_end": float(traj.t[-1]), "omega_n": self.omega_n,
-                                                              "cycle_start": self.start})
-        os.replace(partial, path)
+        with written_beside(path) as partial:
+            create_results(partial, note, device=traj.provenance.get("device"), precision=scene.precision,
+                           integrator=traj.integrator, points_total=1)
+            write_point(partial, 0, scene, traj, summaries,
+                        attrs={"t_end": float(traj.t[-1]), "omega_n": self.omega_n, "cycle_start": self.start})
 
     def table(self) -> list[str]:
         """One line per ensemble."""

@@ -36,7 +36,7 @@ import warnings
 
 import numpy as np
 
-from .paths import check_input, check_keys, check_output, load_toml
+from .paths import check_input, check_keys, check_output, load_toml, written_beside
 from .runs import limit_cycle_run
 from .scene import Scene, default_repulsion_strength
 from .simulate import DEFAULT_DT, EnsembleFailureWarning, Status, simulate
@@ -388,8 +388,7 @@ def write(result: dict, kind: str, study_text: str, path: str) -> None:
 
     from .revision import source_provenance
 
-    partial = f"{path}.writing"
-    with h5py.File(partial, "w") as f:
+    with written_beside(path) as partial, h5py.File(partial, "w") as f:
         f.attrs.update({"study": kind, "study_text": study_text, "complete": True, **source_provenance(),
                         "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
         if kind == "stability_map":
@@ -452,8 +451,6 @@ def write(result: dict, kind: str, study_text: str, path: str) -> None:
             _annotate(f.create_dataset("reference_error", data=np.array([r["reference_error"] for r in rows])),
                       "Omega_1", "reference (rtol_ref) minus a run at rtol_ref/10: <Omega>, omega*")
             f.attrs["rtol_ref"] = result["rtol_ref"]
-
-    os.replace(partial, path)
 
 
 def plot(result: dict, kind: str, png: str, title: str = "") -> None:
