@@ -42,7 +42,7 @@ import numbers
 
 import numpy as np
 
-from .arguments import positive_integer, positive_real
+from .arguments import checked, positive_integer, positive_real
 from .simulate import Status
 
 TWO_PI = 2.0 * math.pi
@@ -82,9 +82,9 @@ def _frames(traj, start, stop, min_frames: int = 3) -> slice:
     t, step = _grid(traj)
     for name, value in (("start", start), ("stop", stop)):
         value = value.item() if isinstance(value, np.ndarray) and value.ndim == 0 else value
-        if value is not None and (isinstance(value, bool) or not isinstance(value, numbers.Real)
-                                  or math.isnan(value)):
-            raise ValueError(f"{name} = {value!r} is invalid: a window bound is a reduced time tau (or None)")
+        if value is not None:
+            checked(name, value, numbers.Real, lambda v: not math.isnan(v),
+                    "a window bound is a reduced time tau (or None)")
     lo = t[0] if start is None else float(start)
     hi = t[-1] if stop is None else float(stop)
     slack = 1e-9 * step
@@ -98,9 +98,8 @@ def _frames(traj, start, stop, min_frames: int = 3) -> slice:
 def _particle(traj, particle) -> int:
     """``particle`` as an index into the N spheres of ``traj``, or a ValueError naming it."""
     n = np.shape(traj.positions)[2]
-    if isinstance(particle, bool) or not isinstance(particle, numbers.Integral) or not 0 <= particle < n:
-        raise ValueError(f"particle = {particle!r} is invalid: must be an integer in [0, {n}) (the N = {n} spheres)")
-    return int(particle)
+    return int(checked("particle", particle, numbers.Integral, lambda v: 0 <= v < n,
+                       f"must be an integer in [0, {n}) (the N = {n} spheres)"))
 
 
 def _omega_array(name: str, value, ensembles: int) -> np.ndarray:

@@ -19,13 +19,18 @@ def at_least(minimum: int):
     return parse
 
 
-def positive_real(name: str, value, rule: str = "must be a finite number > 0") -> float:
-    """``value`` as a float if it is a finite real number > 0 (NumPy scalars included), else a ValueError
-    naming ``name``, the value and ``rule``."""
-    value = _scalar(value)
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or value <= 0:
+def checked(name: str, value, kind, accept, rule: str):
+    """``value`` if it is a ``kind`` (``numbers.Real`` or ``numbers.Integral``; NumPy scalars included, a bool
+    never) that ``accept(value)`` takes, else a ValueError "``name = value`` is invalid: ``rule``"."""
+    if isinstance(value, bool) or not isinstance(value, kind) or not accept(value):
         raise ValueError(f"{name} = {value!r} is invalid: {rule}")
-    return float(value)
+    return value
+
+
+def positive_real(name: str, value, rule: str = "must be a finite number > 0") -> float:
+    """``value`` (a 0-d array unwrapped) as a float if it is a finite real number > 0, else a ValueError
+    naming ``name``, the value and ``rule``."""
+    return float(checked(name, _scalar(value), numbers.Real, lambda v: math.isfinite(v) and v > 0, rule))
 
 
 def _scalar(value):
@@ -34,8 +39,5 @@ def _scalar(value):
 
 
 def positive_integer(name: str, value, rule: str = "must be an integer >= 1") -> int:
-    """``value`` as an int if it is an integer >= 1 (NumPy integers included), else a ValueError naming it."""
-    value = _scalar(value)
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
-        raise ValueError(f"{name} = {value!r} is invalid: {rule}")
-    return int(value)
+    """``value`` (a 0-d array unwrapped) as an int if it is an integer >= 1, else a ValueError naming it."""
+    return int(checked(name, _scalar(value), numbers.Integral, lambda v: v >= 1, rule))

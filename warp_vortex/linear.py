@@ -26,6 +26,7 @@ import numpy as np
 import warp as wp
 
 from . import _warp
+from .arguments import checked
 from .evaluate import model_table, regular_frequency, scene_kernels
 from .scene import Scene
 
@@ -71,9 +72,8 @@ def jacobians(scenes, h: float = STENCIL_STEP, device=None) -> list[np.ndarray]:
     repulsion on/off and exponent are linearised together in one launch,
     with their parameters per ensemble.
     """
-    if isinstance(h, bool) or not isinstance(h, numbers.Real) or not 0.0 < h <= 0.1:
-        raise ValueError(f"h = {h!r} is invalid: the stencil step must lie in (0, 0.1] (units a; default "
-                         f"{STENCIL_STEP:g})")
+    checked("h", h, numbers.Real, lambda v: 0.0 < v <= 0.1,
+            f"the stencil step must lie in (0, 0.1] (units a; default {STENCIL_STEP:g})")
     scenes = list(scenes)
     dev = _warp.device(device)
     out: list[np.ndarray | None] = [None] * len(scenes)
@@ -166,8 +166,7 @@ def n3_first_order(stiffness: float, radius: float) -> np.ndarray:
     Returned sorted as (l1, l2, l3, l4, l5, l6).
     """
     for name, value in (("stiffness", stiffness), ("radius", radius)):
-        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not 0.0 < value < math.inf:
-            raise ValueError(f"{name} = {value!r} is invalid: the expansion needs a finite {name} > 0")
+        checked(name, value, numbers.Real, lambda v: 0.0 < v < math.inf, f"the expansion needs a finite {name} > 0")
     eps, K, r3 = 1.0 / radius, stiffness, np.sqrt(3.0)
     l2 = -K * (1 - 5 * r3 / 8 * eps)
     re34 = -K - (5 * r3 * K / 16 + 27 * r3 / (32 * K)) * eps
@@ -205,8 +204,8 @@ class Stability:
 def classify(eigenvalues: np.ndarray, tolerance: float) -> np.ndarray:
     """Types "i".."v", shape (M,), of eigenvalues (M,) in Omega_1 with the absolute ``tolerance`` (Omega_1,
     finite, >= 0; see module docstring)."""
-    if isinstance(tolerance, bool) or not isinstance(tolerance, numbers.Real) or not 0.0 <= tolerance < math.inf:
-        raise ValueError(f"tolerance = {tolerance!r} is invalid: must be a finite number >= 0 (Omega_1)")
+    checked("tolerance", tolerance, numbers.Real, lambda v: 0.0 <= v < math.inf,
+            "must be a finite number >= 0 (Omega_1)")
     lam = np.asarray(eigenvalues)
     real = np.abs(lam.imag) <= tolerance
     types = np.where(lam.real < 0, np.where(real, "ii", "iv"), np.where(real, "iii", "v"))
@@ -269,13 +268,11 @@ def mode_perturbation(scene: Scene, mode_index: int, amplitude: float, phase: fl
     ``max_i(|delta rho_i|, |delta phi_i| / (2 pi / N)) = amplitude`` (relative radial and angular
     displacement, in ``[0, 1)``).  A phase that leaves no real part (``pi / 2`` for a real mode) is refused.
     """
-    if isinstance(mode_index, bool) or not isinstance(mode_index, numbers.Integral) \
-            or not 0 <= mode_index < 2 * scene.n:
-        raise ValueError(f"mode_index = {mode_index!r} is invalid: must be an integer in [0, {2 * scene.n})")
-    if isinstance(amplitude, bool) or not isinstance(amplitude, numbers.Real) or not 0.0 <= amplitude < 1.0:
-        raise ValueError(f"amplitude = {amplitude!r} is invalid: the relative displacement must lie in [0, 1)")
-    if isinstance(phase, bool) or not isinstance(phase, numbers.Real) or not math.isfinite(phase):
-        raise ValueError(f"phase = {phase!r} is invalid: must be a finite angle in radians")
+    checked("mode_index", mode_index, numbers.Integral, lambda v: 0 <= v < 2 * scene.n,
+            f"must be an integer in [0, {2 * scene.n})")
+    checked("amplitude", amplitude, numbers.Real, lambda v: 0.0 <= v < 1.0,
+            "the relative displacement must lie in [0, 1)")
+    checked("phase", phase, numbers.Real, math.isfinite, "must be a finite angle in radians")
     st = stability(scene, method)
     v = st.modes[:, mode_index]
     d = np.real(np.exp(1j * phase) * v)

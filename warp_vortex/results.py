@@ -115,6 +115,7 @@ import pathlib
 import h5py
 import numpy as np
 
+from .arguments import checked
 from .revision import source_provenance
 
 LAYOUT_VERSION = 1
@@ -260,8 +261,7 @@ def create_results(path, sweep_text: str, *, device: str | None = None, precisio
     """Create a new results file at ``path`` (refusing to overwrite) with the root provenance attributes."""
     if not isinstance(sweep_text, str):
         raise ValueError(f"sweep_text = {sweep_text!r} is invalid: must be the sweep file's text (str)")
-    if isinstance(points_total, bool) or not isinstance(points_total, numbers.Integral) or points_total < 1:
-        raise ValueError(f"points_total = {points_total!r} is invalid: must be an integer >= 1")
+    checked("points_total", points_total, numbers.Integral, lambda v: v >= 1, "must be an integer >= 1")
     prov = session_provenance(device)
     with h5py.File(path, "w-", track_order=True) as f:
         f.attrs["layout_version"] = LAYOUT_VERSION

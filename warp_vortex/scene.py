@@ -15,6 +15,7 @@ from numbers import Integral, Real
 
 import numpy as np
 
+from .arguments import checked
 from .physics import MODELS
 
 MOBILITY_MODELS = tuple(MODELS)
@@ -38,10 +39,8 @@ def default_repulsion_strength(exponent: int = 12, gap: float = DEFAULT_CONTACT_
     the contact forces are a fraction of ``F_phi``, so the gaps reached are of
     the same order or somewhat larger.
     """
-    if isinstance(exponent, bool) or not isinstance(exponent, Integral) or exponent < 2:
-        raise ValueError(f"exponent = {exponent!r} is invalid: the exponent m must be an integer >= 2")
-    if isinstance(gap, bool) or not isinstance(gap, Real) or not 0.0 < gap < math.inf:
-        raise ValueError(f"gap = {gap!r} is invalid: the contact gap must be a finite number > 0 (units a)")
+    checked("exponent", exponent, Integral, lambda v: v >= 2, "the exponent m must be an integer >= 2")
+    checked("gap", gap, Real, lambda v: 0.0 < v < math.inf, "the contact gap must be a finite number > 0 (units a)")
     x = 1.0 + 0.5 * gap
     return 2.0 * (x**exponent - 1.0) ** 2 / (exponent * x ** (exponent - 1))
 

@@ -17,7 +17,7 @@ import numpy as np
 import warp as wp
 
 from . import _warp, lanes
-from .arguments import positive_integer, positive_real
+from .arguments import checked, positive_integer, positive_real
 from . import kernels as kmod
 from .evaluate import planar, scene_arguments, scene_kernels
 from .fast import MAX_N, UNROLLED_STAGES_MAX_N, register_rk4
@@ -190,10 +190,9 @@ rest (one slice per thread gave 1.71-1.87x on 2 cores where two one-thread proce
 def host_threads(threads: int | None, ensembles: int, dev) -> int:
     """Host threads that run ``ensembles`` ensembles on ``dev``: on the CPU ``threads`` (None: every core),
     at most one an ensemble; one on CUDA.  Refuses a ``threads`` that is not an integer >= 1."""
-    if threads is not None and (isinstance(threads, bool) or not (isinstance(threads, numbers.Integral)
-                                                                   and threads >= 1)):
-        raise ValueError(f"threads = {threads!r} is invalid: host threads must be an integer >= 1 "
-                         "(None: all cores)")
+    if threads is not None:
+        checked("threads", threads, numbers.Integral, lambda v: v >= 1,
+                "host threads must be an integer >= 1 (None: all cores)")
     return max(1, min(threads or os.cpu_count() or 1, ensembles)) if dev.is_cpu else 1
 
 
