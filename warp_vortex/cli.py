@@ -104,16 +104,14 @@ def _run(args) -> int:
     start = time.perf_counter()
     if args.output:
         from .results import open_results
-        from .sweep import SweepError, run_sweep
+        from .sweep import OtherSweepError, run_sweep
 
         check_output(args.output, "-o")
         try:
             report = run_sweep(_run_as_sweep(args, scene, tolerances), args.output, progress=not args.quiet)
-        except SweepError as err:
-            if "different sweep text" in str(err):
-                raise ValueError(f"-o {args.output} was written by a run with other options (or by a sweep): "
-                                 f"remove it or choose another file\n{err}") from None
-            raise ValueError(str(err)) from None
+        except OtherSweepError as err:
+            raise ValueError(f"-o {args.output} was written by a run with other options (or by a sweep): "
+                             f"remove it or choose another file\n{err}") from None
         if not report.computed:
             print(f"{args.output} already holds this run: nothing simulated, the numbers below are read from it")
         with open_results(args.output) as res:

@@ -114,6 +114,10 @@ class SweepError(ValueError):
     """A sweep file or output that cannot be used; the message names the key or the reason."""
 
 
+class OtherSweepError(SweepError):
+    """The output was made by a different sweep text: it is neither resumed nor overwritten."""
+
+
 class InjectedCrash(RuntimeError):
     """Raised by the test hook ``WARP_VORTEX_SWEEP_CRASH_AFTER`` (never in normal use)."""
 
@@ -666,7 +670,7 @@ def _check_existing(output: pathlib.Path, sweep: Sweep) -> set[int]:
             diff = list(difflib.unified_diff(stored.splitlines(), sweep.text.splitlines(), "stored in " + str(output),
                                              sweep.source, lineterm="", n=0))
             shown = "\n".join(diff[:12]) + ("\n..." if len(diff) > 12 else "")
-            raise SweepError(f"{output} was made by a different sweep text; refusing to resume or overwrite it "
+            raise OtherSweepError(f"{output} was made by a different sweep text; refusing to resume or overwrite it "
                              f"(use another output file, or the sweep file it was made from):\n{shown}")
         pts = f.get(POINTS)
         return {int(k) for k, g in pts.items() if is_complete(g)} if pts is not None else set()
