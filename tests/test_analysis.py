@@ -474,6 +474,17 @@ def test_rejects_a_non_uniform_time_grid_and_a_short_window():
         an.mean_frequency(make_traj(t, phi, r), start=t[-1] + 1.0)
 
 
+def test_a_window_reaching_exactly_the_ends_of_the_run_is_the_whole_run():
+    """Bounds at the first and last frame (up to rounding of the grid) select every frame: the
+    slope is the least-squares slope of all frames, computed here by numpy.polyfit."""
+    t = grid(6)
+    phi, r = drafting(t, n=3)
+    traj = make_traj(t, phi, r)
+    whole = np.polyfit(t, phi.mean(axis=-1)[:, 0], 1)[0]
+    for start, stop in ((None, None), (t[0], t[-1]), (t[0] - 1e-12, t[-1] * (1 + 1e-15))):
+        assert an.mean_frequency(traj, start, stop)[0] == pytest.approx(whole, rel=1e-12)
+
+
 # --------------------------------------------------------------------------- a real run
 
 def test_mean_frequency_of_a_simulated_regular_cluster_is_omega_n():
@@ -503,7 +514,10 @@ def _probe_traj():
     (lambda tr: an.limit_cycle(tr, min_returns=1.5), "min_returns = 1.5 is invalid"),
     (lambda tr: an.limit_cycle(tr, omega_n=-5.0), "omega_n = -5.0 is invalid"),
     (lambda tr: an.mean_frequency(tr, start="a"), "start = 'a' is invalid"),
-    (lambda tr: an.mean_frequency(tr, start=1e4), r"the window start = 10000, stop = .* holds 0 frames of the run \[0, "),
+    (lambda tr: an.mean_frequency(tr, start=1e4), r"the window start = 10000 lies outside the run \[0, "),
+    (lambda tr: an.spectrum(tr, stop=1e4), r"the window stop = 10000 lies outside the run \[0, .*None for the run's last"),
+    (lambda tr: an.limit_cycle(tr, start=-1.0), r"the window start = -1 lies outside the run"),
+    (lambda tr: an.mean_frequency(tr, start=0.7, stop=0.6), r"the window start = 0.7, stop = 0.6 holds 0 frames"),
     (lambda tr: an.spectrum(tr, window=np.ones(3)), r"a window array must have shape \("),
     (lambda tr: an.mean_frequency(wv.Trajectory(**{**tr.__dict__, "status": np.zeros(5, np.int32)})),
      r"trajectory status has shape \(5,\); expected \(E,\) = \(1,\)"),

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
+import warp_vortex.analysis  # noqa: F401
 import warp_vortex.runs  # noqa: F401
 from warp_vortex import studies
 
@@ -17,31 +18,51 @@ def test_pareto_front_by_hand():
     np.testing.assert_array_equal(studies.pareto(cost, error), [True, True, False, False, True, False])
 
 
-def test_stability_map_steps_are_confirmed_by_direct_runs(tmp_path):
+def test_stability_map_steps_and_phase_errors_are_confirmed_by_direct_runs(tmp_path):
+    """The largest stable, failing and accurate steps are re-run directly from an independently prepared
+    start; their phase errors are measured against a fixed-step RK4 reference at a 16 times smaller step
+    (another integrator than the study's adaptive rk45 reference).  At the stability edge the phase error
+    (7e-5 rad) is 70 times the tolerance 1e-6; at half that step it is 100 times below it."""
     study = {"scene": {"n": 3, "radius": 10.0, "stiffness": 10.0},
              "map": {"models": ["rpy"], "methods": ["rk4"], "gaps": [1e-3], "probe_time": 40.0,
-                     "levels": 8}}
+                     "levels": 8, "phase_tolerance": 1e-6}}
     result = studies.stability_map(study, progress=None)
-    dt_ok, dt_bad = result["largest"][0, 0, 0], result["failing"][0, 0, 0]
+    dt_ok, dt_bad, dt_accurate = (result[k][0, 0, 0] for k in ("largest", "failing", "accurate"))
     assert dt_bad == pytest.approx(2 * dt_ok) and result["fail_status"][0, 0, 0] == "OVERLAP"
-    # rebuild the probe start independently and confirm both verdicts
+    assert dt_accurate == pytest.approx(dt_ok / 2)
     scene = wv.Scene(3, 10.0, 10.0, repulsion_strength=wv.default_repulsion_strength(gap=1e-3))
     prep = wv.runs.limit_cycle_run(scene, cycle_window=40.0, rtol=1e-7, atol=1e-9)
     start = prep.traj.positions[np.searchsorted(prep.traj.t, prep.start)]
+    duration = result["probe_time"]
+    frame = wv.runs.RECORD_INTERVAL
+    assert abs(duration - 40.0) <= frame / 2 and duration / frame == pytest.approx(round(duration / frame))
+
+    def run(dt):
+        return wv.simulate(scene, start, duration, dt=dt, record_every=round(frame / dt))
+
+    fine = wv.analysis.angle(run(dt_accurate / 16))[-1, 0]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", wv.EnsembleFailureWarning)
-        for dt, ok in ((dt_ok, True), (dt_bad, False)):
-            steps = round(40.0 / dt)
-            assert wv.simulate(scene, start, steps * dt, dt=dt, record_every=steps).ok.all() == ok
+        assert not run(dt_bad).ok.all()
+    for dt, key in ((dt_ok, "phase_error"), (dt_accurate, "accurate_error")):
+        traj = run(dt)
+        assert traj.ok.all()
+        error = np.max(np.abs(wv.analysis.angle(traj)[-1, 0] - fine))
+        assert result[key][0, 0, 0] == pytest.approx(error, abs=1e-8), key
+    assert result["phase_error"][0, 0, 0] > 10 * 1e-6 and result["accurate_error"][0, 0, 0] < 1e-6 / 10
     path = tmp_path / "map.h5"
     result["fail_status"] = np.array([[["model: " + wv.Status.STEP_TOO_SMALL.name]]])  # the longest one written
     studies.write(result, "stability_map", "[study]", str(path))
     import h5py
 
+    studies.plot(result, "stability_map", str(tmp_path / "map.png"))
+    assert (tmp_path / "map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with h5py.File(path) as f:
         for name, ds in f.items():
             assert "units" in ds.attrs and "description" in ds.attrs, name
         np.testing.assert_array_equal(f["largest_stable_dt"][()], result["largest"])
+        np.testing.assert_array_equal(f["largest_accurate_dt"][()], result["accurate"])
+        assert f.attrs["phase_tolerance"] == 1e-6 and f["phase_error"].attrs["units"] == "rad"
         assert f["fail_status"][0, 0, 0].decode() == "model: STEP_TOO_SMALL"
         import warp as wp
 

@@ -88,6 +88,10 @@ def _frames(traj, start, stop, min_frames: int = 3) -> slice:
     lo = t[0] if start is None else float(start)
     hi = t[-1] if stop is None else float(stop)
     slack = 1e-9 * step
+    for name, value, end in (("start", lo, "first"), ("stop", hi, "last")):
+        if not t[0] - slack <= value <= t[-1] + slack:
+            raise ValueError(f"the window {name} = {value:g} lies outside the run [{t[0]:g}, {t[-1]:g}]; give a "
+                             f"reduced time inside it, or None for the run's {end} frame")
     idx = np.nonzero((t >= lo - slack) & (t <= hi + slack))[0]
     if idx.size < min_frames:
         raise ValueError(f"the window start = {lo:g}, stop = {hi:g} holds {idx.size} frames of the run "

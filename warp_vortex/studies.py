@@ -7,14 +7,20 @@ case goes into ``OUT.h5.unfinished`` as it completes (:class:`Cases`); the same 
 only the cases it lacks, and OUT.h5 is written (and the unfinished file removed) when all are done.
 
 **Stability map.**  For N spheres in the limit cycle (the state at the
-cycle's start, prepared per repulsion strength W by a converged ``ros2``
-run), each method runs ``probe_time`` (rounded to whole steps) from that state at fixed steps
+cycle's start, prepared per repulsion strength W by a converged adaptive ``rk45``
+run at rtol 1e-7), each method runs ``probe_time`` (rounded to whole frames of
+:data:`~warp_vortex.runs.RECORD_INTERVAL`, at least 6) from that state at fixed steps
 ``dt = base_dt * 2^-k``, k = 0, 1, ...; the largest step whose run ends with
 status ``OK`` is the method's largest stable step, and the next one up is the
-step at which it fails (with the status name it reported).  W is chosen by
+step at which it fails (with the status name it reported).  Stable is not
+accurate: each stable run's phase error, the largest ``|phi_i(T) - phi_i,ref(T)|``
+at the probe's end against an adaptive ``rk45`` run at :data:`REFERENCE_RTOL`
+from the same state, is stored with the largest stable step; with
+``phase_tolerance`` (radians, opt-in) the ladder goes on halving to the largest
+step within it.  W is chosen by
 the gap at which the repulsion balances a contact force ``F_phi``
 (``default_repulsion_strength(gap=...)``); the smallest gap reached in the
-reference run is stored beside it.
+prepared run is stored beside it.
 
 **Speed-accuracy.**  For each scene, every configuration (integrator x step
 or tolerance x precision) runs the same ensembles into the limit cycle; the
@@ -36,10 +42,15 @@ import warnings
 
 import numpy as np
 
+from . import analysis
+from .arguments import positive_integer, positive_real
 from .paths import check_input, check_keys, check_output, load_toml, written_beside
-from .runs import limit_cycle_run
+from .runs import RECORD_INTERVAL, limit_cycle_run
 from .scene import Scene, default_repulsion_strength
 from .simulate import DEFAULT_DT, EnsembleFailureWarning, Status, simulate
+
+REFERENCE_RTOL = 1e-10
+"""rtol of the stability map's adaptive rk45 reference over the probe (atol = rtol / 100, in a)."""
 
 
 class Cases:
@@ -129,8 +140,14 @@ def _scene(spec: dict, **changes) -> Scene:
     return Scene(**fields)
 
 
+def _final_phase_error(traj, reference) -> float:
+    """Largest |phi_i(T) - phi_i,ref(T)| over the spheres of ensemble 0 (radians), both runs from one start
+    on one frame grid (angles unwrapped along the frames)."""
+    return float(np.max(np.abs(analysis.angle(traj)[-1, 0] - analysis.angle(reference)[-1, 0])))
+
+
 def stability_map(study: dict, progress=print, cases: Cases | None = None) -> dict:
-    """Largest stable fixed step per (model, method, gap); see the module docstring.
+    """Largest stable fixed step per (model, method, gap), and how accurate it is; see the module docstring.
 
     ``cases``: where finished (model, gap) cases are kept and found again (:class:`Cases`).
     """
@@ -139,56 +156,77 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
     gaps = [float(g) for g in study["map"]["gaps"]]
     methods = list(study["map"]["methods"])
     models = list(study["map"].get("models", [spec.get("mobility", "rpy")]))
-    base_dt = float(study["map"].get("base_dt", DEFAULT_DT))
-    levels = int(study["map"].get("levels", 13))
-    probe = float(study["map"].get("probe_time", 100.0))
+    base_dt = positive_real("map.base_dt", study["map"].get("base_dt", DEFAULT_DT), "must be a reduced step > 0")
+    levels = positive_integer("map.levels", study["map"].get("levels", 13), "the step is halved levels - 1 times")
+    probe = positive_real("map.probe_time", study["map"].get("probe_time", 100.0), "must be a reduced time > 0")
+    tolerance = study["map"].get("phase_tolerance")
+    if tolerance is not None:
+        tolerance = positive_real("map.phase_tolerance", tolerance, "a phase error in radians > 0")
     for name, values in (("map.gaps", gaps), ("map.methods", methods), ("map.models", models)):
         if not values:
             raise ValueError(f"{name} is empty: a stability map needs at least one")
+    every = max(1, round(RECORD_INTERVAL / base_dt))        # frames every `every` top-level steps
+    frames = max(6, round(probe / (every * base_dt)))
+    duration = frames * every * base_dt                       # the same for every step of the ladder
 
     def ladder(model, gap):
-        """The largest stable and the failing step and its status per method, and the reference's min gap."""
+        """Per method: the largest stable step, its phase error, the largest step within the tolerance,
+        the failing step and its status; and the reference's min gap."""
         nan = float("nan")
-        out = {"largest": [nan] * len(methods), "failing": [nan] * len(methods), "fail_status": [""] * len(methods),
-               "min_gap": nan}
+        out = {key: [nan] * len(methods) for key in ("largest", "phase_error", "accurate", "accurate_error",
+                                                     "failing")}
+        out.update(fail_status=[""] * len(methods), min_gap=nan)
         scene = _scene(spec, mobility=model, repulsion_strength=default_repulsion_strength(gap=gap))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", EnsembleFailureWarning)
             prep = limit_cycle_run(scene, cycle_window=probe, rtol=1e-7, atol=1e-9)
-        if not prep.traj.ok.all():
-            out["fail_status"] = ["model: " + Status(prep.traj.status[0]).name] * len(methods)
+            start = prep.traj.positions[np.searchsorted(prep.traj.t, prep.start)]
+            reference = simulate(scene, start, duration, dt=every * base_dt, integrator="rk45",
+                                 rtol=REFERENCE_RTOL, atol=REFERENCE_RTOL * 1e-2)
+        if not (prep.traj.ok.all() and reference.ok.all()):
+            failed = prep.traj if not prep.traj.ok.all() else reference
+            out["fail_status"] = ["model: " + Status(failed.status[0]).name] * len(methods)
             if progress:
                 progress(f"  {model:8s} contact gap {gap:.0e}: the converged reference run itself fails "
-                         f"({Status(prep.traj.status[0]).name}): no step is stable")
+                         f"({Status(failed.status[0]).name}): no step is stable")
             return out
-        start = prep.traj.positions[np.searchsorted(prep.traj.t, prep.start)]
         out["min_gap"] = prep.traj.min_distance[0] - 2.0
         for b, method in enumerate(methods):
             for k in range(levels):
                 dt = base_dt * 2.0**-k
-                steps = max(1, round(probe / dt))  # run exactly `steps` steps of exactly dt
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", EnsembleFailureWarning)
-                    traj = simulate(scene, start, steps * dt, dt=dt, integrator=method, record_every=steps,
+                    traj = simulate(scene, start, duration, dt=dt, integrator=method, record_every=every * 2**k,
                                     adaptive=False)
-                if traj.ok.all():
-                    out["largest"][b] = dt
+                if not traj.ok.all():
+                    if np.isnan(out["largest"][b]):
+                        out["failing"][b] = dt
+                        out["fail_status"][b] = Status(traj.status[0]).name
+                    continue
+                error = _final_phase_error(traj, reference)
+                if np.isnan(out["largest"][b]):
+                    out["largest"][b], out["phase_error"][b] = dt, error
+                if tolerance is None or error <= tolerance:
+                    if tolerance is not None:
+                        out["accurate"][b], out["accurate_error"][b] = dt, error
                     break
-                out["failing"][b] = dt
-                out["fail_status"][b] = Status(traj.status[0]).name
             if progress:
+                accurate = "" if tolerance is None else f"; within {tolerance:g} rad at {out['accurate'][b]:.3g}"
                 progress(f"  {model:8s} {method:6s} contact gap {gap:.0e}: largest stable dtau "
-                         f"{out['largest'][b]:.3g} ({out['largest'][b] / DEFAULT_DT:.3g} degree), fails at "
-                         f"{out['failing'][b]:.3g} with {out['fail_status'][b] or '-'}")
+                         f"{out['largest'][b]:.3g} ({out['largest'][b] / DEFAULT_DT:.3g} degree, phase error "
+                         f"{out['phase_error'][b]:.2g} rad), fails at {out['failing'][b]:.3g} with "
+                         f"{out['fail_status'][b] or '-'}{accurate}")
         return out
 
     done = [[cases.case(f"{model} gap {gap!r}", lambda: ladder(model, gap)) for gap in gaps] for model in models]
-    field = lambda name: np.moveaxis(np.array([[c[name] for c in row] for row in done], dtype=float), 1, 2)
+    field = lambda name: np.moveaxis(np.array([[c.get(name, [np.nan] * len(methods)) for c in row] for row in done],
+                                              dtype=float), 1, 2)
     return {"models": models, "methods": methods, "gaps": np.array(gaps), "largest": field("largest"),
-            "failing": field("failing"),
+            "failing": field("failing"), "phase_error": field("phase_error"), "accurate": field("accurate"),
+            "accurate_error": field("accurate_error"), "phase_tolerance": tolerance,
             "fail_status": np.moveaxis(np.array([[c["fail_status"] for c in row] for row in done], dtype=str), 1, 2),
             "min_gap": np.array([[c["min_gap"] for c in row] for row in done], dtype=float),
-            "probe_time": probe}
+            "probe_time": duration}
 
 
 def _worst(difference) -> float:
@@ -400,6 +438,15 @@ def write(result: dict, kind: str, study_text: str, path: str) -> None:
                       "largest fixed step (models x methods x gaps) that ran probe_time from the cycle with status OK")
             _annotate(f.create_dataset("failing_dt", data=result["failing"]), "tau",
                       "the next larger step tried, which failed (NaN: none failed)")
+            _annotate(f.create_dataset("phase_error", data=result["phase_error"]), "rad",
+                      "largest |phi_i - phi_i,ref| at the probe's end at the largest stable step, against "
+                      f"adaptive rk45 at rtol {REFERENCE_RTOL:g}")
+            if result["phase_tolerance"] is not None:
+                f.attrs["phase_tolerance"] = result["phase_tolerance"]
+                _annotate(f.create_dataset("largest_accurate_dt", data=result["accurate"]), "tau",
+                          "largest step of the ladder stable with phase error <= phase_tolerance (NaN: none)")
+                _annotate(f.create_dataset("accurate_phase_error", data=result["accurate_error"]), "rad",
+                          "phase error at largest_accurate_dt")
             _annotate(f.create_dataset("fail_status", data=np.char.encode(result["fail_status"], "ascii")), "none",
                       "status name of the failing step ('model: ...' when the reference run itself failed)")
             _annotate(f.create_dataset("min_gap", data=result["min_gap"]), "a",
@@ -474,13 +521,19 @@ def plot(result: dict, kind: str, png: str, title: str = "") -> None:
                 capped = np.isnan(result["failing"][a, b])  # the ladder's top step already ran: a lower bound
                 ax.loglog(result["gaps"][~capped], steps[~capped], "o", color=line.get_color())
                 ax.loglog(result["gaps"][capped], steps[capped], "^", color=line.get_color())
+                if result.get("phase_tolerance") is not None:
+                    ax.loglog(result["gaps"], result["accurate"][a, b] / DEFAULT_DT, "--", marker="o", mfc="none",
+                              color=line.get_color())
+        tolerance = result.get("phase_tolerance")
+        note = "" if tolerance is None else f"; dashed, open: phase error <= {tolerance:g} rad"
         names = [result["methods"][0]] if by_model else result["models"]
         for ax, name in zip(axes[0], names):
             ax.axhline(1.0, color="k", ls=":", lw=1)
-            ax.text(result["gaps"][0], 1.1, "paper: 1 degree (triangles: stable at the largest step tried)",
+            ax.text(result["gaps"][0], 1.1, f"paper: 1 degree (triangles: stable at the largest step tried{note})",
                     fontsize=7)
             ax.set_xlabel("contact gap set by W (units a)")
-            ax.set_ylabel("largest stable step (degrees of orbit)")
+            ax.set_ylabel("largest stable step (degrees of orbit)" if tolerance is None else
+                          "largest stable (solid), accurate (dashed) step (degrees)")
             ax.set_title(f"{name}: {title}")
             ax.legend(fontsize=8)
     elif kind == "model_accuracy":
@@ -581,7 +634,8 @@ def _add_costs(result: dict, path: str) -> None:
 
 _SCENE_KEYS = ("n", "radius", "stiffness", "mobility")
 SCHEMA = {
-    "stability_map": {"scene": _SCENE_KEYS, "map": ("gaps", "methods", "models", "base_dt", "levels", "probe_time")},
+    "stability_map": {"scene": _SCENE_KEYS, "map": ("gaps", "methods", "models", "base_dt", "levels", "probe_time",
+                                                    "phase_tolerance")},
     "speed_accuracy": {"scene": _SCENE_KEYS,
                        "chart": ("ensembles", "rtol_ref", "reference_integrator", "mobility", "stiffness", "runs")},
     "model_accuracy": {"accuracy": ("models", "cost_n", "devices", "ring_n", "ring_gap", "ring_reference",
