@@ -70,10 +70,13 @@ def test_perturbed_clusters_are_regular_clusters_displaced_within_the_amplitude(
     assert np.abs(r / 10 - 1).max() <= amp and np.abs(r / 10 - 1).max() > 0.9 * amp
     assert np.abs(dphi).max() <= amp * 2 * np.pi / 5 * (1 + 1e-12)
     np.testing.assert_array_equal(pos, wv.perturbed_clusters(scene, 200, amp, seed=3))
-    with pytest.raises(ValueError, match="amplitude"):
-        wv.perturbed_clusters(scene, 2, -0.1)
-    with pytest.raises(ValueError, match="count"):
-        wv.perturbed_clusters(scene, 0, 0.1)
+    for count, amplitude, message in ((2, -0.1, r"amplitude = -0.1 is invalid: must be a finite number in \[0, 1\)"),
+                                      (2, True, "amplitude = True is invalid"),
+                                      (2, float("nan"), "amplitude = nan is invalid"),
+                                      (0, 0.1, "count = 0 is invalid"), (2.0, 0.1, "count = 2.0 is invalid"),
+                                      (True, 0.1, "count = True is invalid")):
+        with pytest.raises(ValueError, match=message):
+            wv.perturbed_clusters(scene, count, amplitude)
 
 
 @pytest.mark.parametrize("kwargs, message", [

@@ -15,7 +15,7 @@ from numbers import Integral, Real
 
 import numpy as np
 
-from .arguments import checked
+from .arguments import checked, positive_integer
 from .physics import MODELS
 
 MOBILITY_MODELS = tuple(MODELS)
@@ -177,10 +177,9 @@ def perturbed_clusters(scene: Scene, count: int, amplitude: float, seed: int | N
     radially and to the spacing ``2 pi / N`` in angle.  ``seed`` feeds
     ``numpy.random.default_rng``.
     """
-    if isinstance(count, bool) or not isinstance(count, Integral) or count < 1:
-        raise ValueError(f"count = {count!r} is invalid: the number of ensembles must be an integer >= 1")
-    if not (isinstance(amplitude, Real) and math.isfinite(amplitude) and 0.0 <= amplitude < 1.0):
-        raise ValueError(f"amplitude = {amplitude!r} is invalid: must be a finite number in [0, 1)")
+    count = positive_integer("count", count, "the number of ensembles must be an integer >= 1")
+    amplitude = float(checked("amplitude", amplitude, Real, lambda v: 0.0 <= v < 1.0,
+                              "must be a finite number in [0, 1)"))
     if isinstance(seed, bool) or (isinstance(seed, Integral) and seed < 0):
         raise ValueError(f"seed = {seed!r} is invalid: must be an integer >= 0, a numpy SeedSequence or "
                          "Generator, or None for fresh entropy")
