@@ -100,6 +100,36 @@ def test_cycle_output_holds_the_printed_numbers_and_the_trajectory_they_come_fro
     assert "exists" in capsys.readouterr().err
 
 
+def test_an_interrupted_cycle_output_goes_on_from_its_checkpoint(tmp_path, capsys, monkeypatch):
+    """Ctrl-C after the first segment keeps OUT.h5.unfinished; the same command then ends with the trajectory
+    of an uninterrupted run to another file, bit for bit, and removes the unfinished file; other options
+    are refused."""
+    import numpy as np
+
+    from warp_vortex import open_results, runs
+
+    command = ["cycle", "--rtol", "1e-6", "--quiet", "--ensembles", "2", "-o"]
+    assert cli.main(command + [str(tmp_path / "whole.h5")]) == 0
+    out = tmp_path / "cycle.h5"
+    save = runs.save_checkpoint
+
+    def save_then_stop(path, traj, identity):
+        save(path, traj, identity)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(runs, "save_checkpoint", save_then_stop)
+    assert cli.main(command + [str(out)]) == 130
+    assert "cycle.h5.unfinished keeps the run so far" in capsys.readouterr().err
+    assert not out.exists() and (tmp_path / "cycle.h5.unfinished").exists()
+    monkeypatch.setattr(runs, "save_checkpoint", save)
+    assert cli.main(["cycle", "--rtol", "1e-6", "--quiet", "--ensembles", "2", "--seed", "1", "-o", str(out)]) == 2
+    assert "holds the unfinished run of other options" in capsys.readouterr().err
+    assert cli.main(command + [str(out)]) == 0
+    assert "resuming" in capsys.readouterr().out and not (tmp_path / "cycle.h5.unfinished").exists()
+    with open_results(out) as res, open_results(tmp_path / "whole.h5") as ref:
+        np.testing.assert_array_equal(res.trajectory(0).load().positions, ref.trajectory(0).load().positions)
+
+
 @pytest.mark.parametrize("ensembles", [1, 4])
 def test_main_job_reports_steps_per_ensemble(capsys, ensembles):
     """Fixed-step RK4 to tau = 1: each ensemble takes t_end / dtau steps, whatever E (the count was once the

@@ -97,3 +97,62 @@ def test_joined_trajectory_keeps_failed_ensembles_frozen():
     np.testing.assert_array_equal(joined.positions[-1, 1], first.positions[-1, 1])
     np.testing.assert_allclose(joined.t[-1], 10.0, rtol=1e-12)
     np.testing.assert_array_equal(joined.positions[len(first.t):, 0], more.positions[1:, 0])
+
+
+@pytest.mark.parametrize("integrator, options", [("rk45", {"rtol": 1e-8, "atol": 1e-10}), ("ros2", {"rtol": 1e-6}),
+                                                  ("rk4", {})])
+def test_a_run_continued_from_its_last_frame_with_next_step_is_the_longer_run(integrator, options):
+    """Twelve frames, then eighteen more from the last frame with the controller's next step, against one
+    run of thirty frames: same frames to rounding (the step goes through reduced units and back), same step
+    counts."""
+    from warp_vortex.runs import _continued, _join
+
+    x0 = wv.perturbed_clusters(SCENE, 5, 0.05, seed=1)
+    dt, every = (0.01, 10) if integrator == "rk4" else (0.05, 2)
+    run = lambda x, frames, **more: wv.simulate(SCENE, x, frames * every * dt, dt=dt, record_every=every,
+                                                integrator=integrator, **options, **more)
+    whole = run(x0, 30)
+    first = run(x0, 12)
+    joined = _join(first, run(first.positions[-1], 18, **_continued(first)))
+    np.testing.assert_allclose(joined.positions, whole.positions, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(joined.t, whole.t, rtol=1e-15, atol=0)
+    np.testing.assert_array_equal(joined.steps, whole.steps)
+    np.testing.assert_array_equal(joined.rejected, whole.rejected)
+    assert (first.next_step is None) == (integrator == "rk4")
+
+
+def test_a_checkpointed_limit_cycle_run_resumed_after_an_interruption_ends_as_the_uninterrupted_one(tmp_path):
+    """The checkpointed run (segments of cycle_window) agrees with one plain run to rounding; a run stopped
+    after its first checkpoint and resumed from the file ends bit for bit as the checkpointed run; another
+    run's checkpoint is refused."""
+    kwargs = {"count": 2, "amplitude": 0.02, "seed": 4, "t_end": 150.0, "cycle_window": 40.0}
+    plain = runs.limit_cycle_run(SCENE, **kwargs)
+    seen = []
+    whole = runs.limit_cycle_run(SCENE, checkpoint=seen.append, **kwargs)
+    assert [len(t.t) for t in seen][-1] == len(plain.traj.t) and len(seen) == 4  # 40 + 40 + 40 + 30 tau
+    np.testing.assert_allclose(whole.traj.positions, plain.traj.positions, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(whole.mean_frequency, plain.mean_frequency, rtol=1e-12)
+
+    path = str(tmp_path / "cycle.h5.unfinished")
+
+    class Stop(Exception):
+        pass
+
+    def stop_after_first(traj):
+        runs.save_checkpoint(path, traj, "the run")
+        raise Stop
+
+    with pytest.raises(Stop):
+        runs.limit_cycle_run(SCENE, checkpoint=stop_after_first, **kwargs)
+    kept = runs.load_checkpoint(path, "the run", SCENE)
+    assert kept.t[-1] == pytest.approx(40.0, rel=1e-3)
+    resumed = runs.limit_cycle_run(SCENE, resume=kept, checkpoint=seen.append, **kwargs)
+    np.testing.assert_array_equal(resumed.traj.positions, whole.traj.positions)
+    np.testing.assert_array_equal(resumed.traj.steps, whole.traj.steps)
+    np.testing.assert_array_equal(resumed.period, whole.period)
+    with pytest.raises(ValueError, match="does not start where this run starts"):
+        runs.limit_cycle_run(SCENE, resume=kept, **{**kwargs, "seed": 5})
+    with pytest.raises(ValueError, match="holds the unfinished run of other options"):
+        runs.load_checkpoint(path, "another run", SCENE)
+    with pytest.raises(ValueError, match="max_steps is invalid with checkpoint"):
+        runs.limit_cycle_run(SCENE, checkpoint=seen.append, max_steps=10, **kwargs)

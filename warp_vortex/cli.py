@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import pathlib
 import shlex
 import sys
@@ -177,18 +179,36 @@ def _stability(args) -> int:
     return 0
 
 
+CYCLE_IDENTITY = ("n", "radius", "stiffness", "mobility", "repulsion_strength", "repulsion_exponent", "precision",
+                  "ensembles", "amplitude", "seed", "t_end", "integrator", "rtol", "device")
+"""The options of ``cycle`` that name its run: a checkpoint of other values is not resumed."""
+
+
 def _cycle(args) -> int:
-    from .runs import limit_cycle_run
+    from .runs import limit_cycle_run, load_checkpoint, save_checkpoint
 
     scene = _scene(args)
     tolerances = _tolerances(args)
     options = {"integrator": args.integrator, **tolerances}
+    checkpoint = resume = None
     if args.output:
         check_output(args.output, "-o")
         if pathlib.Path(args.output).exists():
             raise ValueError(f"-o {args.output} exists: cycle writes a new file (remove it or choose another name)")
-    result = limit_cycle_run(scene, count=args.ensembles, amplitude=args.amplitude, seed=args.seed,
-                             t_end=args.t_end, device=args.device, progress=not args.quiet, **options)
+        unfinished = f"{args.output}.unfinished"
+        identity = json.dumps({name: getattr(args, name) for name in CYCLE_IDENTITY})
+        resume = load_checkpoint(unfinished, identity, scene)
+        if resume is not None:
+            print(f"resuming {unfinished}: tau 0..{resume.t[-1]:g} already computed")
+        checkpoint = lambda traj: save_checkpoint(unfinished, traj, identity)
+    try:
+        result = limit_cycle_run(scene, count=args.ensembles, amplitude=args.amplitude, seed=args.seed,
+                                 t_end=args.t_end, device=args.device, progress=not args.quiet,
+                                 checkpoint=checkpoint, resume=resume, **options)
+    except KeyboardInterrupt:
+        if args.output and os.path.exists(unfinished):
+            print(f"{unfinished} keeps the run so far: the same command goes on from it", file=sys.stderr)
+        raise
     traj = result.traj
     rtol_text = f" rtol={tolerances['rtol']:g}" if tolerances else ""
     print(f"N={scene.n}  R/a={scene.radius:g}  K={scene.stiffness:g}  mobility={scene.mobility}  "
@@ -198,8 +218,8 @@ def _cycle(args) -> int:
           f"{len(traj.steps)} ensembles")
     print("\n".join(result.table()))
     if args.output:
-        result.write(args.output, f"# written by: {args.command_line}\n# (a limit-cycle run, not a sweep file: it "
-                                  "cannot be resumed)\n")
+        result.write(args.output, f"# written by: {args.command_line}\n# (a limit-cycle run, not a sweep file)\n")
+        os.remove(unfinished)
         print(f"wrote {args.output} (warp-vortex show {args.output})")
     return 0 if traj.ok.all() else 1
 
@@ -333,7 +353,9 @@ def build_parser() -> argparse.ArgumentParser:
     cyc.add_argument("--device", default="cpu", help="Warp device (default cpu)")
     cyc.add_argument("--quiet", action="store_true", help="no progress bar")
     cyc.add_argument("-o", "--output", default=None, metavar="OUT.h5",
-                     help="also store the trajectories and every number printed in this new HDF5 results file")
+                     help="also store the trajectories and every number printed in this new HDF5 results file; "
+                          "the run so far is kept in OUT.h5.unfinished after every segment of 600 tau, and the "
+                          "same command again goes on from it")
     cyc.set_defaults(func=_cycle)
 
     stab = sub.add_parser("stability", help="eigenvalues and mode types of a regular cluster",

@@ -65,6 +65,9 @@ class Trajectory:
     provenance : versions, device, date, wall time, total steps.
     steps : (E,) steps taken (accepted steps for adaptive methods).
     rejected : (E,) rejected trial steps (0 for fixed-step methods).
+    next_step : (E,) adaptive methods: the reduced trial step the controller would take next (pass it as
+        ``simulate(..., first_step=traj.next_step)`` from the last frame to continue the run exactly as one
+        longer run would have gone on); None for a fixed step.
     """
 
     scene: Scene
@@ -78,6 +81,7 @@ class Trajectory:
     provenance: dict
     steps: np.ndarray | None = None
     rejected: np.ndarray | None = None
+    next_step: np.ndarray | None = None
 
     @property
     def ok(self) -> np.ndarray:
@@ -91,17 +95,45 @@ class Trajectory:
 
 
 def _step_plan(t_end: float, dt: float | None, record_every: int) -> tuple[int, float]:
-    """(frames after the first, reduced step): whole frames of ``record_every`` steps end at ``t_end``."""
+    """(frames after the first, reduced step): whole frames of ``record_every`` steps end at ``t_end``.
+
+    A ``t_end`` that is a whole number of frames to rounding (1e-12) keeps ``dt`` exactly, so that a run
+    continued for whole frames steps as one longer run would."""
     t_end = positive_real("t_end", t_end, "must be a finite reduced time > 0")
     dt = positive_real("dt", DEFAULT_DT if dt is None else dt, "must be a finite reduced step > 0")
     record_every = positive_integer("record_every", record_every)
-    frames = max(1, math.ceil(t_end / (dt * record_every) - 1e-9))
+    ratio = t_end / (dt * record_every)
+    if ratio >= 0.5 and abs(ratio - round(ratio)) <= 1e-12 * ratio:
+        return round(ratio), dt
+    frames = max(1, math.ceil(ratio - 1e-9))
     return frames, t_end / (frames * record_every)
 
 
 SHORTENED_STEP_WARNING = 0.1
 """``simulate`` warns when whole frames shorten the step (or an adaptive method's frame interval) by more
 than this fraction."""
+
+
+def warn_shortened(dt, dtau: float, frames: int, record_every: int, t_end: float, adaptive: bool,
+                   stacklevel: int = 2) -> None:
+    """Warn where :func:`_step_plan` shortened the asked ``dt`` (None: the default) to ``dtau`` by more than
+    :data:`SHORTENED_STEP_WARNING`."""
+    asked = DEFAULT_DT if dt is None else float(dt)
+    if dtau < (1.0 - SHORTENED_STEP_WARNING) * asked:
+        what = "frame interval record_every * dt" if adaptive else "step dt"
+        warnings.warn(f"the {what} is shortened from {asked * record_every:.6g} to {dtau * record_every:.6g} tau "
+                      f"(dt {asked:.6g} -> {dtau:.6g}) so that {frames} whole frames of record_every = "
+                      f"{record_every} steps end at t_end = {t_end:g}; a t_end that is a multiple of record_every * dt "
+                      "keeps dt", stacklevel=stacklevel)
+
+
+def _first_steps(first_step, ensembles: int) -> np.ndarray:
+    """``first_step`` (a number or (E,)) as (E,) reduced steps, or a ValueError naming it."""
+    steps = np.asarray(first_step, dtype=np.float64) if not isinstance(first_step, (bool, str)) else None
+    if steps is None or steps.shape not in ((), (ensembles,)) or not np.all(np.isfinite(steps) & (steps > 0)):
+        raise ValueError(f"first_step = {first_step!r} is invalid: the first trial steps must be finite reduced "
+                         f"steps > 0, a number or one per ensemble, shape ({ensembles},)")
+    return np.broadcast_to(steps, (ensembles,)).copy()
 
 
 def _physical_memory() -> int:
@@ -164,7 +196,7 @@ class _Workspace:
             self.work = wp.empty((e, n), dtype=k.vec2, device=dev)
             self.mat = wp.empty((e, 2 * n, 2 * n) if implicit else (1, 1, 1), dtype=k.scalar, device=dev)
             self.piv = wp.empty((e, 2 * n) if implicit else (1, 1), dtype=wp.int32, device=dev)
-            self.step = wp.full(e, first_step, dtype=k.scalar, device=dev)
+            self.step = wp.array(np.broadcast_to(first_step, (e,)).astype(np_dtype), dtype=k.scalar, device=dev)
             self.accepted = wp.zeros(e, dtype=wp.int32, device=dev)
             self.rejected = wp.zeros(e, dtype=wp.int32, device=dev)
 
@@ -331,6 +363,7 @@ def simulate(
     max_steps: int | None = None,
     adaptive: bool | None = None,
     kernel_layout: str = "auto",
+    first_step=None,
 ) -> Trajectory:
     """Integrate E independent ensembles of ``scene`` from ``initial`` to ``t_end``.
 
@@ -356,8 +389,11 @@ def simulate(
     h_min : adaptive only: smallest reduced step before the ensemble fails
         with ``STEP_TOO_SMALL`` (default ``1e-10 * dt``).
     max_steps : adaptive only: attempted steps per ensemble before ``MAX_STEPS``
-        (default 2^31 - 1).  These four are refused for a fixed step (``"euler"``,
-        ``"rk4"``, or ``adaptive=False``), which would ignore them.
+        (default 2^31 - 1).
+    first_step : adaptive only: the first trial step, reduced, a number or (E,) per ensemble (default
+        ``dt``); ``traj.next_step`` of a run that ended at ``initial`` continues it step for step.  These
+        five are refused for a fixed step (``"euler"``, ``"rk4"``, or ``adaptive=False``), which would
+        ignore them.
     adaptive : ``False`` runs an adaptive method (``rk23``, ``rk45``, ``ros2``)
         at the fixed step ``dt`` instead; default: adaptive where the method
         has an error estimate.
@@ -385,8 +421,8 @@ def simulate(
         raise ValueError(f"adaptive = {adaptive!r} is invalid: must be True, False or None (the method's default)")
     adaptive = None if adaptive is None else bool(adaptive)
     fixed = method.adaptive and adaptive is False
-    controls = [name for name, value in (("rtol", rtol), ("atol", atol), ("h_min", h_min), ("max_steps", max_steps))
-                if value is not None]
+    controls = [name for name, value in (("rtol", rtol), ("atol", atol), ("h_min", h_min), ("max_steps", max_steps),
+                                         ("first_step", first_step)) if value is not None]
     if controls and not (method.adaptive and not fixed):
         raise ValueError(f"{', '.join(controls)} {'is' if len(controls) == 1 else 'are'} only for adaptive steps; "
                          f"integrator {integrator!r} "
@@ -405,16 +441,10 @@ def simulate(
     xy = planar(p, scene.n)
     xy = xy[None] if p.ndim == 2 else xy
     frames, dtau = _step_plan(t_end, dt, record_every)
+    first_step = np.full(xy.shape[0], dtau) if first_step is None else _first_steps(first_step, xy.shape[0])
     for name, value in (("rtol", rtol), ("atol", atol)):
         positive_real(name, value)
-    asked = DEFAULT_DT if dt is None else float(dt)
-    if dtau < (1.0 - SHORTENED_STEP_WARNING) * asked:
-        what = "frame interval record_every * dt" if method.adaptive and not fixed else "step dt"
-        warnings.warn(f"the {what} is shortened from {asked * record_every:.6g} to {dtau * record_every:.6g} tau "
-                      f"(dt {asked:.6g} -> {dtau:.6g}) so that {frames} whole frames of record_every = "
-                      f"{record_every} steps end at t_end = {t_end:g}; a t_end that is a multiple of record_every * dt "
-                      "keeps dt",
-                      stacklevel=2)
+    warn_shortened(dt, dtau, frames, record_every, t_end, method.adaptive and not fixed, stacklevel=3)
     trajectory_bytes = (frames + 1) * xy.shape[0] * scene.n * 3 * 8
     memory = _physical_memory()
     if memory and trajectory_bytes > memory:
@@ -434,7 +464,7 @@ def simulate(
     largest = max(s.stop - s.start for s in slices)
     kernel, layout = (None, "arrays") if method.adaptive else _fixed_step_kernel(scene, method, n, kernel_layout,
                                                                                   dev, largest)
-    spaces = [_Workspace(k, xy[s], method, frames_per_launch, dev, np_dtype, dtau * time_scale,
+    spaces = [_Workspace(k, xy[s], method, frames_per_launch, dev, np_dtype, first_step[s] * time_scale,
                          scratch=layout == "arrays") for s in slices]
     a = wp.array(method.a.astype(np_dtype), dtype=k.scalar, device=dev)
     b = wp.array(method.b.astype(np_dtype), dtype=k.scalar, device=dev)
@@ -454,17 +484,17 @@ def simulate(
         frame_time = k.scalar(dtau * record_every * time_scale)
         control = [k.scalar(rtol), k.scalar(atol), h_min_phys, int(min(max_steps, 2**31 - 1)), int(fixed)]
 
-        def launch(ws, view, first_step):
+        def launch(ws, view, steps_done):
             e = ws.q.shape[0]
             wp.launch(kernel, dim=e, device=dev, block_dim=ensemble_block_dim(e, dev), inputs=[
                 ws.q, ws.stage_q, ws.force, ws.k, ws.work, ws.mat, ws.piv, a, b, b_err,
-                k.scalar(-1.0 / (method.error_order + 1)), frame_time, k.scalar(first_step * dtau * time_scale),
+                k.scalar(-1.0 / (method.error_order + 1)), frame_time, k.scalar(steps_done * dtau * time_scale),
                 ws.step, view, ws.status, ws.fail_time, ws.min_distance, ws.accepted, ws.rejected,
                 *control, *args])
     else:
-        def launch(ws, view, first_step):
+        def launch(ws, view, steps_done):
             _launch_fixed_step(kernel, layout, ws, a, b, dt_phys, record_every,
-                               k.scalar(first_step * dtau * time_scale), view, args, dev)
+                               k.scalar(steps_done * dtau * time_scale), view, args, dev)
 
     out = np.empty((frames + 1, e_total, n, 3))
     out[0, ..., :2] = xy
@@ -472,9 +502,9 @@ def simulate(
     bar = _Progress(frames, sys.stderr.isatty() if progress is None else progress)
     start = time.perf_counter()
 
-    def advance(ws: _Workspace, count: int, first_step: int) -> np.ndarray:
+    def advance(ws: _Workspace, count: int, steps_done: int) -> np.ndarray:
         view = ws.frames[:count]
-        launch(ws, view, first_step)
+        launch(ws, view, steps_done)
         return view.numpy()
 
     _preload(kernel, layout, dev, largest)
@@ -516,6 +546,7 @@ def simulate(
                               atol=atol if method.adaptive and not fixed else None),
         steps=steps,
         rejected=rejected,
+        next_step=gather("step", np.float64) / time_scale if method.adaptive and not fixed else None,
     )
     failed = traj.failures()
     if failed:

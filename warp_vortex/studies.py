@@ -525,15 +525,14 @@ def plot(result: dict, kind: str, png: str, title: str = "") -> None:
                     ax.loglog(result["gaps"], result["accurate"][a, b] / DEFAULT_DT, "--", marker="o", mfc="none",
                               color=line.get_color())
         tolerance = result.get("phase_tolerance")
-        note = "" if tolerance is None else f"; dashed, open: phase error <= {tolerance:g} rad"
+        note = "" if tolerance is None else f"; dashed: within {tolerance:g} rad"
         names = [result["methods"][0]] if by_model else result["models"]
         for ax, name in zip(axes[0], names):
             ax.axhline(1.0, color="k", ls=":", lw=1)
-            ax.text(result["gaps"][0], 1.1, f"paper: 1 degree (triangles: stable at the largest step tried{note})",
-                    fontsize=7)
+            ax.text(result["gaps"][0], 1.1, f"paper: 1 degree (triangles: stable at the top step{note})", fontsize=7)
             ax.set_xlabel("contact gap set by W (units a)")
             ax.set_ylabel("largest stable step (degrees of orbit)" if tolerance is None else
-                          "largest stable (solid), accurate (dashed) step (degrees)")
+                          "largest stable / accurate step (degrees)")
             ax.set_title(f"{name}: {title}")
             ax.legend(fontsize=8)
     elif kind == "model_accuracy":
