@@ -104,6 +104,8 @@ def test_an_interrupted_cycle_output_goes_on_from_its_checkpoint(tmp_path, capsy
     """Ctrl-C after the first segment keeps OUT.h5.unfinished; the same command then ends with the trajectory
     of an uninterrupted run to another file, bit for bit, and removes the unfinished file; other options
     are refused."""
+    import re
+
     import numpy as np
 
     from warp_vortex import open_results, runs
@@ -121,6 +123,11 @@ def test_an_interrupted_cycle_output_goes_on_from_its_checkpoint(tmp_path, capsy
     assert cli.main(command + [str(out)]) == 130
     assert "cycle.h5.unfinished keeps the run so far" in capsys.readouterr().err
     assert not out.exists() and (tmp_path / "cycle.h5.unfinished").exists()
+    assert cli.main(["show", str(tmp_path / "cycle.h5.unfinished")]) == 0
+    shown = capsys.readouterr().out
+    assert "unfinished limit-cycle run" in shown
+    tau, frames = re.search(r"tau 0\.\.(\S+) in (\d+) frames, 2 ensembles of N = 3", shown).groups()
+    assert frames == "5731" and float(tau) == pytest.approx(600.0, abs=0.06)  # 600 tau of frames every 6 degrees
     monkeypatch.setattr(runs, "save_checkpoint", save)
     assert cli.main(["cycle", "--rtol", "1e-6", "--quiet", "--ensembles", "2", "--seed", "1", "-o", str(out)]) == 2
     assert "holds the unfinished run of other options" in capsys.readouterr().err

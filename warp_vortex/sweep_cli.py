@@ -159,6 +159,15 @@ def _study_lines(f, path, descriptions: bool, study_text: bool) -> list[str]:
     return out
 
 
+def _checkpoint_lines(f, path) -> list[str]:
+    """``show`` for the checkpoint of an unfinished ``cycle -o`` run (:func:`warp_vortex.runs.save_checkpoint`)."""
+    t, shape = f["t"], f["positions"].shape
+    return [f"{path}: unfinished limit-cycle run ({f.attrs['unfinished']})",
+            f"  tau 0..{t[-1]:g} in {t.size} frames, {shape[1]} ensembles of N = {shape[2]}, integrator "
+            f"{f.attrs['integrator']}, git_revision {f.attrs.get('git_revision', '?')}",
+            f"  options: {f.attrs['checkpoint_of']}"]
+
+
 def show_lines(path, group: str | None = None, points: int = 1, rows: int = 40, descriptions: bool = False,
                sweep_text: bool = False) -> list[str]:
     """The text that ``show`` prints (a list of lines): a sweep results file, or a study file."""
@@ -191,6 +200,8 @@ def show_lines(path, group: str | None = None, points: int = 1, rows: int = 40, 
         if "study" in f.attrs:
             return _study_lines(f, path, descriptions, sweep_text) if group is None else \
                 item_lines(f, group.strip("/") or "/")
+        if "checkpoint_of" in f.attrs:
+            return _checkpoint_lines(f, path)
     out = []
     with open_results(path) as res:
         f = res.file
