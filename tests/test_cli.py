@@ -108,18 +108,18 @@ def test_an_interrupted_cycle_output_goes_on_from_its_checkpoint(tmp_path, capsy
 
     import numpy as np
 
-    from warp_vortex import open_results, runs
+    from warp_vortex import open_results, segments
 
     command = ["cycle", "--rtol", "1e-6", "--quiet", "--ensembles", "2", "-o"]
     assert cli.main(command + [str(tmp_path / "whole.h5")]) == 0
     out = tmp_path / "cycle.h5"
-    save = runs.save_checkpoint
+    save = segments.save_checkpoint
 
     def save_then_stop(path, traj, identity):
         save(path, traj, identity)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(runs, "save_checkpoint", save_then_stop)
+    monkeypatch.setattr(segments, "save_checkpoint", save_then_stop)
     assert cli.main(command + [str(out)]) == 130
     assert "cycle.h5.unfinished keeps the run so far" in capsys.readouterr().err
     assert not out.exists() and (tmp_path / "cycle.h5.unfinished").exists()
@@ -128,7 +128,7 @@ def test_an_interrupted_cycle_output_goes_on_from_its_checkpoint(tmp_path, capsy
     assert "unfinished limit-cycle run" in shown
     tau, frames = re.search(r"tau 0\.\.(\S+) in (\d+) frames, 2 ensembles of N = 3", shown).groups()
     assert frames == "5731" and float(tau) == pytest.approx(600.0, abs=0.06)  # 600 tau of frames every 6 degrees
-    monkeypatch.setattr(runs, "save_checkpoint", save)
+    monkeypatch.setattr(segments, "save_checkpoint", save)
     assert cli.main(["cycle", "--rtol", "1e-6", "--quiet", "--ensembles", "2", "--seed", "1", "-o", str(out)]) == 2
     assert "holds the unfinished run of other options" in capsys.readouterr().err
     assert cli.main(command + [str(out)]) == 0

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex import runs
+from warp_vortex import runs, segments
 
 SCENE = wv.Scene(3, 10.0, 10.0)
 T_END = 900.0
@@ -92,7 +92,7 @@ def test_joined_trajectory_keeps_failed_ensembles_frozen():
         first = wv.simulate(scene, x0, 5.0, record_every=10)
     with pytest.warns(wv.EnsembleFailureWarning):  # the frozen pair overlaps again at once
         more = wv.simulate(scene, first.positions[-1], 5.0, record_every=10)
-    joined = runs._join(first, more)
+    joined = segments.join(first, more)
     assert joined.status[1] == wv.Status.OVERLAP and joined.fail_time[1] == first.fail_time[1]
     np.testing.assert_array_equal(joined.positions[-1, 1], first.positions[-1, 1])
     np.testing.assert_allclose(joined.t[-1], 10.0, rtol=1e-12)
@@ -105,7 +105,7 @@ def test_a_run_continued_from_its_last_frame_with_next_step_is_the_longer_run(in
     """Twelve frames, then eighteen more from the last frame with the controller's next step, against one
     run of thirty frames: same frames to rounding (the step goes through reduced units and back), same step
     counts."""
-    from warp_vortex.runs import _continued, _join
+    from warp_vortex.segments import continued, join
 
     x0 = wv.perturbed_clusters(SCENE, 5, 0.05, seed=1)
     dt, every = (0.01, 10) if integrator == "rk4" else (0.05, 2)
@@ -113,7 +113,7 @@ def test_a_run_continued_from_its_last_frame_with_next_step_is_the_longer_run(in
                                                 integrator=integrator, **options, **more)
     whole = run(x0, 30)
     first = run(x0, 12)
-    joined = _join(first, run(first.positions[-1], 18, **_continued(first)))
+    joined = join(first, run(first.positions[-1], 18, **continued(first)))
     np.testing.assert_allclose(joined.positions, whole.positions, rtol=0, atol=1e-13)
     np.testing.assert_allclose(joined.t, whole.t, rtol=1e-15, atol=0)
     np.testing.assert_array_equal(joined.steps, whole.steps)
@@ -139,12 +139,12 @@ def test_a_checkpointed_limit_cycle_run_resumed_after_an_interruption_ends_as_th
         pass
 
     def stop_after_first(traj):
-        runs.save_checkpoint(path, traj, "the run")
+        segments.save_checkpoint(path, traj, "the run")
         raise Stop
 
     with pytest.raises(Stop):
         runs.limit_cycle_run(SCENE, checkpoint=stop_after_first, **kwargs)
-    kept = runs.load_checkpoint(path, "the run", SCENE)
+    kept = segments.load_checkpoint(path, "the run", SCENE)
     assert kept.t[-1] == pytest.approx(40.0, rel=1e-3)
     resumed = runs.limit_cycle_run(SCENE, resume=kept, checkpoint=seen.append, **kwargs)
     np.testing.assert_array_equal(resumed.traj.positions, whole.traj.positions)
@@ -153,6 +153,6 @@ def test_a_checkpointed_limit_cycle_run_resumed_after_an_interruption_ends_as_th
     with pytest.raises(ValueError, match="does not start where this run starts"):
         runs.limit_cycle_run(SCENE, resume=kept, **{**kwargs, "seed": 5})
     with pytest.raises(ValueError, match="holds the unfinished run of other options"):
-        runs.load_checkpoint(path, "another run", SCENE)
-    with pytest.raises(ValueError, match="max_steps is invalid with checkpoint"):
+        segments.load_checkpoint(path, "another run", SCENE)
+    with pytest.raises(ValueError, match="max_steps is invalid for a run in segments"):
         runs.limit_cycle_run(SCENE, checkpoint=seen.append, max_steps=10, **kwargs)

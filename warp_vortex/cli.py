@@ -185,7 +185,8 @@ CYCLE_IDENTITY = ("n", "radius", "stiffness", "mobility", "repulsion_strength", 
 
 
 def _cycle(args) -> int:
-    from .runs import limit_cycle_run, load_checkpoint, save_checkpoint
+    from .runs import limit_cycle_run
+    from .segments import load_checkpoint, save_checkpoint
 
     scene = _scene(args)
     tolerances = _tolerances(args)

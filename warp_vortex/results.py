@@ -110,7 +110,6 @@ import datetime
 import hashlib
 import json
 import numbers
-import pathlib
 
 import h5py
 import numpy as np

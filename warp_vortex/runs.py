@@ -26,7 +26,6 @@ that get the numbers right:
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import time
 
@@ -39,7 +38,8 @@ from .integrators import tableau
 from .linear import stability
 from .paths import written_beside
 from .scene import Scene, perturbed_clusters
-from .simulate import DEFAULT_DT, Trajectory, _step_plan, simulate, warn_shortened
+from .segments import join, resumable, simulate_in_segments
+from .simulate import DEFAULT_DT, Trajectory, _step_plan, simulate
 
 LIMIT_CYCLE_RUN = {"integrator": "rk45", "rtol": 1e-8, "atol": 1e-10}
 RECORD_INTERVAL = 6 * DEFAULT_DT
@@ -160,27 +160,18 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
     if cycle_window < 6 * every * dt:
         raise ValueError(f"cycle_window = {cycle_window!r} is invalid: the analysis needs at least 6 frames and "
                          f"frames come every {every * dt:.4g} tau, so cycle_window >= {6 * every * dt:.4g}")
-    if checkpoint is not None and "max_steps" in options:
-        raise ValueError("max_steps is invalid with checkpoint: the step budget counts per simulate call, and "
-                         "a checkpointed run is cut into segments")
     x0 = perturbed_clusters(scene, count, amplitude, seed) if initial is None else initial
     clock, cpu = time.perf_counter(), time.process_time()
     frames, dtau = _step_plan(t_end, dt, every)
     frame = every * dtau
     segment = max(1, round(cycle_window / frame))  # frames of a checkpointed segment and of an extension
-    traj = None if resume is None else _resumable(resume, x0, frames + (extensions if automatic else 0) * segment,
-                                                  frame)
-    if traj is None and checkpoint is None:
-        traj = simulate(scene, x0, t_end, dt=dt, record_every=every, device=device, progress=progress, **options)
-    elif traj is None:
-        warn_shortened(dt, dtau, frames, every, t_end, tableau(options["integrator"]).adaptive)
-    while traj is None or len(traj.t) - 1 < frames:
-        span = min(segment, frames - (0 if traj is None else len(traj.t) - 1)) * frame
-        more = simulate(scene, x0 if traj is None else traj.positions[-1], span, dt=dtau, record_every=every,
-                        device=device, progress=progress, **options, **({} if traj is None else _continued(traj)))
-        traj = more if traj is None else _join(traj, more)
-        if checkpoint is not None:
-            checkpoint(traj)
+    common = {"record_every": every, "device": device, "progress": progress, **options}
+    if resume is not None and len(resume.t) - 1 > frames:  # interrupted in the extensions
+        traj = resumable(resume, x0, frames + (extensions if automatic else 0) * segment, frame)
+    elif checkpoint is None and resume is None:
+        traj = simulate(scene, x0, t_end, dt=dt, **common)
+    else:
+        traj = simulate_in_segments(scene, x0, t_end, cycle_window, checkpoint, resume, dt=dt, **common)
     omega_n = regular_frequency(scene)
     lc = analysis.limit_cycle(traj, start=traj.t[-1] - cycle_window, omega_n=omega_n)
     for _ in range(extensions - (len(traj.t) - 1 - frames) // segment if automatic else 0):
@@ -188,9 +179,7 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
         settled = lc.periodic & (lc.onset <= window_start + 0.25 * cycle_window)
         if not np.any(~settled & traj.ok):
             break
-        more = simulate(scene, traj.positions[-1], segment * frame, dt=frame / every, record_every=every,
-                        device=device, progress=progress, **options)
-        traj = _join(traj, more)
+        traj = join(traj, simulate(scene, traj.positions[-1], segment * frame, dt=frame / every, **common))
         if checkpoint is not None:
             checkpoint(traj)
         lc = analysis.limit_cycle(traj, start=traj.t[-1] - cycle_window, omega_n=omega_n)
@@ -204,93 +193,6 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
         transition_time=lc.transition_time, velocity_range=lc.velocity_range,
         wall_time=time.perf_counter() - clock, cpu_time=time.process_time() - cpu,
     )
-
-
-CHECKPOINT_FIELDS = ("t", "positions", "status", "fail_time", "min_distance", "steps", "rejected", "next_step")
-"""The Trajectory arrays a checkpoint file keeps (with ``dt``, ``integrator`` and ``provenance``)."""
-
-
-def save_checkpoint(path: str, traj: Trajectory, identity: str) -> None:
-    """Write ``traj`` (the run so far) and ``identity`` (the text that names the run, e.g. its options) to the
-    HDF5 file ``path``, replacing it only once the new one is whole."""
-    import h5py
-
-    from .revision import source_provenance
-
-    with written_beside(path) as partial, h5py.File(partial, "w") as f:
-        f.attrs.update({"checkpoint_of": identity, "dt": traj.dt, "integrator": traj.integrator,
-                        "provenance": json.dumps(traj.provenance, default=str), **source_provenance(),
-                        "unfinished": "a limit-cycle run so far: the same command again goes on from it"})
-        for name in CHECKPOINT_FIELDS:
-            value = getattr(traj, name)
-            if value is not None:
-                f.create_dataset(name, data=value)
-
-
-def load_checkpoint(path: str, identity: str, scene: Scene) -> Trajectory | None:
-    """The trajectory that :func:`save_checkpoint` wrote for the run named ``identity`` (None if ``path`` does
-    not exist); a ValueError if it is another run's, a warning if other code wrote it."""
-    import os
-    import warnings
-
-    import h5py
-
-    from .revision import source_provenance
-
-    if not os.path.exists(path):
-        return None
-    with h5py.File(path, "r") as f:
-        if f.attrs.get("checkpoint_of") != identity:
-            raise ValueError(f"{path} holds the unfinished run of other options; remove it or choose another output")
-        arrays = {name: f[name][()] if name in f else None for name in CHECKPOINT_FIELDS}
-        attrs = {k: f.attrs[k] for k in f.attrs}
-    changed = [k for k, v in source_provenance().items() if str(attrs.get(k, "")) != str(v)]
-    if changed:
-        warnings.warn(f"resuming {path}: other code wrote it ({', '.join(changed)} differ); remove it to run "
-                      "everything with this code", stacklevel=2)
-    return Trajectory(scene=scene, dt=float(attrs["dt"]), integrator=str(attrs["integrator"]),
-                      provenance=json.loads(attrs["provenance"]), **arrays)
-
-
-def _resumable(traj, x0, most_frames: int, frame: float) -> Trajectory:
-    """``traj`` if it can be the checkpoint of this run (same start, frame interval, at most ``most_frames``
-    frames after the first), else a ValueError saying what differs."""
-    if not isinstance(traj, Trajectory):
-        raise TypeError(f"resume must be a Trajectory from a checkpoint, not {type(traj).__name__}")
-    start = np.asarray(x0, dtype=np.float64)
-    start = start[None] if start.ndim == 2 else start
-    if start.shape != traj.positions.shape[1:] or not np.array_equal(traj.positions[0, ..., :2], start[..., :2]):
-        raise ValueError("resume does not start where this run starts (other scene, count, amplitude, seed or "
-                         "initial): it is the checkpoint of another run")
-    if len(traj.t) < 2 or len(traj.t) - 1 > most_frames or not math.isclose(traj.t[1] - traj.t[0], frame,
-                                                                               rel_tol=1e-9):
-        raise ValueError(f"resume has {len(traj.t)} frames every {traj.t[1] - traj.t[0] if len(traj.t) > 1 else 0:g} "
-                         f"tau; this run records every {frame:g} tau, at most {most_frames + 1} frames: it is the "
-                         "checkpoint of another run")
-    return traj
-
-
-def _continued(traj: Trajectory) -> dict:
-    """The simulate keyword that continues ``traj`` from its last frame as one longer run would."""
-    return {} if traj.next_step is None else {"first_step": traj.next_step}
-
-
-def _join(first: Trajectory, more: Trajectory) -> Trajectory:
-    """``first`` continued by ``more`` (which started from its last frame); failed ensembles stay frozen."""
-    frozen = ~first.ok
-    positions = more.positions[1:].copy()
-    positions[:, frozen] = first.positions[-1, frozen]
-    status = np.where(frozen, first.status, more.status)
-    fail_time = np.where(frozen, first.fail_time, more.fail_time + first.t[-1])
-    provenance = dict(first.provenance, wall_time=first.provenance.get("wall_time", 0.0)
-                      + more.provenance.get("wall_time", 0.0))
-    return dataclasses.replace(
-        first, t=np.concatenate([first.t, more.t[1:] + first.t[-1]]),
-        positions=np.concatenate([first.positions, positions]), status=status, fail_time=fail_time,
-        min_distance=np.minimum(first.min_distance, np.where(frozen, np.inf, more.min_distance)),
-        steps=first.steps + np.where(frozen, 0, more.steps),
-        rejected=first.rejected + np.where(frozen, 0, more.rejected), provenance=provenance,
-        next_step=more.next_step)
 
 
 def dynamic_transition(stiffness: float, radius: float = 10.0, mobility: str = "rpy", **kwargs) -> CycleRun:

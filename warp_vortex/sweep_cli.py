@@ -160,7 +160,7 @@ def _study_lines(f, path, descriptions: bool, study_text: bool) -> list[str]:
 
 
 def _checkpoint_lines(f, path) -> list[str]:
-    """``show`` for the checkpoint of an unfinished ``cycle -o`` run (:func:`warp_vortex.runs.save_checkpoint`)."""
+    """``show`` for the checkpoint of an unfinished ``cycle -o`` run (:func:`warp_vortex.segments.save_checkpoint`)."""
     t, shape = f["t"], f["positions"].shape
     return [f"{path}: unfinished limit-cycle run ({f.attrs['unfinished']})",
             f"  tau 0..{t[-1]:g} in {t.size} frames, {shape[1]} ensembles of N = {shape[2]}, integrator "

@@ -1,0 +1,136 @@
+"""Runs that survive an interruption: a trajectory continued from its last frame as one longer run would go
+on, run in segments with a checkpoint after each, kept in an HDF5 file and resumed from it.
+
+A fixed-step run continued for whole frames repeats the same steps; an adaptive one is continued with the
+controller's next trial step (``Trajectory.next_step`` -> ``simulate(..., first_step=...)``), which passes
+through reduced units and back, so a segmented run agrees with one unsegmented run to rounding (1e-14 in
+the positions), and a resumed segmented run with the uninterrupted segmented run bit for bit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import warnings
+
+import numpy as np
+
+from .paths import written_beside
+from .scene import Scene
+from .simulate import Trajectory, _step_plan, simulate, warn_shortened
+
+CHECKPOINT_FIELDS = ("t", "positions", "status", "fail_time", "min_distance", "steps", "rejected", "next_step")
+"""The Trajectory arrays a checkpoint file keeps (with ``dt``, ``integrator`` and ``provenance``)."""
+
+
+def save_checkpoint(path: str, traj: Trajectory, identity: str) -> None:
+    """Write ``traj`` (the run so far) and ``identity`` (the text that names the run, e.g. its options) to the
+    HDF5 file ``path``, replacing it only once the new one is whole."""
+    import h5py
+
+    from .revision import source_provenance
+
+    with written_beside(path) as partial, h5py.File(partial, "w") as f:
+        f.attrs.update({"checkpoint_of": identity, "dt": traj.dt, "integrator": traj.integrator,
+                        "provenance": json.dumps(traj.provenance, default=str), **source_provenance(),
+                        "unfinished": "a limit-cycle run so far: the same command again goes on from it"})
+        for name in CHECKPOINT_FIELDS:
+            value = getattr(traj, name)
+            if value is not None:
+                f.create_dataset(name, data=value)
+
+
+def load_checkpoint(path: str, identity: str, scene: Scene) -> Trajectory | None:
+    """The trajectory that :func:`save_checkpoint` wrote for the run named ``identity`` (None if ``path`` does
+    not exist); a ValueError if it is another run's, a warning if other code wrote it."""
+    import h5py
+
+    from .revision import source_provenance
+
+    if not os.path.exists(path):
+        return None
+    with h5py.File(path, "r") as f:
+        if f.attrs.get("checkpoint_of") != identity:
+            raise ValueError(f"{path} holds the unfinished run of other options; remove it or choose another output")
+        arrays = {name: f[name][()] if name in f else None for name in CHECKPOINT_FIELDS}
+        attrs = {k: f.attrs[k] for k in f.attrs}
+    changed = [k for k, v in source_provenance().items() if str(attrs.get(k, "")) != str(v)]
+    if changed:
+        warnings.warn(f"resuming {path}: other code wrote it ({', '.join(changed)} differ); remove it to run "
+                      "everything with this code", stacklevel=2)
+    return Trajectory(scene=scene, dt=float(attrs["dt"]), integrator=str(attrs["integrator"]),
+                      provenance=json.loads(attrs["provenance"]), **arrays)
+
+
+def resumable(traj, x0, most_frames: int, frame: float) -> Trajectory:
+    """``traj`` if it can be the checkpoint of this run (same start, frame interval, at most ``most_frames``
+    frames after the first), else a ValueError saying what differs."""
+    if not isinstance(traj, Trajectory):
+        raise TypeError(f"resume must be a Trajectory from a checkpoint, not {type(traj).__name__}")
+    start = np.asarray(x0, dtype=np.float64)
+    start = start[None] if start.ndim == 2 else start
+    if start.shape != traj.positions.shape[1:] or not np.array_equal(traj.positions[0, ..., :2], start[..., :2]):
+        raise ValueError("resume does not start where this run starts (other scene, count, amplitude, seed or "
+                         "initial): it is the checkpoint of another run")
+    if len(traj.t) < 2 or len(traj.t) - 1 > most_frames or not math.isclose(traj.t[1] - traj.t[0], frame,
+                                                                               rel_tol=1e-9):
+        raise ValueError(f"resume has {len(traj.t)} frames every {traj.t[1] - traj.t[0] if len(traj.t) > 1 else 0:g} "
+                         f"tau; this run records every {frame:g} tau, at most {most_frames + 1} frames: it is the "
+                         "checkpoint of another run")
+    return traj
+
+
+def continued(traj: Trajectory) -> dict:
+    """The simulate keyword that continues ``traj`` from its last frame as one longer run would."""
+    return {} if traj.next_step is None else {"first_step": traj.next_step}
+
+
+def join(first: Trajectory, more: Trajectory) -> Trajectory:
+    """``first`` continued by ``more`` (which started from its last frame); failed ensembles stay frozen."""
+    frozen = ~first.ok
+    positions = more.positions[1:].copy()
+    positions[:, frozen] = first.positions[-1, frozen]
+    status = np.where(frozen, first.status, more.status)
+    fail_time = np.where(frozen, first.fail_time, more.fail_time + first.t[-1])
+    provenance = dict(first.provenance, wall_time=first.provenance.get("wall_time", 0.0)
+                      + more.provenance.get("wall_time", 0.0))
+    return dataclasses.replace(
+        first, t=np.concatenate([first.t, more.t[1:] + first.t[-1]]),
+        positions=np.concatenate([first.positions, positions]), status=status, fail_time=fail_time,
+        min_distance=np.minimum(first.min_distance, np.where(frozen, np.inf, more.min_distance)),
+        steps=first.steps + np.where(frozen, 0, more.steps),
+        rejected=first.rejected + np.where(frozen, 0, more.rejected), provenance=provenance,
+        next_step=more.next_step)
+
+
+def simulate_in_segments(scene: Scene, initial, t_end: float, segment_time: float, checkpoint=None,
+                         resume: Trajectory | None = None, dt: float | None = None, record_every: int = 1,
+                         **options) -> Trajectory:
+    """:func:`~warp_vortex.simulate.simulate` to ``t_end`` in segments of about ``segment_time`` (whole
+    frames), each continued from the last frame (:func:`continued`).
+
+    ``checkpoint(traj)`` is called with the run so far after each segment; ``resume`` is such a trajectory
+    of the same call, from which the run goes on.  ``dt``, ``record_every`` and ``options`` are
+    simulate's, on one frame grid for the whole run (``max_steps`` is refused: it would count per segment).
+    """
+    if "max_steps" in options:
+        raise ValueError("max_steps is invalid for a run in segments: the step budget counts per simulate call")
+    frames, dtau = _step_plan(t_end, dt, record_every)
+    frame = record_every * dtau
+    segment = max(1, round(segment_time / frame))
+    traj = None if resume is None else resumable(resume, initial, frames, frame)
+    if traj is None:
+        from .integrators import tableau
+
+        warn_shortened(dt, dtau, frames, record_every, t_end,
+                       tableau(options.get("integrator", "rk4")).adaptive and options.get("adaptive") is not False)
+    while traj is None or len(traj.t) - 1 < frames:
+        span = min(segment, frames - (0 if traj is None else len(traj.t) - 1)) * frame
+        more = simulate(scene, initial if traj is None else traj.positions[-1], span, dt=dtau,
+                        record_every=record_every, **options, **({} if traj is None else continued(traj)))
+        traj = more if traj is None else join(traj, more)
+        if checkpoint is not None:
+            checkpoint(traj)
+    return traj
