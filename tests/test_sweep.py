@@ -189,6 +189,9 @@ MALFORMED = [
     (sweep_text(analysis="compute = ['limit_cycle']\nparticle = 3\n"), ["particle = 3"]),
     (sweep_text(analysis="compute = ['characteristic_frequency']\nstart = 1.9\n"), ["characteristic_frequency",
                                                                                      "frames"]),
+    (sweep_text(run="t_end = 2.0\ncheckpoint_every = 0.0\n"), ["checkpoint_every = 0.0", "> 0"]),
+    (sweep_text(run="t_end = 2.0\nintegrator = 'rk45'\nmax_steps = 10\ncheckpoint_every = 1.0\n"),
+     ["max_steps", "checkpoint_every", "per segment"]),
     ("[scene\nn = 3\n", ["not valid TOML"]),
     ("title = 'x'\n" + sweep_text(), ["top-level key 'title'"]),
 ]
@@ -470,3 +473,57 @@ def test_a_real_mode_at_a_quarter_phase_is_refused_naming_the_ensemble(tmp_path,
     text = TINY.replace("count = 2", "count = 4").replace("mode = 4", f"mode = {real}")
     with pytest.raises(SweepError, match=r"ensemble 1 starts at phase .* = 1.5708: .* count <= 2"):
         run_sweep(text, tmp_path / "real.h5", progress=False)
+
+
+CHECKPOINTED = """\
+[scene]
+n = 3
+radius = [10.0, 12.0]
+stiffness = 10.0
+[ensembles]
+count = 2
+amplitude = 0.05
+[run]
+t_end = 6.0
+integrator = "rk45"
+rtol = 1e-8
+record_every = 3
+"""
+
+
+def test_a_point_interrupted_between_checkpoints_resumes_and_ends_as_the_uninterrupted_sweep(tmp_path, monkeypatch):
+    """checkpoint_every = 2 tau: Ctrl-C after the first checkpoint of point 1 leaves point 0 complete and
+    point 1's run so far in OUT.h5.point-1.unfinished; the same call again finishes, removes it, and stores
+    the trajectories of an uninterrupted checkpointed sweep bit for bit, and those of a sweep in one go to
+    rounding."""
+    from warp_vortex import segments
+
+    text = CHECKPOINTED + "checkpoint_every = 2.0\n"
+    run_sweep(text, tmp_path / "whole.h5", progress=False)
+    run_sweep(CHECKPOINTED, tmp_path / "plain.h5", progress=False)
+    save, calls = segments.save_checkpoint, []
+
+    def save_then_stop(path, traj, identity):
+        save(path, traj, identity)
+        calls.append(path)
+        if path.endswith("point-1.unfinished"):
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(segments, "save_checkpoint", save_then_stop)
+    out = tmp_path / "out.h5"
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(text, out, progress=False)
+    assert calls.count(str(tmp_path / "out.h5.point-0.unfinished")) == 4  # 38, 38, 38 and 1 of 115 frames
+    assert calls[-1] == str(tmp_path / "out.h5.point-1.unfinished") and os.path.exists(calls[-1])
+    assert not (tmp_path / "out.h5.point-0.unfinished").exists()
+    again = []
+    monkeypatch.setattr(segments, "save_checkpoint", lambda *args: (save(*args), again.append(args[0])))
+    report = run_sweep(text, out, progress=False)
+    assert report.computed == [1] and again == [calls[-1]] * 3  # goes on from the first segment
+    assert not (tmp_path / "out.h5.point-1.unfinished").exists()
+    with results.open_results(out) as res, results.open_results(tmp_path / "whole.h5") as whole, \
+            results.open_results(tmp_path / "plain.h5") as plain:
+        for i in (0, 1):
+            got = res.trajectory(i).load().positions
+            np.testing.assert_array_equal(got, whole.trajectory(i).load().positions)
+            np.testing.assert_allclose(got, plain.trajectory(i).load().positions, rtol=0, atol=1e-12)

@@ -133,7 +133,8 @@ _TABLES = {
     "ensembles": {"count": _INT, "perturbation": _STR, "amplitude": _REAL, "seed": _INT, "mode": _INT,
                   "phase": _REAL},
     "run": {"t_end": _REAL, "dt": _REAL, "integrator": _STR, "record_every": _INT, "device": _STR,
-            "rtol": _REAL, "atol": _REAL, "h_min": _REAL, "max_steps": _INT, "adaptive": _BOOL},
+            "rtol": _REAL, "atol": _REAL, "h_min": _REAL, "max_steps": _INT, "adaptive": _BOOL,
+            "checkpoint_every": _REAL},
     "analysis": {"compute": "a list of strings", "start": _REAL, "stop": _REAL, "tolerance": _REAL,
                  "particle": _INT, "stability_method": _STR},
 }
@@ -198,6 +199,8 @@ class RunSettings:
     engine_options: tuple[tuple[str, object], ...] = ()
     """Options of the adaptive integrators given in the file (rtol, atol, h_min, max_steps, adaptive),
     passed on to simulate."""
+    checkpoint_every: float | None = None
+    """Reduced time between checkpoints of a running point (None: a point runs in one go)."""
 
     def frames(self) -> tuple[int, float]:
         """(number of frames after the first, reduced step actually used)."""
@@ -379,9 +382,15 @@ def parse_sweep(text: str, source: str = "<text>") -> Sweep:
         if key != "adaptive" and run[key] <= 0:
             raise SweepError(f"[run] {key} = {run[key]!r} is invalid: must be > 0")
         adaptive.append((key, run[key]))
+    every = run.get("checkpoint_every")
+    if every is not None and not 0 < every < math.inf:
+        raise SweepError(f"[run] checkpoint_every = {every!r} is invalid: must be a reduced time > 0")
+    if every is not None and "max_steps" in run:
+        raise SweepError("[run] max_steps is invalid with checkpoint_every: the step budget counts per segment")
     settings = RunSettings(t_end=float(run["t_end"]), dt=None if "dt" not in run else float(run["dt"]),
                            integrator=integrator, record_every=run.get("record_every", 10),
-                           device=run.get("device", "cpu"), engine_options=tuple(adaptive))
+                           device=run.get("device", "cpu"), engine_options=tuple(adaptive),
+                           checkpoint_every=None if every is None else float(every))
     t = settings.times()
 
     # [analysis]
@@ -770,9 +779,12 @@ def run_sweep(path_or_text, output, device: str | None = None, progress: bool = 
             initial = sweep.ensembles.initial(scene)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", category=_failure_warning())
-                traj = simulate(scene, initial, sweep.run.t_end, dt=sweep.run.dt, integrator=sweep.run.integrator,
-                                record_every=sweep.run.record_every, device=dev, progress=False,
-                                **dict(sweep.run.engine_options))
+                options = dict(dt=sweep.run.dt, integrator=sweep.run.integrator, record_every=sweep.run.record_every,
+                               device=dev, progress=False, **dict(sweep.run.engine_options))
+                if sweep.run.checkpoint_every is None:
+                    traj = simulate(scene, initial, sweep.run.t_end, **options)
+                else:
+                    traj = _checkpointed_point(sweep, output, i, scene, initial, options)
             try:
                 summaries, stab, spec = analyse_point(sweep, traj, device=dev)
             except Exception as err:
@@ -795,6 +807,8 @@ def run_sweep(path_or_text, output, device: str | None = None, progress: bool = 
                     write_point(f, i, scene, traj, summaries, stab, spectrum=spec, attrs=attrs,
                                 grid_index=sweep.grid_indices[i], _before_complete=hook)
                     report.computed.append(i)
+                    if sweep.run.checkpoint_every is not None:
+                        os.remove(_point_checkpoint(output, i))
                     report.failed_ensembles += int(np.sum(traj.status != Status.OK))
                     written += 1
             finished += 1
@@ -804,6 +818,29 @@ def run_sweep(path_or_text, output, device: str | None = None, progress: bool = 
     report.skipped = skipped
     report.wall_time_s = time.perf_counter() - start
     return report
+
+
+def _point_checkpoint(output, i: int) -> str:
+    """Where point ``i`` of a sweep into ``output`` keeps its run so far (``[run] checkpoint_every``)."""
+    return f"{output}.point-{i}.unfinished"
+
+
+def _checkpointed_point(sweep: Sweep, output, i: int, scene, initial, options: dict):
+    """Point ``i``'s trajectory, run in segments of ``checkpoint_every`` with a checkpoint after each, resumed
+    from the checkpoint an interrupted run left."""
+    import hashlib
+
+    from .segments import load_checkpoint, save_checkpoint, simulate_in_segments
+
+    path = _point_checkpoint(output, i)
+    identity = f"point {i} of the sweep text with sha256 {hashlib.sha256(sweep.text.encode()).hexdigest()}"
+    try:
+        resume = load_checkpoint(path, identity, scene)
+    except ValueError as err:
+        raise SweepError(f"{err} (another sweep's point)") from None
+    return simulate_in_segments(scene, initial, sweep.run.t_end, sweep.run.checkpoint_every,
+                                checkpoint=lambda traj: save_checkpoint(path, traj, identity), resume=resume,
+                                **options)
 
 
 def _failure_warning():
