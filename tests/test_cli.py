@@ -219,6 +219,24 @@ def test_repulsion_exponent_reaches_the_scene_and_sets_the_default_strength(caps
     assert "repulsion_exponent = 1 is invalid" in capsys.readouterr().err
 
 
+def test_run_checkpoints_go_into_the_one_point_sweep_and_need_its_file(tmp_path, capsys):
+    """``run -o --checkpoint-every`` writes the same file as a sweep of the text with checkpoint_every (the
+    sweep's own test interrupts and resumes it); without -o, or at a step <= 0, it is refused by name."""
+    from warp_vortex import open_results
+
+    out = tmp_path / "run.h5"
+    assert cli.main(["run", "--t-end", "4", "--ensembles", "2", "--quiet", "--checkpoint-every", "1.5",
+                     "-o", str(out)]) == 0
+    with open_results(out) as res:
+        assert "checkpoint_every = 1.5" in res.sweep_text and len(res.points()) == 1
+    assert not list(tmp_path.glob("*.unfinished"))
+    capsys.readouterr()
+    assert cli.main(["run", "--t-end", "4", "--quiet", "--checkpoint-every", "1.5"]) == 2
+    assert "--checkpoint-every needs -o OUT.h5" in capsys.readouterr().err
+    assert cli.main(["run", "--t-end", "4", "--quiet", "--checkpoint-every", "0", "-o", str(tmp_path / "x.h5")]) == 2
+    assert "--checkpoint-every = 0.0 is invalid" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("command", ["stability", "bench"])
 def test_subcommand_help(command):
     res = subprocess.run([sys.executable, "-m", "warp_vortex", command, "--help"], capture_output=True, text=True)

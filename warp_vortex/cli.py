@@ -13,7 +13,7 @@ import warnings
 
 import numpy as np
 
-from .arguments import at_least
+from .arguments import at_least, positive_real
 from .paths import check_keys, check_output
 
 
@@ -78,7 +78,8 @@ def _run_as_sweep(args, scene, tolerances: dict) -> str:
     if args.repulsion_strength is not None:
         fields["repulsion_strength"] = args.repulsion_strength
     run = {"t_end": args.t_end, "integrator": args.integrator, "record_every": args.record_every,
-           "device": args.device, **({} if args.dt is None else {"dt": args.dt}), **tolerances}
+           "device": args.device, **({} if args.dt is None else {"dt": args.dt}), **tolerances,
+           **({} if args.checkpoint_every is None else {"checkpoint_every": args.checkpoint_every})}
     tables = {"scene": fields,
               "ensembles": {"count": args.ensembles, "perturbation": "random", "amplitude": args.amplitude,
                             "seed": args.seed},
@@ -100,6 +101,10 @@ def _run(args) -> int:
 
     scene = _scene(args)
     tolerances = _tolerances(args)
+    if args.checkpoint_every is not None:
+        positive_real("--checkpoint-every", args.checkpoint_every, "the reduced time between checkpoints must be > 0")
+        if not args.output:
+            raise ValueError("--checkpoint-every needs -o OUT.h5: the checkpoints go beside it")
     print(f"scene: N={scene.n}  R/a={scene.radius:g}  K={scene.stiffness:g}  mobility={scene.mobility}  "
           f"W={scene.repulsion_strength:.4g}  m={scene.repulsion_exponent}  precision={scene.precision}")
     print(f"ensembles: {args.ensembles} regular clusters perturbed by {args.amplitude:g} (seed {args.seed})")
@@ -114,6 +119,12 @@ def _run(args) -> int:
         except OtherSweepError as err:
             raise ValueError(f"-o {args.output} was written by a run with other options (or by a sweep): "
                              f"remove it or choose another file\n{err}") from None
+        except KeyboardInterrupt:
+            from .sweep import unfinished_points
+
+            for path in unfinished_points(args.output):
+                print(f"{path} keeps the run so far: the same command goes on from it", file=sys.stderr)
+            raise
         if not report.computed:
             print(f"{args.output} already holds this run: nothing simulated, the numbers below are read from it")
         with open_results(args.output) as res:
@@ -332,6 +343,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("-o", "--output", default=None, metavar="OUT.h5",
                    help="also store the trajectories and the means in this HDF5 file, as a one-point sweep "
                         "(the same command again on it resumes; another run's file is refused)")
+    g.add_argument("--checkpoint-every", type=float, default=None, metavar="TAU",
+                   help="with -o: keep the run so far in OUT.h5.point-0.unfinished every TAU, from which the "
+                        "same command goes on after an interruption (default: the run goes in one piece)")
     run.set_defaults(func=_run)
 
     cyc = sub.add_parser("cycle", help="run perturbed regular clusters into the limit cycle and analyse it",

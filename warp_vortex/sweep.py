@@ -825,6 +825,13 @@ def _point_checkpoint(output, i: int) -> str:
     return f"{output}.point-{i}.unfinished"
 
 
+def unfinished_points(output) -> list[str]:
+    """The checkpoint files of the points that an interrupted sweep into ``output`` left running."""
+    import glob
+
+    return sorted(glob.glob(glob.escape(str(output)) + ".point-*.unfinished"))
+
+
 def _checkpointed_point(sweep: Sweep, output, i: int, scene, initial, options: dict):
     """Point ``i``'s trajectory, run in segments of ``checkpoint_every`` with a checkpoint after each, resumed
     from the checkpoint an interrupted run left."""

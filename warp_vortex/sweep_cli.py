@@ -27,8 +27,11 @@ def _sweep(args) -> int:
         print(f"warp-vortex: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"\ninterrupted: the finished points are kept in {args.output}; run the same command again "
-              "to resume", file=sys.stderr)
+        from .sweep import unfinished_points
+
+        partial = "".join(f" and {path}" for path in unfinished_points(args.output))
+        print(f"\ninterrupted: the finished points are kept in {args.output}{partial}; run the same command "
+              "again to resume", file=sys.stderr)
         return 130
     print(f"wrote {report}")
     return 0
