@@ -50,6 +50,7 @@ def test_stability_map_steps_and_phase_errors_are_confirmed_by_direct_runs(tmp_p
         error = np.max(np.abs(wv.analysis.angle(traj)[-1, 0] - fine))
         assert result[key][0, 0, 0] == pytest.approx(error, abs=1e-8), key
     assert result["phase_error"][0, 0, 0] > 10 * 1e-6 and result["accurate_error"][0, 0, 0] < 1e-6 / 10
+    assert 0 < result["reference_error"][0, 0] < 1e-8  # the rk45 reference against rtol / 10
     path = tmp_path / "map.h5"
     result["fail_status"] = np.array([[["model: " + wv.Status.STEP_TOO_SMALL.name]]])  # the longest one written
     studies.write(result, "stability_map", "[study]", str(path))
@@ -63,6 +64,7 @@ def test_stability_map_steps_and_phase_errors_are_confirmed_by_direct_runs(tmp_p
         np.testing.assert_array_equal(f["largest_stable_dt"][()], result["largest"])
         np.testing.assert_array_equal(f["largest_accurate_dt"][()], result["accurate"])
         assert f.attrs["phase_tolerance"] == 1e-6 and f["phase_error"].attrs["units"] == "rad"
+        np.testing.assert_array_equal(f["reference_phase_error"][()], result["reference_error"])
         assert f["fail_status"][0, 0, 0].decode() == "model: STEP_TOO_SMALL"
         import warp as wp
 

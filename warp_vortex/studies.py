@@ -15,9 +15,9 @@ status ``OK`` is the method's largest stable step, and the next one up is the
 step at which it fails (with the status name it reported).  Stable is not
 accurate: each stable run's phase error, the largest ``|phi_i(T) - phi_i,ref(T)|``
 at the probe's end against an adaptive ``rk45`` run at :data:`REFERENCE_RTOL`
-from the same state, is stored with the largest stable step; with
-``phase_tolerance`` (radians, opt-in) the ladder goes on halving to the largest
-step within it.  W is chosen by
+from the same state (whose own error, against rtol / 10, is stored too), is
+stored with the largest stable step; with ``phase_tolerance`` (radians,
+opt-in) the ladder goes on halving to the largest step within it.  W is chosen by
 the gap at which the repulsion balances a contact force ``F_phi``
 (``default_repulsion_strength(gap=...)``); the smallest gap reached in the
 prepared run is stored beside it.
@@ -175,14 +175,14 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
         nan = float("nan")
         out = {key: [nan] * len(methods) for key in ("largest", "phase_error", "accurate", "accurate_error",
                                                      "failing")}
-        out.update(fail_status=[""] * len(methods), min_gap=nan)
+        out.update(fail_status=[""] * len(methods), min_gap=nan, reference_error=nan)
         scene = _scene(spec, mobility=model, repulsion_strength=default_repulsion_strength(gap=gap))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", EnsembleFailureWarning)
             prep = limit_cycle_run(scene, cycle_window=probe, rtol=1e-7, atol=1e-9)
             start = prep.traj.positions[np.searchsorted(prep.traj.t, prep.start)]
-            reference = simulate(scene, start, duration, dt=every * base_dt, integrator="rk45",
-                                 rtol=REFERENCE_RTOL, atol=REFERENCE_RTOL * 1e-2)
+            reference, finer = (simulate(scene, start, duration, dt=every * base_dt, integrator="rk45", rtol=rtol,
+                                         atol=rtol * 1e-2) for rtol in (REFERENCE_RTOL, REFERENCE_RTOL / 10))
         if not (prep.traj.ok.all() and reference.ok.all()):
             failed = prep.traj if not prep.traj.ok.all() else reference
             out["fail_status"] = ["model: " + Status(failed.status[0]).name] * len(methods)
@@ -191,6 +191,7 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
                          f"({Status(failed.status[0]).name}): no step is stable")
             return out
         out["min_gap"] = prep.traj.min_distance[0] - 2.0
+        out["reference_error"] = _final_phase_error(reference, finer) if finer.ok.all() else nan
         for b, method in enumerate(methods):
             for k in range(levels):
                 dt = base_dt * 2.0**-k
@@ -226,6 +227,7 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
             "accurate_error": field("accurate_error"), "phase_tolerance": tolerance,
             "fail_status": np.moveaxis(np.array([[c["fail_status"] for c in row] for row in done], dtype=str), 1, 2),
             "min_gap": np.array([[c["min_gap"] for c in row] for row in done], dtype=float),
+            "reference_error": np.array([[c.get("reference_error", np.nan) for c in row] for row in done], dtype=float),
             "probe_time": duration}
 
 
@@ -449,6 +451,9 @@ def write(result: dict, kind: str, study_text: str, path: str) -> None:
                           "phase error at largest_accurate_dt")
             _annotate(f.create_dataset("fail_status", data=np.char.encode(result["fail_status"], "ascii")), "none",
                       "status name of the failing step ('model: ...' when the reference run itself failed)")
+            _annotate(f.create_dataset("reference_phase_error", data=result["reference_error"]), "rad",
+                      f"the reference's own phase error: rtol {REFERENCE_RTOL:g} against {REFERENCE_RTOL / 10:g} "
+                      "(models x gaps)")
             _annotate(f.create_dataset("min_gap", data=result["min_gap"]), "a",
                       "smallest gap reached in the converged reference run (models x gaps)")
             f.attrs["probe_time"] = result["probe_time"]
