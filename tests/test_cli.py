@@ -125,7 +125,7 @@ def test_an_interrupted_cycle_output_goes_on_from_its_checkpoint(tmp_path, capsy
     assert not out.exists() and (tmp_path / "cycle.h5.unfinished").exists()
     assert cli.main(["show", str(tmp_path / "cycle.h5.unfinished")]) == 0
     shown = capsys.readouterr().out
-    assert "unfinished limit-cycle run" in shown
+    assert "unfinished run" in shown
     tau, frames = re.search(r"tau 0\.\.(\S+) in (\d+) frames, 2 ensembles of N = 3", shown).groups()
     assert frames == "5731" and float(tau) == pytest.approx(600.0, abs=0.06)  # 600 tau of frames every 6 degrees
     monkeypatch.setattr(segments, "save_checkpoint", save)

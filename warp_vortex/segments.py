@@ -35,7 +35,7 @@ def save_checkpoint(path: str, traj: Trajectory, identity: str) -> None:
     with written_beside(path) as partial, h5py.File(partial, "w") as f:
         f.attrs.update({"checkpoint_of": identity, "dt": traj.dt, "integrator": traj.integrator,
                         "provenance": json.dumps(traj.provenance, default=str), **source_provenance(),
-                        "unfinished": "a limit-cycle run so far: the same command again goes on from it"})
+                        "unfinished": "a run so far: the same command again goes on from it"})
         for name in CHECKPOINT_FIELDS:
             value = getattr(traj, name)
             if value is not None:

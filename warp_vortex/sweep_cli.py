@@ -163,9 +163,10 @@ def _study_lines(f, path, descriptions: bool, study_text: bool) -> list[str]:
 
 
 def _checkpoint_lines(f, path) -> list[str]:
-    """``show`` for the checkpoint of an unfinished ``cycle -o`` run (:func:`warp_vortex.segments.save_checkpoint`)."""
+    """``show`` for the checkpoint of an unfinished run (of ``cycle -o`` or a sweep point;
+    :func:`warp_vortex.segments.save_checkpoint`)."""
     t, shape = f["t"], f["positions"].shape
-    return [f"{path}: unfinished limit-cycle run ({f.attrs['unfinished']})",
+    return [f"{path}: unfinished run ({f.attrs['unfinished']})",
             f"  tau 0..{t[-1]:g} in {t.size} frames, {shape[1]} ensembles of N = {shape[2]}, integrator "
             f"{f.attrs['integrator']}, git_revision {f.attrs.get('git_revision', '?')}",
             f"  options: {f.attrs['checkpoint_of']}"]
