@@ -163,7 +163,7 @@ def test_an_interrupted_study_keeps_its_finished_cases_and_resumes_to_the_uninte
     spec.write_text(text)
     whole = studies.run_study(str(spec), str(tmp_path / "whole.h5"), progress=None)
     out = tmp_path / "map.h5"
-    (tmp_path / "whole.h5").rename(out)  # a finished result the next run would replace
+    studies.write(whole, "stability_map", text.replace("20.0", "30.0"), str(out))  # another study's result
     before = out.read_bytes()
     calls = _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 2)
     with pytest.raises(_Interrupt):
@@ -183,13 +183,25 @@ def test_an_interrupted_study_keeps_its_finished_cases_and_resumes_to_the_uninte
         np.testing.assert_array_equal(resumed[key], whole[key])
     np.testing.assert_array_equal(resumed["fail_status"], whole["fail_status"])
     assert not unfinished.exists()
+    # the same study on its complete output: nothing computed, the same numbers written again, the figure drawn
+    monkeypatch.undo()
+    calls = _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 1)
+    lines = []
+    again = studies.run_study(str(spec), str(out), png=str(tmp_path / "map.png"), progress=lines.append)
+    assert not calls and lines == [f"{out} already holds this study (2 cases): nothing to compute, writing it "
+                                   "again from its cases"]
+    for key in ("largest", "failing", "min_gap", "phase_error", "reference_error"):
+        np.testing.assert_array_equal(again[key], whole[key])
+    assert (tmp_path / "map.png").exists()
     with h5py.File(out, "r") as f:
-        assert f.attrs["complete"] and "cases" not in f
+        assert f.attrs["complete"] and sorted(f["cases"].attrs) == ["rpy gap 0.001", "rpy gap 0.01"]
         np.testing.assert_array_equal(f["largest_stable_dt"][()], whole["largest"])
     shown = show_lines(str(out))
     values = shown[shown.index(next(line for line in shown if line.startswith("  contact_gap"))) + 1]
     assert shown[0].endswith("(complete)") and [float(v) for v in values.strip(" []").split()] == [1e-3, 1e-2]
     # unfinished cases of another study text are refused, and kept
+    out.unlink()
+    monkeypatch.undo()
     calls = _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 2)
     with pytest.raises(_Interrupt):
         studies.run_study(str(spec), str(out), progress=None)

@@ -61,18 +61,23 @@ class Cases:
     written to ``/cases`` of ``OUTPUT.unfinished`` (a study file with ``complete = False``, created with the
     first case) before the next case starts; the output itself is untouched until the study ends and
     :meth:`finish` removes the unfinished file.  Running the same study text again resumes from it (with a
-    warning if another revision of the code computed its cases).  With ``output=None`` nothing is written.
+    warning if another revision of the code computed its cases).  The finished output keeps its cases too:
+    the same study text on a complete output computes nothing and writes the same numbers (and figure)
+    again.  With ``output=None`` nothing is written.
     """
 
     def __init__(self, output: str | None = None, text: str = "", kind: str = "", progress=None):
         self.path = None if output is None else f"{output}.unfinished"
         self.text, self.kind, self.done = text, kind, {}
-        if self.path is None or not os.path.exists(self.path):
+        if self.path is None:
             return
         import h5py
 
         from .revision import source_provenance
 
+        if not os.path.exists(self.path):
+            self._finished(output, progress)
+            return
         with h5py.File(self.path, "r") as f:
             if f.attrs.get("study_text") != text:
                 raise ValueError(f"{self.path} holds the unfinished cases of a different study text; remove it "
@@ -86,6 +91,20 @@ class Cases:
                           f"({'; '.join(changed)}); remove it to compute every case with this one", stacklevel=3)
         if progress:
             progress(f"resuming {self.path}: {len(self.done)} cases already computed")
+
+    def _finished(self, output: str, progress) -> None:
+        """Take the cases of a complete ``output`` of the same study text (none where it is another's)."""
+        import h5py
+
+        if not os.path.exists(output):
+            return
+        with h5py.File(output, "r") as f:
+            if f.attrs.get("study_text") != self.text or not f.attrs.get("complete", False) or "cases" not in f:
+                return
+            self.done = {k: json.loads(v) for k, v in f["cases"].attrs.items()}
+        if progress:
+            progress(f"{output} already holds this study ({len(self.done)} cases): nothing to compute, writing "
+                     "it again from its cases")
 
     def case(self, key: str, compute):
         if key not in self.done:
@@ -418,8 +437,9 @@ def pareto(cost: np.ndarray, error: np.ndarray) -> np.ndarray:
     return front
 
 
-def write(result: dict, kind: str, study_text: str, path: str) -> None:
-    """Store a study's result in HDF5 (needs h5py), with ``complete = True``.
+def write(result: dict, kind: str, study_text: str, path: str, cases: dict | None = None) -> None:
+    """Store a study's result in HDF5 (needs h5py), with ``complete = True``, and the ``cases`` it came from
+    (:attr:`Cases.done`, JSON each, as attributes of ``/cases``).
 
     The file is written beside ``path`` and then renamed onto it, so an interruption here leaves ``path``
     as it was (an unfinished study's finished cases stay).
@@ -431,6 +451,8 @@ def write(result: dict, kind: str, study_text: str, path: str) -> None:
     with written_beside(path) as partial, h5py.File(partial, "w") as f:
         f.attrs.update({"study": kind, "study_text": study_text, "complete": True, **source_provenance(),
                         "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+        if cases:
+            f.create_group("cases").attrs.update({k: json.dumps(v) for k, v in cases.items()})
         if kind == "stability_map":
             f.attrs["models"] = result["models"]
             f.attrs["methods"] = result["methods"]
@@ -709,7 +731,7 @@ def run_study(path: str, output: str, png: str | None = None, progress=print, ad
     result = KINDS[kind](study, progress=progress, cases=cases)
     if add_costs:
         _add_costs(result, add_costs)
-    write(result, kind, text, output)
+    write(result, kind, text, output, cases.done)
     cases.finish()
     if png:
         spec = study.get("scene", {})
