@@ -807,10 +807,10 @@ def run_sweep(path_or_text, output, device: str | None = None, progress: bool = 
                     write_point(f, i, scene, traj, summaries, stab, spectrum=spec, attrs=attrs,
                                 grid_index=sweep.grid_indices[i], _before_complete=hook)
                     report.computed.append(i)
-                    if sweep.run.checkpoint_every is not None:
-                        os.remove(_point_checkpoint(output, i))
                     report.failed_ensembles += int(np.sum(traj.status != Status.OK))
                     written += 1
+            if os.path.exists(_point_checkpoint(output, i)):
+                os.remove(_point_checkpoint(output, i))
             finished += 1
             bar.draw(finished, "done " + _point_label(sweep, i))
     finally:
