@@ -747,7 +747,8 @@ def add_commands(subparsers) -> None:
     p.add_argument("file", help="study TOML file")
     p.add_argument("-o", "--output", required=True,
                    help="HDF5 output file, written at the end; finished cases are kept in OUTPUT.unfinished "
-                        "meanwhile, and the same command resumes from them")
+                        "meanwhile, and the same command resumes from them; on a finished output of the same "
+                        "study it computes nothing and writes the file and the figure again")
     p.add_argument("--png", default=None, help="write the figure here")
     p.add_argument("--add-costs", default=None, metavar="H5",
                    help="model_accuracy only: add the per-device costs of this earlier result (e.g. from a GPU machine)")
