@@ -515,6 +515,9 @@ def test_a_point_interrupted_between_checkpoints_resumes_and_ends_as_the_uninter
         run_sweep(text, out, progress=False)
     assert calls.count(str(tmp_path / "out.h5.point-0.unfinished")) == 4  # 38, 38, 38 and 1 of 115 frames
     assert calls[-1] == str(tmp_path / "out.h5.point-1.unfinished") and os.path.exists(calls[-1])
+    shown = sweep_cli.show_lines(str(out))
+    assert shown[0].endswith("1 of 2 points complete")
+    assert shown[1].startswith(f"  running when interrupted: {calls[-1]} keeps tau 0..{38 * 6.0 / 115:g} ")
     assert not (tmp_path / "out.h5.point-0.unfinished").exists()
     again = []
     monkeypatch.setattr(segments, "save_checkpoint", lambda *args: (save(*args), again.append(args[0])))

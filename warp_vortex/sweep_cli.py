@@ -215,6 +215,12 @@ def show_lines(path, group: str | None = None, points: int = 1, rows: int = 40, 
         n_done, total = len(res.points()), res.points_total
         out.append(f"{path}: warp_vortex results, layout_version {prov.get('layout_version')}, "
                    f"{n_done} of {total} points complete")
+        from .sweep import unfinished_points
+
+        for partial in unfinished_points(path):
+            with h5py.File(partial, "r") as kept:
+                out.append(f"  running when interrupted: {partial} keeps tau 0..{kept['t'][-1]:g} "
+                           "(the same sweep command goes on from it)")
         keys = ("created", "warp_vortex_version", "warp_version", "device", "device_name", "precision",
                 "integrator", "git_revision", "h5py_version", "hdf5_version", "numpy_version", "sweep_sha256")
         for k in keys:
