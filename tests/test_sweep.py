@@ -530,3 +530,23 @@ def test_a_point_interrupted_between_checkpoints_resumes_and_ends_as_the_uninter
             got = res.trajectory(i).load().positions
             np.testing.assert_array_equal(got, whole.trajectory(i).load().positions)
             np.testing.assert_allclose(got, plain.trajectory(i).load().positions, rtol=0, atol=1e-12)
+
+
+def test_a_trajectory_read_from_a_results_file_continues_as_the_longer_run(tmp_path):
+    """An adaptive point stores next_step: continued from the file's last frame for 50 more frames, it matches
+    a sweep of the run twice as long (100 frames) to rounding, with the same step counts."""
+    from warp_vortex.segments import continued, join
+
+    short = (CHECKPOINTED.replace("radius = [10.0, 12.0]", "radius = 10.0")
+             .replace("t_end = 6.0", "t_end = 3.0\ndt = 0.02"))  # whole frames of 0.06: one grid for both
+    run_sweep(short.replace("t_end = 3.0", "t_end = 6.0"), tmp_path / "long.h5", progress=False)
+    run_sweep(short, tmp_path / "short.h5", progress=False)
+    with results.open_results(tmp_path / "short.h5") as res, results.open_results(tmp_path / "long.h5") as ref:
+        first, whole = res.trajectory(0).load(), ref.trajectory(0).load()
+    assert first.next_step is not None and first.next_step.shape == (2,)
+    frames = len(whole.t) - len(first.t)
+    more = wv.simulate(first.scene, first.positions[-1], frames * (first.t[1] - first.t[0]), dt=first.dt,
+                       record_every=3, integrator="rk45", rtol=1e-8, **continued(first))
+    joined = join(first, more)
+    np.testing.assert_allclose(joined.positions, whole.positions, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(joined.steps, whole.steps)

@@ -57,6 +57,8 @@ Layout (``layout_version = 1``)
         fail_time     (E,) float64          tau of the failing step, NaN where OK
         min_distance  (E,) float64          smallest centre distance reached, a
         steps, rejected (E,) int64          steps taken / rejected per ensemble (if the engine says)
+        next_step     (E,) float64          adaptive methods: the controller's next trial step, tau
+                                            (``simulate(..., first_step=...)`` continues the run)
         summary/      (E,) datasets, one per ensemble summary, each with units, description, the
                       analysis that made it and its settings (window [start, stop] in tau,
                       tolerance, particle):
@@ -404,6 +406,10 @@ def write_point(file, index: int, scene, traj, summaries: dict, stability=None, 
                       ("rejected", "rejected trial steps of adaptive methods (0 for fixed-step methods)")):
         if getattr(traj, key, None) is not None:
             per_ensemble.append((key, np.asarray(getattr(traj, key), dtype=np.int64), "1", what, None))
+    if getattr(traj, "next_step", None) is not None:
+        per_ensemble.append(("next_step", np.asarray(traj.next_step, dtype=np.float64), "tau",
+                             "the adaptive controller's next trial step: simulate(..., first_step=next_step) "
+                             "from the last frame continues the run as a longer one would have gone on", None))
     for key, data, units, desc, extra in per_ensemble:
         _dataset(g, key, data, units, desc, extra).dims[0].label = "ensemble"
 
@@ -521,6 +527,7 @@ class LazyTrajectory:
     group: h5py.Group
     steps: h5py.Dataset | None = None
     rejected: h5py.Dataset | None = None
+    next_step: h5py.Dataset | None = None
 
     @property
     def shape(self) -> tuple:
@@ -533,7 +540,7 @@ class LazyTrajectory:
 
         extra = {}
         names = {f.name for f in dataclasses.fields(Trajectory)}
-        for key in ("steps", "rejected"):
+        for key in ("steps", "rejected", "next_step"):
             if key in names and getattr(self, key) is not None:
                 extra[key] = getattr(self, key)[()]
         return Trajectory(scene=self.scene, t=self.t[()], positions=self.positions[()], status=self.status[()],
@@ -550,7 +557,7 @@ def read_trajectory(group, lazy: bool = True):
     lt = LazyTrajectory(scene=read_scene(group), t=group["t"], positions=group["positions"], status=group["status"],
                         fail_time=group["fail_time"], min_distance=group["min_distance"], dt=float(attrs["dt"]),
                         integrator=str(attrs["integrator"]), provenance=prov, group=group,
-                        steps=group.get("steps"), rejected=group.get("rejected"))
+                        steps=group.get("steps"), rejected=group.get("rejected"), next_step=group.get("next_step"))
     return lt if lazy else lt.load()
 
 
