@@ -159,10 +159,15 @@ def _scene(spec: dict, **changes) -> Scene:
     return Scene(**fields)
 
 
-def _final_phase_error(traj, reference) -> float:
-    """Largest |phi_i(T) - phi_i,ref(T)| over the spheres of ensemble 0 (radians), both runs from one start
-    on one frame grid (angles unwrapped along the frames)."""
-    return float(np.max(np.abs(analysis.angle(traj)[-1, 0] - analysis.angle(reference)[-1, 0])))
+def _final_angles(traj) -> np.ndarray:
+    """(N,) angles phi_i(T) of ensemble 0 at the last frame (radians, unwrapped along the frames)."""
+    return analysis.angle(traj)[-1, 0]
+
+
+def _phase_error(traj, reference_angles: np.ndarray) -> float:
+    """Largest |phi_i(T) - phi_i,ref(T)| over the spheres (radians); ``traj`` from the reference's start on
+    its frame grid, ``reference_angles`` its :func:`_final_angles`."""
+    return float(np.max(np.abs(_final_angles(traj) - reference_angles)))
 
 
 def stability_map(study: dict, progress=print, cases: Cases | None = None) -> dict:
@@ -210,7 +215,8 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
                          f"({Status(failed.status[0]).name}): no step is stable")
             return out
         out["min_gap"] = prep.traj.min_distance[0] - 2.0
-        out["reference_error"] = _final_phase_error(reference, finer) if finer.ok.all() else nan
+        reference_angles = _final_angles(reference)
+        out["reference_error"] = _phase_error(finer, reference_angles) if finer.ok.all() else nan
         for b, method in enumerate(methods):
             for k in range(levels):
                 dt = base_dt * 2.0**-k
@@ -223,7 +229,7 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
                         out["failing"][b] = dt
                         out["fail_status"][b] = Status(traj.status[0]).name
                     continue
-                error = _final_phase_error(traj, reference)
+                error = _phase_error(traj, reference_angles)
                 if np.isnan(out["largest"][b]):
                     out["largest"][b], out["phase_error"][b] = dt, error
                 if tolerance is None or error <= tolerance:

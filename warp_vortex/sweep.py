@@ -809,8 +809,9 @@ def run_sweep(path_or_text, output, device: str | None = None, progress: bool = 
                     report.computed.append(i)
                     report.failed_ensembles += int(np.sum(traj.status != Status.OK))
                     written += 1
-            if os.path.exists(_point_checkpoint(output, i)):
-                os.remove(_point_checkpoint(output, i))
+            kept = _point_checkpoint(output, i)
+            if os.path.exists(kept):
+                os.remove(kept)
             finished += 1
             bar.draw(finished, "done " + _point_label(sweep, i))
     finally:
