@@ -556,3 +556,12 @@ def test_a_nan_frequency_marks_an_ensemble_without_one():
     assert np.isnan(fit.omega[1]) and fit.omega[0] == pytest.approx(W, rel=1e-6)
     with pytest.raises(ValueError, match="must be finite"):
         an.spectrum(tr, omega_mean=np.array([OMEGA, np.inf]))
+
+
+def test_frames_in_window_counts_a_start_on_a_frame_despite_rounding_in_the_times():
+    """Frames every 0.1 tau to 10 (times summed up, so 5.0 is 5.000000000000002 or 4.999999999999998):
+    a window from 5 holds the 51 frames 5.0, 5.1, ..., 10.0, one from 5.05 the 50 after it."""
+    t = np.cumsum(np.full(101, 0.1)) - 0.1
+    assert t[50] != 5.0
+    assert an.frames_in_window(t, 5.0) == 51 and an.frames_in_window(t * (1 - 1e-15), 5.0) == 51
+    assert an.frames_in_window(t, 5.05) == 50 and an.frames_in_window(t, 0.0) == 101

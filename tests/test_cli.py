@@ -125,14 +125,14 @@ def test_an_interrupted_cycle_output_goes_on_from_its_checkpoint(tmp_path, capsy
     assert not out.exists() and (tmp_path / "cycle.h5.unfinished").exists()
     assert cli.main(["show", str(tmp_path / "cycle.h5.unfinished")]) == 0
     shown = capsys.readouterr().out
-    assert "unfinished run" in shown
+    assert "unfinished run" in shown and "frames in 1 part files" in shown
     tau, frames = re.search(r"tau 0\.\.(\S+) in (\d+) frames, 2 ensembles of N = 3", shown).groups()
     assert frames == "5731" and float(tau) == pytest.approx(600.0, abs=0.06)  # 600 tau of frames every 6 degrees
     monkeypatch.setattr(segments, "save_checkpoint", save)
     assert cli.main(["cycle", "--rtol", "1e-6", "--quiet", "--ensembles", "2", "--seed", "1", "-o", str(out)]) == 2
     assert "holds the unfinished run of other options" in capsys.readouterr().err
     assert cli.main(command + [str(out)]) == 0
-    assert "resuming" in capsys.readouterr().out and not (tmp_path / "cycle.h5.unfinished").exists()
+    assert "resuming" in capsys.readouterr().out and not list(tmp_path.glob("cycle.h5.unfinished*"))
     with open_results(out) as res, open_results(tmp_path / "whole.h5") as ref:
         np.testing.assert_array_equal(res.trajectory(0).load().positions, ref.trajectory(0).load().positions)
 
@@ -229,7 +229,7 @@ def test_run_checkpoints_go_into_the_one_point_sweep_and_need_its_file(tmp_path,
                      "-o", str(out)]) == 0
     with open_results(out) as res:
         assert "checkpoint_every = 1.5" in res.sweep_text and len(res.points()) == 1
-    assert not list(tmp_path.glob("*.unfinished"))
+    assert not list(tmp_path.glob("*.unfinished*"))
     capsys.readouterr()
     assert cli.main(["run", "--t-end", "4", "--quiet", "--checkpoint-every", "1.5"]) == 2
     assert "--checkpoint-every needs -o OUT.h5" in capsys.readouterr().err

@@ -1,5 +1,8 @@
 """A real limit-cycle run (N = 3, R/a = 10, K = 10, RPY, default repulsion) through the analysis."""
 
+import dataclasses
+
+import h5py
 import numpy as np
 import pytest
 
@@ -156,3 +159,43 @@ def test_a_checkpointed_limit_cycle_run_resumed_after_an_interruption_ends_as_th
         segments.load_checkpoint(path, "another run", SCENE)
     with pytest.raises(ValueError, match="max_steps is invalid for a run in segments"):
         runs.limit_cycle_run(SCENE, checkpoint=seen.append, max_steps=10, **kwargs)
+
+
+def test_a_checkpoint_writes_each_frame_once_and_survives_an_interruption_between_its_files(tmp_path, monkeypatch):
+    """Three checkpoints of a run growing by 4 and 3 frames: the part files hold 5, 4 and 3 frames and an
+    earlier part is not rewritten; a save interrupted after its part file (before the main file) leaves the
+    previous checkpoint, which reads back as the frames so far; removing it leaves no file behind."""
+    x0 = wv.perturbed_clusters(SCENE, 2, 0.05, seed=2)
+    whole = wv.simulate(SCENE, x0, 1.1, dt=0.01, record_every=10)
+    upto = lambda k: dataclasses.replace(whole, t=whole.t[:k], positions=whole.positions[:k])
+    path = str(tmp_path / "run.unfinished")
+    segments.save_checkpoint(path, upto(5), "the run")
+    first_part = tmp_path / "run.unfinished.frames-0"
+    inode = first_part.stat().st_ino
+    segments.save_checkpoint(path, upto(9), "the run")
+
+    def stop_at_main_file(target):
+        if target == path:
+            raise KeyboardInterrupt
+        return original(target)
+
+    original = segments.written_beside
+    monkeypatch.setattr(segments, "written_beside", stop_at_main_file)
+    with pytest.raises(KeyboardInterrupt):
+        segments.save_checkpoint(path, upto(12), "the run")
+    monkeypatch.setattr(segments, "written_beside", original)
+    kept = segments.load_checkpoint(path, "the run", SCENE)
+    np.testing.assert_array_equal(kept.positions, whole.positions[:9])
+    np.testing.assert_array_equal(kept.t, whole.t[:9])
+    segments.save_checkpoint(path, upto(12), "the run")
+    counts = []
+    for k in range(3):
+        with h5py.File(tmp_path / f"run.unfinished.frames-{k}", "r") as part:
+            counts.append(len(part["t"]))
+    assert counts == [5, 4, 3] and first_part.stat().st_ino == inode
+    np.testing.assert_array_equal(segments.load_checkpoint(path, "the run", SCENE).positions, whole.positions)
+    (tmp_path / "run.unfinished.frames-1").unlink()
+    with pytest.raises(ValueError, match="frames-1, which is missing"):
+        segments.load_checkpoint(path, "the run", SCENE)
+    segments.remove_checkpoint(path)
+    assert list(tmp_path.iterdir()) == []

@@ -523,7 +523,7 @@ def test_a_point_interrupted_between_checkpoints_resumes_and_ends_as_the_uninter
     monkeypatch.setattr(segments, "save_checkpoint", lambda *args: (save(*args), again.append(args[0])))
     report = run_sweep(text, out, progress=False)
     assert report.computed == [1] and again == [calls[-1]] * 3  # goes on from the first segment
-    assert not (tmp_path / "out.h5.point-1.unfinished").exists()
+    assert not list(tmp_path.glob("out.h5.point-*"))  # nor any of its part files
     with results.open_results(out) as res, results.open_results(tmp_path / "whole.h5") as whole, \
             results.open_results(tmp_path / "plain.h5") as plain:
         for i in (0, 1):

@@ -49,7 +49,7 @@ TWO_PI = 2.0 * math.pi
 
 __all__ = [
     "HarmonicFit", "LimitCycle", "angle", "angular_velocity", "characteristic_frequency",
-    "cycle_type", "fit_harmonics", "harmonic_ratios", "limit_cycle", "mean_frequency",
+    "cycle_type", "fit_harmonics", "frames_in_window", "harmonic_ratios", "limit_cycle", "mean_frequency",
     "passings", "radial_displacement", "spectrum",
 ]
 
@@ -77,6 +77,19 @@ def _grid(traj) -> tuple[np.ndarray, float]:
     return t, float(step)
 
 
+def _window(t: np.ndarray, step: float, lo: float, hi: float) -> np.ndarray:
+    """Indices of the frames t (T,) (uniform, ``step`` apart) with ``lo <= t <= hi`` to within 1e-9 step."""
+    slack = 1e-9 * step
+    return np.nonzero((t >= lo - slack) & (t <= hi + slack))[0]
+
+
+def frames_in_window(t, start: float) -> int:
+    """How many frames of the uniform grid of reduced times ``t`` (T,) a window from ``start`` to the end
+    holds, counted as the analyses select them."""
+    t = np.asarray(t, dtype=np.float64)
+    return int(_window(t, (t[-1] - t[0]) / max(1, len(t) - 1), float(start), t[-1]).size)
+
+
 def _frames(traj, start, stop, min_frames: int = 3) -> slice:
     """Frames with ``start <= t <= stop`` (reduced times; None = the ends of the run)."""
     t, step = _grid(traj)
@@ -92,7 +105,7 @@ def _frames(traj, start, stop, min_frames: int = 3) -> slice:
         if not t[0] - slack <= value <= t[-1] + slack:
             raise ValueError(f"the window {name} = {value:g} lies outside the run [{t[0]:g}, {t[-1]:g}]; give a "
                              f"reduced time inside it, or None for the run's {end} frame")
-    idx = np.nonzero((t >= lo - slack) & (t <= hi + slack))[0]
+    idx = _window(t, step, lo, hi)
     if idx.size < min_frames:
         raise ValueError(f"the window start = {lo:g}, stop = {hi:g} holds {idx.size} frames of the run "
                          f"[{t[0]:g}, {t[-1]:g}] (frames every {step:.4g} tau); at least {min_frames} are needed")

@@ -64,13 +64,6 @@ def _tolerances(args) -> dict:
     return {"rtol": rtol, "atol": rtol * 1e-2}
 
 
-def _second_half_frames(t: np.ndarray, t_end: float) -> int:
-    """Frames of the times t (T,) in run's averaging window tau >= t_end / 2 (as analysis.mean_frequency
-    selects them)."""
-    step = (t[-1] - t[0]) / max(1, len(t) - 1)
-    return int(np.count_nonzero(t >= 0.5 * t_end - 1e-9 * step))
-
-
 def _run_as_sweep(args, scene, tolerances: dict) -> str:
     """The one-point sweep file (TOML text) that runs what ``run`` runs and stores its second-half means."""
     fields = {"n": scene.n, "radius": scene.radius, "stiffness": scene.stiffness, "mobility": scene.mobility,
@@ -84,10 +77,11 @@ def _run_as_sweep(args, scene, tolerances: dict) -> str:
               "ensembles": {"count": args.ensembles, "perturbation": "random", "amplitude": args.amplitude,
                             "seed": args.seed},
               "run": run, "analysis": {"compute": ["mean_frequency"], "start": 0.5 * args.t_end}}
+    from .analysis import frames_in_window
     from .simulate import _step_plan
 
     frames, dtau = _step_plan(args.t_end, args.dt, args.record_every)
-    if _second_half_frames(np.arange(frames + 1) * (dtau * args.record_every), args.t_end) < 2:
+    if frames_in_window(np.arange(frames + 1) * (dtau * args.record_every), 0.5 * args.t_end) < 2:
         del tables["analysis"]  # too few frames in the second half: no means, as without -o
     value = lambda v: f'"{v}"' if isinstance(v, str) else ("[" + ", ".join(map(value, v)) + "]"
                                                             if isinstance(v, list) else repr(v))
@@ -97,7 +91,8 @@ def _run_as_sweep(args, scene, tolerances: dict) -> str:
 
 def _run(args) -> int:
     import warp_vortex as wv
-    from .analysis import mean_frequency
+
+    from .analysis import frames_in_window, mean_frequency
 
     scene = _scene(args)
     tolerances = _tolerances(args)
@@ -137,7 +132,7 @@ def _run(args) -> int:
     wall = time.perf_counter() - start
     per_ensemble = np.asarray(traj.steps)
     omega_n = wv.regular_frequency(scene, device=args.device)
-    averaged = _second_half_frames(traj.t, args.t_end) >= 2
+    averaged = frames_in_window(traj.t, 0.5 * args.t_end) >= 2
     omega = mean_frequency(traj, start=0.5 * args.t_end) if averaged else np.full(len(traj.status), np.nan)
     step_text = f"dtau={traj.dt:.6g}" if not tolerances else f"rtol={tolerances['rtol']:g}, adaptive"
     counts = f"{per_ensemble.min()}" if per_ensemble.min() == per_ensemble.max() else \
@@ -196,8 +191,8 @@ CYCLE_IDENTITY = ("n", "radius", "stiffness", "mobility", "repulsion_strength", 
 
 
 def _cycle(args) -> int:
+    from . import segments
     from .runs import limit_cycle_run
-    from .segments import load_checkpoint, save_checkpoint
 
     scene = _scene(args)
     tolerances = _tolerances(args)
@@ -209,10 +204,10 @@ def _cycle(args) -> int:
             raise ValueError(f"-o {args.output} exists: cycle writes a new file (remove it or choose another name)")
         unfinished = f"{args.output}.unfinished"
         identity = json.dumps({name: getattr(args, name) for name in CYCLE_IDENTITY})
-        resume = load_checkpoint(unfinished, identity, scene)
+        resume = segments.load_checkpoint(unfinished, identity, scene)
         if resume is not None:
             print(f"resuming {unfinished}: tau 0..{resume.t[-1]:g} already computed")
-        checkpoint = lambda traj: save_checkpoint(unfinished, traj, identity)
+        checkpoint = lambda traj: segments.save_checkpoint(unfinished, traj, identity)
     try:
         result = limit_cycle_run(scene, count=args.ensembles, amplitude=args.amplitude, seed=args.seed,
                                  t_end=args.t_end, device=args.device, progress=not args.quiet,
@@ -231,7 +226,7 @@ def _cycle(args) -> int:
     print("\n".join(result.table()))
     if args.output:
         result.write(args.output, f"# written by: {args.command_line}\n# (a limit-cycle run, not a sweep file)\n")
-        os.remove(unfinished)
+        segments.remove_checkpoint(unfinished)
         print(f"wrote {args.output} (warp-vortex show {args.output})")
     return 0 if traj.ok.all() else 1
 

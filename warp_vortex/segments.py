@@ -21,20 +21,53 @@ from .paths import written_beside
 from .scene import Scene
 from .simulate import Trajectory, _step_plan, simulate, warn_shortened
 
-CHECKPOINT_FIELDS = ("t", "positions", "status", "fail_time", "min_distance", "steps", "rejected", "next_step")
-"""The Trajectory arrays a checkpoint file keeps (with ``dt``, ``integrator`` and ``provenance``)."""
+CHECKPOINT_FIELDS = ("status", "fail_time", "min_distance", "steps", "rejected", "next_step")
+"""The per-ensemble Trajectory arrays a checkpoint keeps in its main file (with ``dt``, ``integrator`` and
+``provenance``); the frames (``t``, ``positions``) go into its part files."""
+
+
+def _part(path: str, k: int) -> str:
+    return f"{path}.frames-{k}"
+
+
+def _parts(path: str, identity: str) -> list[int]:
+    """The frame counts of the part files that the checkpoint ``path`` of the run ``identity`` lists ([] if
+    there is none, or it is another run's)."""
+    import h5py
+
+    if not os.path.exists(path):
+        return []
+    with h5py.File(path, "r") as f:
+        return [int(c) for c in f.attrs["parts"]] if f.attrs.get("checkpoint_of") == identity else []
 
 
 def save_checkpoint(path: str, traj: Trajectory, identity: str) -> None:
-    """Write ``traj`` (the run so far) and ``identity`` (the text that names the run, e.g. its options) to the
-    HDF5 file ``path``, replacing it only once the new one is whole."""
+    """Keep ``traj`` (the run so far) for the run named ``identity`` (the text that names the run, e.g. its
+    options) in the HDF5 file ``path`` and its part files ``path.frames-K``.
+
+    Only the frames since the last checkpoint are written (into a new part file), so a run of S segments
+    writes each frame once, not S / 2 times; ``path`` (per-ensemble state, the list of parts) is rewritten
+    each time.  Every file replaces its predecessor only once it is whole, so an interruption at any point
+    leaves the previous checkpoint readable."""
     import h5py
 
     from .revision import source_provenance
 
+    parts = _parts(path, identity)
+    if sum(parts) > len(traj.t):
+        parts = []
+    saved = sum(parts)
+    if saved < len(traj.t):
+        with written_beside(_part(path, len(parts))) as partial, h5py.File(partial, "w") as f:
+            f.create_dataset("t", data=traj.t[saved:])
+            f.create_dataset("positions", data=traj.positions[saved:])
+        parts.append(len(traj.t) - saved)
     with written_beside(path) as partial, h5py.File(partial, "w") as f:
         f.attrs.update({"checkpoint_of": identity, "dt": traj.dt, "integrator": traj.integrator,
                         "provenance": json.dumps(traj.provenance, default=str), **source_provenance(),
+                        "parts": np.asarray(parts, dtype=np.int64), "frames": len(traj.t),
+                        "tau_end": float(traj.t[-1]), "ensembles": traj.positions.shape[1],
+                        "n": traj.positions.shape[2],
                         "unfinished": "a run so far: the same command again goes on from it"})
         for name in CHECKPOINT_FIELDS:
             value = getattr(traj, name)
@@ -43,8 +76,9 @@ def save_checkpoint(path: str, traj: Trajectory, identity: str) -> None:
 
 
 def load_checkpoint(path: str, identity: str, scene: Scene) -> Trajectory | None:
-    """The trajectory that :func:`save_checkpoint` wrote for the run named ``identity`` (None if ``path`` does
-    not exist); a ValueError if it is another run's, a warning if other code wrote it."""
+    """The trajectory that :func:`save_checkpoint` kept for the run named ``identity`` (None if ``path`` does
+    not exist); a ValueError if it is another run's or a part file is missing, a warning if other code
+    wrote it."""
     import h5py
 
     from .revision import source_provenance
@@ -56,12 +90,34 @@ def load_checkpoint(path: str, identity: str, scene: Scene) -> Trajectory | None
             raise ValueError(f"{path} holds the unfinished run of other options; remove it or choose another output")
         arrays = {name: f[name][()] if name in f else None for name in CHECKPOINT_FIELDS}
         attrs = {k: f.attrs[k] for k in f.attrs}
+    frames = {"t": [], "positions": []}
+    for k, count in enumerate(attrs["parts"]):
+        part = _part(path, k)
+        if not os.path.exists(part):
+            raise ValueError(f"{path} lists the frames in {part}, which is missing; remove {path} to start again")
+        with h5py.File(part, "r") as f:
+            if len(f["t"]) != count:
+                raise ValueError(f"{part} holds {len(f['t'])} frames, {path} lists {count}; remove {path} to "
+                                 "start again")
+            frames["t"].append(f["t"][()])
+            frames["positions"].append(f["positions"][()])
     changed = [k for k, v in source_provenance().items() if str(attrs.get(k, "")) != str(v)]
     if changed:
         warnings.warn(f"resuming {path}: other code wrote it ({', '.join(changed)} differ); remove it to run "
                       "everything with this code", stacklevel=2)
-    return Trajectory(scene=scene, dt=float(attrs["dt"]), integrator=str(attrs["integrator"]),
+    return Trajectory(scene=scene, t=np.concatenate(frames["t"]), positions=np.concatenate(frames["positions"]),
+                      dt=float(attrs["dt"]), integrator=str(attrs["integrator"]),
                       provenance=json.loads(attrs["provenance"]), **arrays)
+
+
+def remove_checkpoint(path: str) -> None:
+    """Delete the checkpoint ``path`` and its part files (those it lists and any left by an interruption)."""
+    import glob
+
+    for part in glob.glob(glob.escape(path) + ".frames-*"):
+        os.remove(part)
+    if os.path.exists(path):
+        os.remove(path)
 
 
 def resumable(traj, x0, most_frames: int, frame: float) -> Trajectory:

@@ -809,9 +809,10 @@ def run_sweep(path_or_text, output, device: str | None = None, progress: bool = 
                     report.computed.append(i)
                     report.failed_ensembles += int(np.sum(traj.status != Status.OK))
                     written += 1
-            kept = _point_checkpoint(output, i)
-            if os.path.exists(kept):
-                os.remove(kept)
+            if sweep.run.checkpoint_every is not None:
+                from .segments import remove_checkpoint
+
+                remove_checkpoint(_point_checkpoint(output, i))
             finished += 1
             bar.draw(finished, "done " + _point_label(sweep, i))
     finally:

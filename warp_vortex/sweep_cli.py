@@ -165,11 +165,12 @@ def _study_lines(f, path, descriptions: bool, study_text: bool) -> list[str]:
 def _checkpoint_lines(f, path) -> list[str]:
     """``show`` for the checkpoint of an unfinished run (of ``cycle -o`` or a sweep point;
     :func:`warp_vortex.segments.save_checkpoint`)."""
-    t, shape = f["t"], f["positions"].shape
-    return [f"{path}: unfinished run ({f.attrs['unfinished']})",
-            f"  tau 0..{t[-1]:g} in {t.size} frames, {shape[1]} ensembles of N = {shape[2]}, integrator "
-            f"{f.attrs['integrator']}, git_revision {f.attrs.get('git_revision', '?')}",
-            f"  options: {f.attrs['checkpoint_of']}"]
+    a = f.attrs
+    return [f"{path}: unfinished run ({a['unfinished']})",
+            f"  tau 0..{a['tau_end']:g} in {a['frames']} frames, {a['ensembles']} ensembles of N = {a['n']}, "
+            f"integrator {a['integrator']}, git_revision {a.get('git_revision', '?')}",
+            f"  frames in {len(a['parts'])} part files {path}.frames-0..{len(a['parts']) - 1}",
+            f"  options: {a['checkpoint_of']}"]
 
 
 def show_lines(path, group: str | None = None, points: int = 1, rows: int = 40, descriptions: bool = False,
@@ -219,7 +220,7 @@ def show_lines(path, group: str | None = None, points: int = 1, rows: int = 40, 
 
         for partial in unfinished_points(path):
             with h5py.File(partial, "r") as kept:
-                out.append(f"  running when interrupted: {partial} keeps tau 0..{kept['t'][-1]:g} "
+                out.append(f"  running when interrupted: {partial} keeps tau 0..{kept.attrs['tau_end']:g} "
                            "(the same sweep command goes on from it)")
         keys = ("created", "warp_vortex_version", "warp_version", "device", "device_name", "precision",
                 "integrator", "git_revision", "h5py_version", "hdf5_version", "numpy_version", "sweep_sha256")
