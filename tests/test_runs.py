@@ -102,6 +102,36 @@ def test_joined_trajectory_keeps_failed_ensembles_frozen():
     np.testing.assert_array_equal(joined.positions[len(first.t):, 0], more.positions[1:, 0])
 
 
+
+@pytest.mark.parametrize("integrator", ["rk4", "rk45"])
+def test_a_run_in_segments_does_not_simulate_its_failed_ensembles_again(integrator, monkeypatch):
+    """The colliding pair of the test above fails in the first of four segments: the segmented run ends as
+    the run in one go (frozen state, status, fail time, steps), warns once, and the later segments
+    simulate only the running ensemble (and nothing once every ensemble has failed)."""
+    scene = wv.Scene(2, 10.0, 0.0, mobility="none", repulsion_strength=0.0)
+    collide = np.array([[8.5 * np.cos(-0.3), 8.5 * np.sin(-0.3), 0.0], [10.0, 0.0, 0.0]])
+    x0 = np.stack([wv.regular_cluster(scene), collide])
+    options = {"integrator": integrator, "record_every": 10, **({"rtol": 1e-8} if integrator == "rk45" else {})}
+    with pytest.warns(wv.EnsembleFailureWarning):
+        whole = wv.simulate(scene, x0, 8.0, **options)
+    counts, simulate = [], segments.simulate
+    monkeypatch.setattr(segments, "simulate", lambda sc, x, *a, **k: (counts.append(len(x)), simulate(sc, x, *a, **k))[1])
+    with pytest.warns(wv.EnsembleFailureWarning) as caught:
+        parts = segments.simulate_in_segments(scene, x0, 8.0, 2.0, **options)
+    assert counts == [2, 1, 1, 1] and len(caught) == 1
+    np.testing.assert_array_equal(parts.status, whole.status)
+    np.testing.assert_array_equal(parts.fail_time, whole.fail_time)
+    np.testing.assert_array_equal(parts.steps, whole.steps)
+    np.testing.assert_array_equal(parts.positions[:, 1], whole.positions[:, 1])
+    np.testing.assert_allclose(parts.positions[:, 0], whole.positions[:, 0], rtol=0, atol=1e-12)
+    counts.clear()
+    with pytest.warns(wv.EnsembleFailureWarning):
+        dead = segments.simulate_in_segments(scene, collide[None], 8.0, 2.0, **options)
+    assert counts == [1] and dead.positions.shape[0] == whole.positions.shape[0]
+    np.testing.assert_array_equal(dead.positions[:, 0], whole.positions[:, 1])
+    assert dead.fail_time[0] == whole.fail_time[1] and dead.steps[0] == whole.steps[1]
+
+
 @pytest.mark.parametrize("integrator, options", [("rk45", {"rtol": 1e-8, "atol": 1e-10}), ("ros2", {"rtol": 1e-6}),
                                                   ("rk4", {})])
 def test_a_run_continued_from_its_last_frame_with_next_step_is_the_longer_run(integrator, options):

@@ -89,6 +89,11 @@ def _run_as_sweep(args, scene, tolerances: dict) -> str:
         f"[{name}]\n" + "".join(f"{k} = {value(v)}\n" for k, v in table.items()) for name, table in tables.items())
 
 
+def _say_kept(checkpoint: str) -> None:
+    """Tell (on stderr) that an interrupted command left its run so far in ``checkpoint``."""
+    print(f"{checkpoint} keeps the run so far: the same command goes on from it", file=sys.stderr)
+
+
 def _run(args) -> int:
     import warp_vortex as wv
 
@@ -118,7 +123,7 @@ def _run(args) -> int:
             from .sweep import unfinished_points
 
             for path in unfinished_points(args.output):
-                print(f"{path} keeps the run so far: the same command goes on from it", file=sys.stderr)
+                _say_kept(path)
             raise
         if not report.computed:
             print(f"{args.output} already holds this run: nothing simulated, the numbers below are read from it")
@@ -214,7 +219,7 @@ def _cycle(args) -> int:
                                  checkpoint=checkpoint, resume=resume, **options)
     except KeyboardInterrupt:
         if args.output and os.path.exists(unfinished):
-            print(f"{unfinished} keeps the run so far: the same command goes on from it", file=sys.stderr)
+            _say_kept(unfinished)
         raise
     traj = result.traj
     rtol_text = f" rtol={tolerances['rtol']:g}" if tolerances else ""

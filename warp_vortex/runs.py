@@ -38,7 +38,7 @@ from .integrators import tableau
 from .linear import stability
 from .paths import written_beside
 from .scene import Scene, perturbed_clusters
-from .segments import join, resumable, simulate_in_segments
+from .segments import extended, resumable, simulate_in_segments
 from .simulate import DEFAULT_DT, Trajectory, _step_plan, simulate
 
 LIMIT_CYCLE_RUN = {"integrator": "rk45", "rtol": 1e-8, "atol": 1e-10}
@@ -126,7 +126,8 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
     ``cycle_window``: reduced times tau.  ``run`` overrides :data:`LIMIT_CYCLE_RUN` (any :func:`simulate`
     keyword); ``initial`` (E, N, 3) or (N, 3) positions in units a replace the random perturbation.  Without ``t_end`` the run
     lasts :func:`transition_estimate` + ``cycle_window`` and is continued by
-    another ``cycle_window`` (up to ``extensions`` times) while some running
+    another ``cycle_window`` (up to ``extensions`` times; the adaptive controller
+    starts afresh, and failed ensembles are not simulated again) while some running
     ensemble is not yet periodic over the last window (its periodic tail must
     begin in the window's first quarter): random starts project
     differently on the unstable modes, so some take longer than the estimate.
@@ -179,7 +180,7 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
         settled = lc.periodic & (lc.onset <= window_start + 0.25 * cycle_window)
         if not np.any(~settled & traj.ok):
             break
-        traj = join(traj, simulate(scene, traj.positions[-1], segment * frame, dt=frame / every, **common))
+        traj = extended(scene, traj, segment * frame, frame / every, **common)
         if checkpoint is not None:
             checkpoint(traj)
         lc = analysis.limit_cycle(traj, start=traj.t[-1] - cycle_window, omega_n=omega_n)

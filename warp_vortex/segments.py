@@ -161,11 +161,49 @@ def join(first: Trajectory, more: Trajectory) -> Trajectory:
         next_step=more.next_step)
 
 
+def extended(scene: Scene, traj: Trajectory, span: float, dt: float, record_every: int = 1, first_step=None,
+             **options) -> Trajectory:
+    """``traj`` continued from its last frame for ``span`` tau (whole frames of ``dt`` and ``record_every``)
+    by :func:`~warp_vortex.simulate.simulate` with ``options``; only the ensembles still running are
+    simulated, the failed ones stay frozen (and warn no more).  ``first_step`` (E,): adaptive methods'
+    first trial step per ensemble (``traj.next_step`` goes on as one longer run would); None: simulate's."""
+    running = traj.ok
+    frames, dtau = _step_plan(span, dt, record_every)
+    if not running.any():
+        ensembles = len(running)
+        zeros = np.zeros(ensembles, dtype=np.int64)
+        more = dataclasses.replace(
+            traj, t=np.arange(frames + 1) * (dtau * record_every),
+            positions=np.broadcast_to(traj.positions[-1], (frames + 1, *traj.positions.shape[1:])),
+            provenance=dict(traj.provenance, wall_time=0.0), steps=zeros, rejected=zeros)
+        return join(traj, more)
+    first = {} if first_step is None else {"first_step": np.asarray(first_step)[running]}
+    some = simulate(scene, traj.positions[-1][running], span, dt=dtau, record_every=record_every, **options, **first)
+
+    def per_ensemble(values, fill):
+        if values is None:
+            return None
+        full = np.full((len(running), *np.shape(values)[1:]), fill, dtype=np.asarray(values).dtype)
+        full[running] = values
+        return full
+
+    positions = np.repeat(traj.positions[-1:], frames + 1, axis=0)
+    positions[:, running] = some.positions
+    next_step = None if some.next_step is None else np.where(running, 0.0, traj.next_step)
+    if next_step is not None:
+        next_step[running] = some.next_step
+    more = dataclasses.replace(
+        some, positions=positions, status=per_ensemble(some.status, 0), fail_time=per_ensemble(some.fail_time, np.nan),
+        min_distance=per_ensemble(some.min_distance, np.inf), steps=per_ensemble(some.steps, 0),
+        rejected=per_ensemble(some.rejected, 0), next_step=next_step)
+    return join(traj, more)
+
+
 def simulate_in_segments(scene: Scene, initial, t_end: float, segment_time: float, checkpoint=None,
                          resume: Trajectory | None = None, dt: float | None = None, record_every: int = 1,
                          **options) -> Trajectory:
     """:func:`~warp_vortex.simulate.simulate` to ``t_end`` in segments of about ``segment_time`` (whole
-    frames), each continued from the last frame (:func:`continued`).
+    frames), each continued from the last frame with the adaptive controller's next step (:func:`extended`).
 
     ``checkpoint(traj)`` is called with the run so far after each segment; ``resume`` is such a trajectory
     of the same call, from which the run goes on.  ``dt``, ``record_every`` and ``options`` are
@@ -184,9 +222,8 @@ def simulate_in_segments(scene: Scene, initial, t_end: float, segment_time: floa
                        tableau(options.get("integrator", "rk4")).adaptive and options.get("adaptive") is not False)
     while traj is None or len(traj.t) - 1 < frames:
         span = min(segment, frames - (0 if traj is None else len(traj.t) - 1)) * frame
-        more = simulate(scene, initial if traj is None else traj.positions[-1], span, dt=dtau,
-                        record_every=record_every, **options, **({} if traj is None else continued(traj)))
-        traj = more if traj is None else join(traj, more)
+        traj = simulate(scene, initial, span, dt=dtau, record_every=record_every, **options) if traj is None \
+            else extended(scene, traj, span, dtau, record_every, traj.next_step, **options)
         if checkpoint is not None:
             checkpoint(traj)
     return traj
