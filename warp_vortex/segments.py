@@ -189,8 +189,9 @@ def extended(scene: Scene, traj: Trajectory, span: float, dt: float, record_ever
 
     positions = np.repeat(traj.positions[-1:], frames + 1, axis=0)
     positions[:, running] = some.positions
-    next_step = None if some.next_step is None else np.where(running, 0.0, traj.next_step)
-    if next_step is not None:
+    next_step = None
+    if some.next_step is not None:
+        next_step = np.full(len(running), np.nan) if traj.next_step is None else np.array(traj.next_step, float)
         next_step[running] = some.next_step
     more = dataclasses.replace(
         some, positions=positions, status=per_ensemble(some.status, 0), fail_time=per_ensemble(some.fail_time, np.nan),
