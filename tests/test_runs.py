@@ -229,3 +229,12 @@ def test_a_checkpoint_writes_each_frame_once_and_survives_an_interruption_betwee
         segments.load_checkpoint(path, "the run", SCENE)
     segments.remove_checkpoint(path)
     assert list(tmp_path.iterdir()) == []
+    with h5py.File(path, "w") as f:  # a checkpoint of the one-file layout (before part files)
+        f.attrs.update({"checkpoint_of": "the run", "dt": whole.dt, "integrator": whole.integrator,
+                        "provenance": "{}"})
+        for name in ("t", "positions", "status", "fail_time", "min_distance", "steps"):
+            f.create_dataset(name, data=getattr(upto(9), name))
+    with pytest.warns(UserWarning, match="other code wrote it"):
+        np.testing.assert_array_equal(segments.load_checkpoint(path, "the run", SCENE).positions, whole.positions[:9])
+    segments.save_checkpoint(path, upto(12), "the run")
+    np.testing.assert_array_equal(segments.load_checkpoint(path, "the run", SCENE).positions, whole.positions)

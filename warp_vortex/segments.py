@@ -38,7 +38,8 @@ def _parts(path: str, identity: str) -> list[int]:
     if not os.path.exists(path):
         return []
     with h5py.File(path, "r") as f:
-        return [int(c) for c in f.attrs["parts"]] if f.attrs.get("checkpoint_of") == identity else []
+        same = f.attrs.get("checkpoint_of") == identity
+        return [int(c) for c in f.attrs.get("parts", [])] if same else []
 
 
 def save_checkpoint(path: str, traj: Trajectory, identity: str) -> None:
@@ -90,8 +91,8 @@ def load_checkpoint(path: str, identity: str, scene: Scene) -> Trajectory | None
             raise ValueError(f"{path} holds the unfinished run of other options; remove it or choose another output")
         arrays = {name: f[name][()] if name in f else None for name in CHECKPOINT_FIELDS}
         attrs = {k: f.attrs[k] for k in f.attrs}
-    frames = {"t": [], "positions": []}
-    for k, count in enumerate(attrs["parts"]):
+        frames = {name: [f[name][()]] if "parts" not in attrs else [] for name in ("t", "positions")}  # one file
+    for k, count in enumerate(attrs.get("parts", [])):
         part = _part(path, k)
         if not os.path.exists(part):
             raise ValueError(f"{path} lists the frames in {part}, which is missing; remove {path} to start again")
