@@ -102,7 +102,6 @@ def test_joined_trajectory_keeps_failed_ensembles_frozen():
     np.testing.assert_array_equal(joined.positions[len(first.t):, 0], more.positions[1:, 0])
 
 
-
 @pytest.mark.parametrize("integrator", ["rk4", "rk45"])
 def test_a_run_in_segments_does_not_simulate_its_failed_ensembles_again(integrator, monkeypatch):
     """The colliding pair of the test above fails in the first of four segments: the segmented run ends as
