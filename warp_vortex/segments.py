@@ -168,36 +168,26 @@ def extended(scene: Scene, traj: Trajectory, span: float, dt: float, record_ever
     by :func:`~warp_vortex.simulate.simulate` with ``options``; only the ensembles still running are
     simulated, the failed ones stay frozen (and warn no more).  ``first_step`` (E,): adaptive methods'
     first trial step per ensemble (``traj.next_step`` goes on as one longer run would); None: simulate's."""
-    running = traj.ok
+    running, ensembles = traj.ok, len(traj.ok)
     frames, dtau = _step_plan(span, dt, record_every)
-    if not running.any():
-        ensembles = len(running)
-        zeros = np.zeros(ensembles, dtype=np.int64)
-        more = dataclasses.replace(
-            traj, t=np.arange(frames + 1) * (dtau * record_every),
-            positions=np.broadcast_to(traj.positions[-1], (frames + 1, *traj.positions.shape[1:])),
-            provenance=dict(traj.provenance, wall_time=0.0), steps=zeros, rejected=zeros)
-        return join(traj, more)
-    first = {} if first_step is None else {"first_step": np.asarray(first_step)[running]}
-    some = simulate(scene, traj.positions[-1][running], span, dt=dtau, record_every=record_every, **options, **first)
-
-    def per_ensemble(values, fill):
-        if values is None:
-            return None
-        full = np.full((len(running), *np.shape(values)[1:]), fill, dtype=np.asarray(values).dtype)
-        full[running] = values
-        return full
-
-    positions = np.repeat(traj.positions[-1:], frames + 1, axis=0)
-    positions[:, running] = some.positions
-    next_step = None
-    if some.next_step is not None:
-        next_step = np.full(len(running), np.nan) if traj.next_step is None else np.array(traj.next_step, float)
-        next_step[running] = some.next_step
     more = dataclasses.replace(
-        some, positions=positions, status=per_ensemble(some.status, 0), fail_time=per_ensemble(some.fail_time, np.nan),
-        min_distance=per_ensemble(some.min_distance, np.inf), steps=per_ensemble(some.steps, 0),
-        rejected=per_ensemble(some.rejected, 0), next_step=next_step)
+        traj, t=np.arange(frames + 1) * (dtau * record_every),
+        positions=np.repeat(traj.positions[-1:], frames + 1, axis=0), status=traj.status.copy(),
+        fail_time=np.full(ensembles, np.nan), min_distance=np.full(ensembles, np.inf),
+        steps=np.zeros(ensembles, np.int64), rejected=np.zeros(ensembles, np.int64),
+        provenance=dict(traj.provenance, wall_time=0.0))
+    if running.any():
+        first = {} if first_step is None else {"first_step": np.asarray(first_step)[running]}
+        some = simulate(scene, traj.positions[-1][running], span, dt=dtau, record_every=record_every, **options,
+                        **first)
+        if some.next_step is not None:
+            more.next_step = np.full(ensembles, np.nan) if traj.next_step is None else \
+                np.array(traj.next_step, dtype=np.float64)
+        more.t, more.provenance = some.t, some.provenance
+        more.positions[:, running] = some.positions
+        for name in ("status", "fail_time", "min_distance", "steps", "rejected", "next_step"):
+            if getattr(some, name) is not None:
+                getattr(more, name)[running] = getattr(some, name)
     return join(traj, more)
 
 
