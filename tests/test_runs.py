@@ -8,6 +8,7 @@ import pytest
 
 import warp_vortex as wv
 from warp_vortex import runs, segments
+from warp_vortex.sweep_cli import show_lines
 
 SCENE = wv.Scene(3, 10.0, 10.0)
 T_END = 900.0
@@ -114,7 +115,8 @@ def test_a_run_in_segments_does_not_simulate_its_failed_ensembles_again(integrat
     with pytest.warns(wv.EnsembleFailureWarning):
         whole = wv.simulate(scene, x0, 8.0, **options)
     counts, simulate = [], segments.simulate
-    monkeypatch.setattr(segments, "simulate", lambda sc, x, *a, **k: (counts.append(len(x)), simulate(sc, x, *a, **k))[1])
+    monkeypatch.setattr(segments, "simulate",
+                        lambda sc, x, *a, **k: (counts.append(len(x)), simulate(sc, x, *a, **k))[1])
     with pytest.warns(wv.EnsembleFailureWarning) as caught:
         parts = segments.simulate_in_segments(scene, x0, 8.0, 2.0, **options)
     assert counts == [2, 1, 1, 1] and len(caught) == 1
@@ -230,10 +232,14 @@ def test_a_checkpoint_writes_each_frame_once_and_survives_an_interruption_betwee
     assert list(tmp_path.iterdir()) == []
     with h5py.File(path, "w") as f:  # a checkpoint of the one-file layout (before part files)
         f.attrs.update({"checkpoint_of": "the run", "dt": whole.dt, "integrator": whole.integrator,
-                        "provenance": "{}"})
+                        "provenance": "{}", "unfinished": "a run so far"})
         for name in ("t", "positions", "status", "fail_time", "min_distance", "steps"):
             f.create_dataset(name, data=getattr(upto(9), name))
     with pytest.warns(UserWarning, match="other code wrote it"):
         np.testing.assert_array_equal(segments.load_checkpoint(path, "the run", SCENE).positions, whole.positions[:9])
+    shown = show_lines(path)
+    assert f"tau 0..{whole.t[8]:g} in 9 frames, 2 ensembles of N = 3" in shown[1] and "one-file" in shown[2]
     segments.save_checkpoint(path, upto(12), "the run")
     np.testing.assert_array_equal(segments.load_checkpoint(path, "the run", SCENE).positions, whole.positions)
+    shown = show_lines(path)
+    assert f"tau 0..{whole.t[11]:g} in 12 frames" in shown[1] and "in 1 part files" in shown[2]

@@ -111,6 +111,17 @@ def load_checkpoint(path: str, identity: str, scene: Scene) -> Trajectory | None
                       provenance=json.loads(attrs["provenance"]), **arrays)
 
 
+def checkpoint_extent(f) -> dict:
+    """How far the checkpoint open as h5py file ``f`` got: ``tau_end``, ``frames``, ``ensembles``, ``n`` and
+    ``parts`` (its part files; 0 for a checkpoint of the one-file layout, which holds its frames itself)."""
+    a = f.attrs
+    if "parts" not in a:
+        shape = f["positions"].shape
+        return {"tau_end": float(f["t"][-1]), "frames": shape[0], "ensembles": shape[1], "n": shape[2], "parts": 0}
+    return {"tau_end": float(a["tau_end"]), "frames": int(a["frames"]), "ensembles": int(a["ensembles"]),
+            "n": int(a["n"]), "parts": len(a["parts"])}
+
+
 def remove_checkpoint(path: str) -> None:
     """Delete the checkpoint ``path`` and its part files (those it lists and any left by an interruption)."""
     import glob

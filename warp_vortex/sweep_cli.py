@@ -165,11 +165,14 @@ def _study_lines(f, path, descriptions: bool, study_text: bool) -> list[str]:
 def _checkpoint_lines(f, path) -> list[str]:
     """``show`` for the checkpoint of an unfinished run (of ``cycle -o`` or a sweep point;
     :func:`warp_vortex.segments.save_checkpoint`)."""
-    a = f.attrs
+    from .segments import checkpoint_extent
+
+    a, got = f.attrs, checkpoint_extent(f)
     return [f"{path}: unfinished run ({a['unfinished']})",
-            f"  tau 0..{a['tau_end']:g} in {a['frames']} frames, {a['ensembles']} ensembles of N = {a['n']}, "
+            f"  tau 0..{got['tau_end']:g} in {got['frames']} frames, {got['ensembles']} ensembles of N = {got['n']}, "
             f"integrator {a['integrator']}, git_revision {a.get('git_revision', '?')}",
-            f"  frames in {len(a['parts'])} part files {path}.frames-0..{len(a['parts']) - 1}",
+            (f"  frames in {got['parts']} part files {path}.frames-0..{got['parts'] - 1}" if got["parts"]
+             else "  frames in this file (the one-file layout)"),
             f"  options: {a['checkpoint_of']}"]
 
 
@@ -216,11 +219,13 @@ def show_lines(path, group: str | None = None, points: int = 1, rows: int = 40, 
         n_done, total = len(res.points()), res.points_total
         out.append(f"{path}: warp_vortex results, layout_version {prov.get('layout_version')}, "
                    f"{n_done} of {total} points complete")
+        from .segments import checkpoint_extent
         from .sweep import unfinished_points
 
         for partial in unfinished_points(path):
             with h5py.File(partial, "r") as kept:
-                out.append(f"  running when interrupted: {partial} keeps tau 0..{kept.attrs['tau_end']:g} "
+                reached = checkpoint_extent(kept)["tau_end"]
+                out.append(f"  running when interrupted: {partial} keeps tau 0..{reached:g} "
                            "(the same sweep command goes on from it)")
         keys = ("created", "warp_vortex_version", "warp_version", "device", "device_name", "precision",
                 "integrator", "git_revision", "h5py_version", "hdf5_version", "numpy_version", "sweep_sha256")
