@@ -72,6 +72,44 @@ def test_stability_map_steps_and_phase_errors_are_confirmed_by_direct_runs(tmp_p
         assert "git_revision" in f.attrs and f.attrs["study"] == "stability_map"
 
 
+def test_a_stability_map_of_several_starts_is_the_fate_of_each_start_run_alone():
+    """With ``starts = 16`` the map's stable step is the largest at which every start survives when run
+    alone (one ensemble each, from starts built here by hand), its failing step stores how many of them
+    survive it, and its phase error is the worst start's against RK4 at a 16 times smaller step.  The
+    edge of this scene is not sharp (docs/results/stable_edge.txt): some starts survive the failing step
+    and some do not, so the count is checked where it is neither 0 nor 16."""
+    count, spread = 16, 1e-9
+    study = {"scene": {"n": 3, "radius": 10.0, "stiffness": 10.0},
+             "map": {"models": ["rpy"], "methods": ["rk4"], "gaps": [1e-3], "probe_time": 40.0, "levels": 5,
+                     "starts": count, "start_spread": spread}}
+    result = studies.stability_map(study, progress=None)
+    scene = wv.Scene(3, 10.0, 10.0, repulsion_strength=wv.default_repulsion_strength(gap=1e-3))
+    prep = wv.runs.limit_cycle_run(scene, cycle_window=40.0, rtol=1e-7, atol=1e-9)
+    state = prep.traj.positions[np.searchsorted(prep.traj.t, prep.start), 0]
+    noise = np.random.default_rng(0).standard_normal((count - 1, 3, 3))
+    starts = [state] + [state + spread * np.concatenate([d[:, :2], np.zeros((3, 1))], axis=1) for d in noise]
+    frame, duration = wv.runs.RECORD_INTERVAL, result["probe_time"]
+
+    def run(start, dt):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", wv.EnsembleFailureWarning)
+            return wv.simulate(scene, start, duration, dt=dt, record_every=round(frame / dt))
+
+    survivors = {}
+    for k in range(5):
+        dt = wv.DEFAULT_DT * 2.0**-k
+        survivors[dt] = sum(bool(run(start, dt).ok[0]) for start in starts)
+        if survivors[dt] == count:
+            break
+    dt_ok, dt_bad = result["largest"][0, 0, 0], result["failing"][0, 0, 0]
+    assert survivors[dt_ok] == count and all(survivors[dt] < count for dt in survivors if dt > dt_ok)
+    assert 0 < survivors[dt_bad] < count and result["failing_survivors"][0, 0, 0] == survivors[dt_bad]
+    assert result["fail_status"][0, 0, 0] == "OVERLAP" and result["starts"] == count
+    coarse, fine = (wv.analysis.angle(run(np.array(starts), dt))[-1] for dt in (dt_ok, dt_ok / 16))
+    error = np.max(np.abs(coarse - fine))
+    assert result["phase_error"][0, 0, 0] == pytest.approx(error, abs=1e-8)
+
+
 def test_line_speeds_equal_the_numpy_transcription_and_twobody_is_exact_for_the_doublet():
     from . import reference as ref
 

@@ -12,7 +12,10 @@ run at rtol 1e-7), each method runs ``probe_time`` (rounded to whole frames of
 :data:`~warp_vortex.runs.RECORD_INTERVAL`, at least 6) from that state at fixed steps
 ``dt = base_dt * 2^-k``, k = 0, 1, ...; the largest step whose run ends with
 status ``OK`` is the method's largest stable step, and the next one up is the
-step at which it fails (with the status name it reported).  Stable is not
+step at which it fails (with the status name it reported).  The edge depends on the start
+(``docs/results/stable_edge.py``): with ``starts = S`` (opt-in, default 1) every step probes S starts
+at once, the cycle's state and S - 1 copies moved by ``start_spread`` (a, default 1e-9; :func:`probe_starts`),
+a step is stable when all of them survive, and the failing step stores how many did.  Stable is not
 accurate: each stable run's phase error, the largest ``|phi_i(T) - phi_i,ref(T)|``
 at the probe's end against an adaptive ``rk45`` run at :data:`REFERENCE_RTOL`
 from the same state (whose own error, against rtol / 10, is stored too), is
@@ -160,14 +163,24 @@ def _scene(spec: dict, **changes) -> Scene:
 
 
 def _final_angles(traj) -> np.ndarray:
-    """(N,) angles phi_i(T) of ensemble 0 at the last frame (radians, unwrapped along the frames)."""
-    return analysis.angle(traj)[-1, 0]
+    """(E, N) angles phi_i(T) at the last frame (radians, unwrapped along the frames)."""
+    return analysis.angle(traj)[-1]
 
 
 def _phase_error(traj, reference_angles: np.ndarray) -> float:
-    """Largest |phi_i(T) - phi_i,ref(T)| over the spheres (radians); ``traj`` from the reference's start on
-    its frame grid, ``reference_angles`` its :func:`_final_angles`."""
+    """Largest |phi_i(T) - phi_i,ref(T)| over the ensembles and spheres (radians); ``traj`` from the
+    reference's starts on its frame grid, ``reference_angles`` its :func:`_final_angles`."""
     return float(np.max(np.abs(_final_angles(traj) - reference_angles)))
+
+
+def probe_starts(state: np.ndarray, count: int, spread: float) -> np.ndarray:
+    """(count, N, 3) starts of a stability probe: ``state`` ((N, 3) or (1, N, 3), units a) itself, then
+    ``count - 1`` copies moved in the ring plane by independent Gaussian offsets of standard deviation
+    ``spread`` (a) per coordinate (seed 0, so a study is reproducible)."""
+    state = np.asarray(state, dtype=float).reshape(1, -1, 3)
+    offsets = np.random.default_rng(0).standard_normal((count - 1, state.shape[1], 3))
+    offsets[..., 2] = 0.0
+    return np.concatenate([state, state + spread * offsets])
 
 
 def stability_map(study: dict, progress=print, cases: Cases | None = None) -> dict:
@@ -183,6 +196,9 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
     base_dt = positive_real("map.base_dt", study["map"].get("base_dt", DEFAULT_DT), "must be a reduced step > 0")
     levels = positive_integer("map.levels", study["map"].get("levels", 13), "the step is halved levels - 1 times")
     probe = positive_real("map.probe_time", study["map"].get("probe_time", 100.0), "must be a reduced time > 0")
+    starts = positive_integer("map.starts", study["map"].get("starts", 1), "the starts probed at every step")
+    spread = positive_real("map.start_spread", study["map"].get("start_spread", 1e-9),
+                           "the spread of the starts in a, > 0")
     tolerance = study["map"].get("phase_tolerance")
     if tolerance is not None:
         tolerance = positive_real("map.phase_tolerance", tolerance, "a phase error in radians > 0")
@@ -198,13 +214,13 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
         the failing step and its status; and the reference's min gap."""
         nan = float("nan")
         out = {key: [nan] * len(methods) for key in ("largest", "phase_error", "accurate", "accurate_error",
-                                                     "failing")}
+                                                     "failing", "failing_survivors")}
         out.update(fail_status=[""] * len(methods), min_gap=nan, reference_error=nan)
         scene = _scene(spec, mobility=model, repulsion_strength=default_repulsion_strength(gap=gap))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", EnsembleFailureWarning)
             prep = limit_cycle_run(scene, cycle_window=probe, rtol=1e-7, atol=1e-9)
-            start = prep.traj.positions[np.searchsorted(prep.traj.t, prep.start)]
+            start = probe_starts(prep.traj.positions[np.searchsorted(prep.traj.t, prep.start)], starts, spread)
             reference, finer = (simulate(scene, start, duration, dt=every * base_dt, integrator="rk45", rtol=rtol,
                                          atol=rtol * 1e-2) for rtol in (REFERENCE_RTOL, REFERENCE_RTOL / 10))
         if not (prep.traj.ok.all() and reference.ok.all()):
@@ -226,8 +242,8 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
                                     adaptive=False)
                 if not traj.ok.all():
                     if np.isnan(out["largest"][b]):
-                        out["failing"][b] = dt
-                        out["fail_status"][b] = Status(traj.status[0]).name
+                        out["failing"][b], out["failing_survivors"][b] = dt, int(traj.ok.sum())
+                        out["fail_status"][b] = Status(traj.status[~traj.ok][0]).name
                     continue
                 error = _phase_error(traj, reference_angles)
                 if np.isnan(out["largest"][b]):
@@ -248,7 +264,8 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
     field = lambda name: np.moveaxis(np.array([[c.get(name, [np.nan] * len(methods)) for c in row] for row in done],
                                               dtype=float), 1, 2)
     return {"models": models, "methods": methods, "gaps": np.array(gaps), "largest": field("largest"),
-            "failing": field("failing"), "phase_error": field("phase_error"), "accurate": field("accurate"),
+            "failing": field("failing"), "failing_survivors": field("failing_survivors"),
+            "starts": starts, "start_spread": spread, "phase_error": field("phase_error"), "accurate": field("accurate"),
             "accurate_error": field("accurate_error"), "phase_tolerance": tolerance,
             "fail_status": np.moveaxis(np.array([[c["fail_status"] for c in row] for row in done], dtype=str), 1, 2),
             "min_gap": np.array([[c["min_gap"] for c in row] for row in done], dtype=float),
@@ -465,12 +482,17 @@ def write(result: dict, kind: str, study_text: str, path: str, cases: dict | Non
             _annotate(f.create_dataset("contact_gap", data=result["gaps"]), "a",
                       "gap at which the repulsion balances a contact force F_phi (sets W)")
             _annotate(f.create_dataset("largest_stable_dt", data=result["largest"]), "tau",
-                      "largest fixed step (models x methods x gaps) that ran probe_time from the cycle with status OK")
+                      ("largest fixed step (models x methods x gaps) that ran probe_time from the cycle with status OK "
+                       "from every start"))
             _annotate(f.create_dataset("failing_dt", data=result["failing"]), "tau",
                       "the next larger step tried, which failed (NaN: none failed)")
+            f.attrs["starts"], f.attrs["start_spread"] = result["starts"], result["start_spread"]
+            _annotate(f.create_dataset("failing_survivors", data=result["failing_survivors"]), "none",
+                      "how many of the starts (attribute starts, spread start_spread in a) survived the failing "
+                      "step (NaN: none failed)")
             _annotate(f.create_dataset("phase_error", data=result["phase_error"]), "rad",
-                      "largest |phi_i - phi_i,ref| at the probe's end at the largest stable step, against "
-                      f"adaptive rk45 at rtol {REFERENCE_RTOL:g}")
+                      "largest |phi_i - phi_i,ref| over the spheres and starts at the probe's end at the largest "
+                      f"stable step, against adaptive rk45 at rtol {REFERENCE_RTOL:g} from the same starts")
             if result["phase_tolerance"] is not None:
                 f.attrs["phase_tolerance"] = result["phase_tolerance"]
                 _annotate(f.create_dataset("largest_accurate_dt", data=result["accurate"]), "tau",
@@ -667,7 +689,7 @@ def _add_costs(result: dict, path: str) -> None:
 _SCENE_KEYS = ("n", "radius", "stiffness", "mobility")
 SCHEMA = {
     "stability_map": {"scene": _SCENE_KEYS, "map": ("gaps", "methods", "models", "base_dt", "levels", "probe_time",
-                                                    "phase_tolerance")},
+                                                    "phase_tolerance", "starts", "start_spread")},
     "speed_accuracy": {"scene": _SCENE_KEYS,
                        "chart": ("ensembles", "rtol_ref", "reference_integrator", "mobility", "stiffness", "runs")},
     "model_accuracy": {"accuracy": ("models", "cost_n", "devices", "ring_n", "ring_gap", "ring_reference",

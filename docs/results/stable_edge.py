@@ -12,13 +12,12 @@ import numpy as np
 import warp_vortex as wv
 from warp_vortex.analysis import angle
 from warp_vortex.runs import RECORD_INTERVAL, limit_cycle_run
+from warp_vortex.studies import probe_starts
 
 scene = wv.Scene(3, 10.0, 10.0, repulsion_strength=wv.default_repulsion_strength(gap=1e-3))
 prep = limit_cycle_run(scene, cycle_window=40.0, rtol=1e-7, atol=1e-9)
 start = prep.traj.positions[np.searchsorted(prep.traj.t, prep.start), 0]
-rng = np.random.default_rng(0)
-starts = start + 1e-9 * np.concatenate([np.zeros((1, 3, 3)), rng.standard_normal((15, 3, 3))])
-starts[..., 2] = 0.0
+starts = probe_starts(start, 16, 1e-9)
 print(f"{len(starts)} starts within {np.abs(starts - start).max():.1e} a of the limit-cycle state at tau = "
       f"{prep.start:g}; 40 tau of fixed-step RK4")
 print("step (degrees)  survive  phase error of the survivors against dt / 16 (rad)")
