@@ -110,6 +110,19 @@ def test_a_stability_map_of_several_starts_is_the_fate_of_each_start_run_alone()
     assert result["phase_error"][0, 0, 0] == pytest.approx(error, abs=1e-8)
 
 
+def test_a_model_whose_converged_run_fails_has_no_stable_step_and_says_why():
+    """``twobody`` superposed over three spheres drives the pressed pair into overlap even under a converged
+    adaptive integrator (README, model steps): the map stores no step and the status of the failed run."""
+    study = {"scene": {"n": 3, "radius": 10.0, "stiffness": 10.0},
+             "map": {"models": ["twobody"], "methods": ["rk4", "euler"], "gaps": [1e-4], "probe_time": 40.0,
+                     "levels": 2, "starts": 3}}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", wv.TwoBodyWarning)
+        result = studies.stability_map(study, progress=None)
+    assert np.isnan(result["largest"]).all() and np.isnan(result["failing_survivors"]).all()
+    assert result["fail_status"].tolist() == [[["model: STEP_TOO_SMALL"], ["model: STEP_TOO_SMALL"]]]
+
+
 def test_line_speeds_equal_the_numpy_transcription_and_twobody_is_exact_for_the_doublet():
     from . import reference as ref
 

@@ -225,10 +225,11 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
                                          atol=rtol * 1e-2) for rtol in (REFERENCE_RTOL, REFERENCE_RTOL / 10))
         if not (prep.traj.ok.all() and reference.ok.all()):
             failed = prep.traj if not prep.traj.ok.all() else reference
-            out["fail_status"] = ["model: " + Status(failed.status[0]).name] * len(methods)
+            status = Status(failed.status[~failed.ok][0]).name
+            out["fail_status"] = ["model: " + status] * len(methods)
             if progress:
                 progress(f"  {model:8s} contact gap {gap:.0e}: the converged reference run itself fails "
-                         f"({Status(failed.status[0]).name}): no step is stable")
+                         f"({status}): no step is stable")
             return out
         out["min_gap"] = prep.traj.min_distance[0] - 2.0
         reference_angles = _final_angles(reference)
