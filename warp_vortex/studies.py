@@ -255,10 +255,12 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
                     break
             if progress:
                 accurate = "" if tolerance is None else f"; within {tolerance:g} rad at {out['accurate'][b]:.3g}"
+                survived = "" if starts == 1 or np.isnan(out["failing"][b]) else \
+                    f" ({out['failing_survivors'][b]} of {starts} starts survive it)"
                 progress(f"  {model:8s} {method:6s} contact gap {gap:.0e}: largest stable dtau "
                          f"{out['largest'][b]:.3g} ({out['largest'][b] / DEFAULT_DT:.3g} degree, phase error "
                          f"{out['phase_error'][b]:.2g} rad), fails at {out['failing'][b]:.3g} with "
-                         f"{out['fail_status'][b] or '-'}{accurate}")
+                         f"{out['fail_status'][b] or '-'}{survived}{accurate}")
         return out
 
     done = [[cases.case(f"{model} gap {gap!r}", lambda: ladder(model, gap)) for gap in gaps] for model in models]
