@@ -584,6 +584,8 @@ def plot(result: dict, kind: str, png: str, title: str = "") -> None:
                               color=line.get_color())
         tolerance = result.get("phase_tolerance")
         note = "" if tolerance is None else f"; dashed: within {tolerance:g} rad"
+        if result.get("starts", 1) > 1:
+            note += f"; stable: all {result['starts']} starts"
         names = [result["methods"][0]] if by_model else result["models"]
         for ax, name in zip(axes[0], names):
             ax.axhline(1.0, color="k", ls=":", lw=1)
