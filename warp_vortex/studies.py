@@ -584,8 +584,7 @@ def plot(result: dict, kind: str, png: str, title: str = "") -> None:
                               color=line.get_color())
         tolerance = result.get("phase_tolerance")
         note = "" if tolerance is None else f"; dashed: within {tolerance:g} rad"
-        if result.get("starts", 1) > 1:
-            note += f"; stable: all {result['starts']} starts"
+        starts = result.get("starts", 1)
         names = [result["methods"][0]] if by_model else result["models"]
         for ax, name in zip(axes[0], names):
             ax.axhline(1.0, color="k", ls=":", lw=1)
@@ -593,7 +592,7 @@ def plot(result: dict, kind: str, png: str, title: str = "") -> None:
             ax.set_xlabel("contact gap set by W (units a)")
             ax.set_ylabel("largest stable step (degrees of orbit)" if tolerance is None else
                           "largest stable / accurate step (degrees)")
-            ax.set_title(f"{name}: {title}")
+            ax.set_title(f"{name}: {title}" + (f" (stable: all {starts} starts)" if starts > 1 else ""))
             ax.legend(fontsize=8)
     elif kind == "model_accuracy":
         rows = result["rows"]
