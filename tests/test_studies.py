@@ -1,5 +1,6 @@
 """Integrator studies: the Pareto front, and a small stability map checked by direct runs."""
 
+import inspect
 import re
 import warnings
 
@@ -190,7 +191,7 @@ def _interrupt_on_call(monkeypatch, module, name, call):
     real, calls = getattr(module, name), []
 
     def wrapped(*args, **kwargs):
-        calls.append(args)
+        calls.append((args, kwargs))
         if len(calls) == call:
             raise _Interrupt
         return real(*args, **kwargs)
@@ -303,20 +304,27 @@ def test_a_resumed_model_accuracy_study_gives_the_types_of_a_fresh_one(tmp_path,
 
 def test_speed_accuracy_rows_are_the_direct_runs_against_the_reference_and_survive_a_resume(tmp_path, monkeypatch):
     """Each row's error is |<Omega>_run - <Omega>_ref| of limit_cycle_run called directly; interrupted at
-    the second run, the resumed study runs only that one and gives the same rows."""
+    the second run, the resumed study runs only that one and gives the same rows.  Each timed run follows
+    a short run of the same configuration, so that its cost leaves out compiling and loading the kernels
+    (a first run in a process measured 0.96 CPU s per ensemble, the same run again 0.30)."""
     text = ('[study]\nkind = "speed_accuracy"\n[scene]\nn = 3\nradius = 10.0\n[chart]\nensembles = 1\n'
             'rtol_ref = 1e-8\nstiffness = [10.0]\n[[chart.runs]]\nintegrator = "rk23"\n'
             'values = [1e-4, 1e-6]\n')
     spec = tmp_path / "chart.toml"
     spec.write_text(text)
     out = tmp_path / "chart.h5"
-    _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 4)  # reference, its check, first run, second
+    _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 6)  # reference, its check, 2 x (warm-up, run)
     with pytest.raises(_Interrupt):
         studies.run_study(str(spec), str(out), progress=None)
     monkeypatch.undo()
     calls = _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 0)
     rows = studies.run_study(str(spec), str(out), progress=None)["rows"]
-    assert len(calls) == 1 and [r["value"] for r in rows] == [1e-4, 1e-6]
+    assert len(calls) == 2 and [r["value"] for r in rows] == [1e-4, 1e-6]
+    default_window = inspect.signature(wv.runs.limit_cycle_run).parameters["cycle_window"].default
+    (warm_scene,), warm = calls[0]
+    (timed_scene,), timed = calls[1]
+    assert warm_scene == timed_scene and warm.pop("t_end") < timed.pop("t_end") / 100
+    assert warm.pop("cycle_window") < timed.pop("cycle_window", default_window) / 100 and warm == timed
     scene = wv.Scene(3, 10.0, 10.0)
     ref = wv.runs.limit_cycle_run(scene, count=1, integrator="rk45", rtol=1e-8, atol=1e-10, threads=1)
     for row in rows:

@@ -52,6 +52,10 @@ from .runs import RECORD_INTERVAL, limit_cycle_run
 from .scene import Scene, default_repulsion_strength
 from .simulate import DEFAULT_DT, EnsembleFailureWarning, Status, simulate
 
+WARM_UP_WINDOW = 16 * RECORD_INTERVAL
+"""Reduced time of the short run of each speed-accuracy configuration before the timed one (the fewest
+frames the harmonic fit takes, and more): the timed cost excludes compiling and loading the kernels."""
+
 REFERENCE_RTOL = 1e-10
 """rtol of the stability map's adaptive rk45 reference over the probe (atol = rtol / 100, in a)."""
 
@@ -315,10 +319,12 @@ def speed_accuracy(study: dict, progress=print, cases: Cases | None = None) -> d
             opts.update(rtol=float(value), atol=float(value) * 1e-2)
         else:
             opts.update(dt=DEFAULT_DT / float(value), adaptive=False)
+        scene = base.replace(precision=precision)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", EnsembleFailureWarning)
-            run = limit_cycle_run(base.replace(precision=precision), count=count, t_end=ref["t_end"], threads=1,
-                                  **opts)
+            limit_cycle_run(scene, count=count, t_end=2 * WARM_UP_WINDOW, cycle_window=WARM_UP_WINDOW, threads=1,
+                            **opts)  # compiles and loads the kernels, which the timed run would count
+            run = limit_cycle_run(scene, count=count, t_end=ref["t_end"], threads=1, **opts)
         ok = bool(run.traj.ok.all())
         cost = run.cpu_time / count
         err_w = _worst(run.mean_frequency - np.array(ref["mean_frequency"], dtype=float)) if ok else np.nan
