@@ -124,6 +124,14 @@ def test_a_model_whose_converged_run_fails_has_no_stable_step_and_says_why():
     assert result["fail_status"].tolist() == [[["model: STEP_TOO_SMALL"], ["model: STEP_TOO_SMALL"]]]
 
 
+@pytest.mark.parametrize("key, value", [("starts", 0), ("starts", 2.5), ("start_spread", -1e-9),
+                                        ("start_spread", float("nan"))])
+def test_a_bad_start_count_or_spread_is_refused_by_name_before_anything_runs(key, value):
+    study = {"scene": {"n": 3}, "map": {"gaps": [1e-3], "methods": ["rk4"], key: value}}
+    with pytest.raises(ValueError, match=rf"map\.{key} = "):
+        studies.stability_map(study, progress=None)
+
+
 def test_line_speeds_equal_the_numpy_transcription_and_twobody_is_exact_for_the_doublet():
     from . import reference as ref
 

@@ -200,7 +200,7 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
     base_dt = positive_real("map.base_dt", study["map"].get("base_dt", DEFAULT_DT), "must be a reduced step > 0")
     levels = positive_integer("map.levels", study["map"].get("levels", 13), "the step is halved levels - 1 times")
     probe = positive_real("map.probe_time", study["map"].get("probe_time", 100.0), "must be a reduced time > 0")
-    starts = positive_integer("map.starts", study["map"].get("starts", 1), "the starts probed at every step")
+    starts = positive_integer("map.starts", study["map"].get("starts", 1), "must be a whole number >= 1 of starts probed at every step")
     spread = positive_real("map.start_spread", study["map"].get("start_spread", 1e-9),
                            "the spread of the starts in a, > 0")
     tolerance = study["map"].get("phase_tolerance")
