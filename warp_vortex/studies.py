@@ -200,7 +200,8 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
     base_dt = positive_real("map.base_dt", study["map"].get("base_dt", DEFAULT_DT), "must be a reduced step > 0")
     levels = positive_integer("map.levels", study["map"].get("levels", 13), "the step is halved levels - 1 times")
     probe = positive_real("map.probe_time", study["map"].get("probe_time", 100.0), "must be a reduced time > 0")
-    starts = positive_integer("map.starts", study["map"].get("starts", 1), "must be a whole number >= 1 of starts probed at every step")
+    starts = positive_integer("map.starts", study["map"].get("starts", 1),
+                              "must be a whole number >= 1 of starts probed at every step")
     spread = positive_real("map.start_spread", study["map"].get("start_spread", 1e-9),
                            "the spread of the starts in a, > 0")
     tolerance = study["map"].get("phase_tolerance")
@@ -272,8 +273,8 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
                                               dtype=float), 1, 2)
     return {"models": models, "methods": methods, "gaps": np.array(gaps), "largest": field("largest"),
             "failing": field("failing"), "failing_survivors": field("failing_survivors"),
-            "starts": starts, "start_spread": spread, "phase_error": field("phase_error"), "accurate": field("accurate"),
-            "accurate_error": field("accurate_error"), "phase_tolerance": tolerance,
+            "starts": starts, "start_spread": spread, "phase_error": field("phase_error"),
+            "accurate": field("accurate"), "accurate_error": field("accurate_error"), "phase_tolerance": tolerance,
             "fail_status": np.moveaxis(np.array([[c["fail_status"] for c in row] for row in done], dtype=str), 1, 2),
             "min_gap": np.array([[c["min_gap"] for c in row] for row in done], dtype=float),
             "reference_error": np.array([[c.get("reference_error", np.nan) for c in row] for row in done], dtype=float),
