@@ -225,8 +225,8 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", EnsembleFailureWarning)
             prep = limit_cycle_run(scene, cycle_window=probe, rtol=1e-7, atol=1e-9)
-            start = probe_starts(prep.traj.positions[np.searchsorted(prep.traj.t, prep.start)], starts, spread)
-            reference, finer = (simulate(scene, start, duration, dt=every * base_dt, integrator="rk45", rtol=rtol,
+            x0 = probe_starts(prep.traj.positions[np.searchsorted(prep.traj.t, prep.start)], starts, spread)
+            reference, finer = (simulate(scene, x0, duration, dt=every * base_dt, integrator="rk45", rtol=rtol,
                                          atol=rtol * 1e-2) for rtol in (REFERENCE_RTOL, REFERENCE_RTOL / 10))
         if not (prep.traj.ok.all() and reference.ok.all()):
             failed = prep.traj if not prep.traj.ok.all() else reference
@@ -244,7 +244,7 @@ def stability_map(study: dict, progress=print, cases: Cases | None = None) -> di
                 dt = base_dt * 2.0**-k
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", EnsembleFailureWarning)
-                    traj = simulate(scene, start, duration, dt=dt, integrator=method, record_every=every * 2**k,
+                    traj = simulate(scene, x0, duration, dt=dt, integrator=method, record_every=every * 2**k,
                                     adaptive=False)
                 if not traj.ok.all():
                     if np.isnan(out["largest"][b]):
