@@ -103,6 +103,33 @@ def test_joined_trajectory_keeps_failed_ensembles_frozen():
     np.testing.assert_array_equal(joined.positions[len(first.t):, 0], more.positions[1:, 0])
 
 
+def test_joins_grow_one_buffer_and_leave_earlier_trajectories_as_they_were():
+    """A chain of joins (as a run in segments makes) equals concatenating the frames; later joins write into
+    the buffer of the earlier result instead of copying it, and two joins from one trajectory (a branch)
+    leave each other and their common start unchanged."""
+    x0 = wv.perturbed_clusters(SCENE, 2, 0.05, seed=2)
+    run = lambda x, frames: wv.simulate(SCENE, x, frames * 0.1, dt=0.01, record_every=10)
+    pieces = [run(x0, 4)]
+    for frames in (3, 5, 2):
+        pieces.append(run(pieces[-1].positions[-1], frames))
+    chain = [pieces[0]]
+    for more in pieces[1:]:
+        chain.append(segments.join(chain[-1], more))
+    concatenated = np.concatenate([pieces[0].positions] + [p.positions[1:] for p in pieces[1:]])
+    for k, traj in enumerate(chain):
+        np.testing.assert_array_equal(traj.positions, concatenated[:len(traj.t)])
+        np.testing.assert_allclose(traj.t, np.arange(len(traj.t)) * 0.1, rtol=1e-12, atol=1e-14)
+        assert len(traj.t) == 5 + sum((3, 5, 2)[:k])
+    assert np.shares_memory(chain[3].positions, chain[1].positions)  # grown in place, not copied
+    start, left, right = chain[1], run(chain[1].positions[-1], 2), run(chain[1].positions[-1] * 1.01, 3)
+    kept = start.positions.copy()
+    a, b = segments.join(start, left), segments.join(start, right)
+    np.testing.assert_array_equal(a.positions[len(start.t):], left.positions[1:])
+    np.testing.assert_array_equal(b.positions[len(start.t):], right.positions[1:])
+    np.testing.assert_array_equal(start.positions, kept)
+    np.testing.assert_array_equal(chain[3].positions, concatenated)
+
+
 @pytest.mark.parametrize("integrator", ["rk4", "rk45"])
 def test_a_run_in_segments_does_not_simulate_its_failed_ensembles_again(integrator, monkeypatch):
     """The colliding pair of the test above fails in the first of four segments: the segmented run ends as

@@ -14,6 +14,7 @@ import json
 import math
 import os
 import warnings
+import weakref
 
 import numpy as np
 
@@ -155,18 +156,45 @@ def continued(traj: Trajectory) -> dict:
     return {} if traj.next_step is None else {"first_step": traj.next_step}
 
 
+_CLAIMED: dict[int, int] = {}
+"""id of a frame buffer made by :func:`_appended` -> how many of its leading frames are in use."""
+
+
+def _appended(head: np.ndarray, tail: np.ndarray) -> np.ndarray:
+    """``head`` followed by ``tail`` along axis 0, as the leading part of a buffer with room to spare.
+
+    If ``head`` is the whole used part of such a buffer and it has room, ``tail`` is written after it and
+    nothing else is copied; otherwise a buffer twice the size needed is made.  A run joined from S segments
+    so copies each frame about twice in all, where concatenating copies it S / 2 times on average.  Room
+    that is never written costs no memory on systems that commit pages on first touch.
+    """
+    need = len(head) + len(tail)
+    buffer = head.base
+    if not (isinstance(buffer, np.ndarray) and _CLAIMED.get(id(buffer)) == len(head) and len(buffer) >= need
+            and buffer.shape[1:] == head.shape[1:] and buffer.dtype == head.dtype == tail.dtype
+            and head.ctypes.data == buffer.ctypes.data):
+        buffer = np.empty((2 * need, *head.shape[1:]), dtype=np.result_type(head, tail))
+        buffer[:len(head)] = head
+        weakref.finalize(buffer, _CLAIMED.pop, id(buffer), None)
+    buffer[len(head):need] = tail
+    _CLAIMED[id(buffer)] = need
+    return buffer[:need]
+
+
 def join(first: Trajectory, more: Trajectory) -> Trajectory:
-    """``first`` continued by ``more`` (which started from its last frame); failed ensembles stay frozen."""
+    """``first`` continued by ``more`` (which started from its last frame); failed ensembles stay frozen.
+
+    The frames of the result may share memory with ``first``'s (the frames ``first`` has are not changed)."""
     frozen = ~first.ok
-    positions = more.positions[1:].copy()
-    positions[:, frozen] = first.positions[-1, frozen]
+    t = _appended(first.t, more.t[1:] + first.t[-1])
+    positions = _appended(first.positions, more.positions[1:])
+    positions[len(first.t):, frozen] = first.positions[-1, frozen]
     status = np.where(frozen, first.status, more.status)
     fail_time = np.where(frozen, first.fail_time, more.fail_time + first.t[-1])
     provenance = dict(first.provenance, wall_time=first.provenance.get("wall_time", 0.0)
                       + more.provenance.get("wall_time", 0.0))
     return dataclasses.replace(
-        first, t=np.concatenate([first.t, more.t[1:] + first.t[-1]]),
-        positions=np.concatenate([first.positions, positions]), status=status, fail_time=fail_time,
+        first, t=t, positions=positions, status=status, fail_time=fail_time,
         min_distance=np.minimum(first.min_distance, np.where(frozen, np.inf, more.min_distance)),
         steps=first.steps + np.where(frozen, 0, more.steps),
         rejected=first.rejected + np.where(frozen, 0, more.rejected), provenance=provenance,
