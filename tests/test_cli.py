@@ -100,6 +100,35 @@ def test_cycle_output_holds_the_printed_numbers_and_the_trajectory_they_come_fro
     assert "exists" in capsys.readouterr().err
 
 
+def test_cycle_window_only_stores_the_window_of_the_full_run_and_its_numbers(tmp_path, capsys):
+    """``cycle --window-only -o``: the stored frames are the full run's from the last frame at or before the
+    analysed window (bit for bit), every stored number but the transition time is the full run's to
+    rounding, and the transition time is NaN, not a number from a cut trajectory."""
+    import numpy as np
+
+    from warp_vortex import open_results
+
+    command = ["cycle", "--rtol", "1e-6", "--quiet", "--ensembles", "2", "-o"]
+    assert cli.main(command + [str(tmp_path / "full.h5")]) == 0
+    assert cli.main(["cycle", "--window-only"] + command[1:] + [str(tmp_path / "window.h5")]) == 0
+    assert "(frames kept from " in capsys.readouterr().out
+    with open_results(tmp_path / "full.h5") as res:
+        full, full_summary = res.trajectory(0).load(), res.point_summary(0)
+    with open_results(tmp_path / "window.h5") as res:
+        kept, summary = res.trajectory(0).load(), res.point_summary(0)
+        start = res.group(0)["summary/omega_star"].attrs["window"][0]
+    first = len(full.t) - len(kept.t)
+    assert full.t[first] <= start < full.t[first + 1]
+    np.testing.assert_array_equal(kept.positions, full.positions[first:])
+    for name, values in full_summary.items():
+        if name == "transition_time":
+            assert np.isfinite(values).all() and np.isnan(summary[name]).all()
+        elif name == "cycle_type":
+            np.testing.assert_array_equal(summary[name], values)
+        else:
+            np.testing.assert_allclose(summary[name], values, rtol=1e-11, err_msg=name)
+
+
 def test_an_interrupted_cycle_output_goes_on_from_its_checkpoint(tmp_path, capsys, monkeypatch):
     """Ctrl-C after the first segment keeps OUT.h5.unfinished; the same command then ends with the trajectory
     of an uninterrupted run to another file, bit for bit, and removes the unfinished file; other options

@@ -219,6 +219,57 @@ def test_a_checkpointed_limit_cycle_run_resumed_after_an_interruption_ends_as_th
         runs.limit_cycle_run(SCENE, checkpoint=seen.append, max_steps=10, **kwargs)
 
 
+def test_a_limit_cycle_run_that_keeps_only_its_window_has_the_same_numbers_and_resumes(tmp_path):
+    """keep_transient=False (K = 100, a 300-tau window: the run is extended once): the frames kept are the
+    last of the run that keeps all, from the last frame at or before the analysed window, and the numbers
+    are the same to rounding (transition_time NaN: not kept).  Checkpointed, stopped after its second checkpoint and
+    resumed from the file, it ends bit for bit as the uninterrupted checkpointed run; part files holding
+    only dropped frames are deleted, so the checkpoint holds no frame before the window's segment."""
+    scene = wv.Scene(3, 10.0, 100.0)
+    kwargs = {"count": 2, "amplitude": 0.01, "seed": 0, "cycle_window": 300.0}
+    full = runs.limit_cycle_run(scene, **kwargs)
+    window = runs.limit_cycle_run(scene, keep_transient=False, **kwargs)
+    k = len(full.traj.t) - len(window.traj.t)
+    assert full.traj.t[k] <= full.traj.t[-1] - 300.0 < full.traj.t[k + 1]
+    assert full.traj.t[-1] > runs.transition_estimate(scene, 0.01) + 300.0 + 1.0  # extended
+    np.testing.assert_array_equal(window.traj.positions, full.traj.positions[k:])
+    np.testing.assert_array_equal(window.traj.t, full.traj.t[k:])
+    np.testing.assert_array_equal(window.periodic, full.periodic)
+    np.testing.assert_array_equal(window.cycle_type, full.cycle_type)
+    for name in ("mean_frequency", "period", "omega_star", "harmonic_ratios", "velocity_range"):  # phases unwrap
+        np.testing.assert_allclose(getattr(window, name), getattr(full, name), rtol=1e-11, err_msg=name)  # elsewhere
+    assert full.periodic.all() and np.isfinite(full.transition_time).all() and np.isnan(window.transition_time).all()
+
+    path, saves = str(tmp_path / "cycle.h5.unfinished"), []
+
+    class Stop(Exception):
+        pass
+
+    def save(traj, stop_at=None):
+        segments.save_checkpoint(path, traj, "the run")
+        saves.append((len(traj.t), sorted(p.name for p in tmp_path.iterdir())))
+        if len(saves) == stop_at:
+            raise Stop
+
+    with pytest.raises(Stop):
+        runs.limit_cycle_run(scene, keep_transient=False, checkpoint=lambda traj: save(traj, 2), **kwargs)
+    assert saves[0][0] == saves[1][0] == 1  # 0..300 and 300..600 tau: only the segments' last frames are kept
+    assert saves[1][1] == ["cycle.h5.unfinished", "cycle.h5.unfinished.frames-1"]  # frames-0 dropped, deleted
+    kept = segments.load_checkpoint(path, "the run", scene)
+    resumed = runs.limit_cycle_run(scene, keep_transient=False, resume=kept, checkpoint=save, **kwargs)
+    seen = []
+    whole = runs.limit_cycle_run(scene, keep_transient=False, checkpoint=seen.append, **kwargs)
+    np.testing.assert_array_equal(resumed.traj.positions, whole.traj.positions)
+    np.testing.assert_array_equal(resumed.traj.t, whole.traj.t)
+    np.testing.assert_array_equal(resumed.mean_frequency, whole.mean_frequency)
+    np.testing.assert_allclose(whole.traj.positions, window.traj.positions, rtol=0, atol=1e-8)  # 5e-10: rounding,
+    np.testing.assert_allclose(whole.mean_frequency, full.mean_frequency, rtol=1e-12)  # grown by the transient
+    assert max(len(t.t) for t in seen) <= len(window.traj.t) + 1  # never more than the window's frames
+    final = segments.load_checkpoint(path, "the run", scene)
+    frame = whole.traj.t[1] - whole.traj.t[0]
+    assert final.t[0] > whole.traj.t[0] - 300.0 - frame and final.t[-1] == whole.traj.t[-1]  # one segment more
+
+
 def test_a_checkpoint_writes_each_frame_once_and_survives_an_interruption_between_its_files(tmp_path, monkeypatch):
     """Three checkpoints of a run growing by 4 and 3 frames: the part files hold 5, 4 and 3 frames and an
     earlier part is not rewritten; a save interrupted after its part file (before the main file) leaves the
@@ -270,3 +321,29 @@ def test_a_checkpoint_writes_each_frame_once_and_survives_an_interruption_betwee
     np.testing.assert_array_equal(segments.load_checkpoint(path, "the run", SCENE).positions, whole.positions)
     shown = show_lines(path)
     assert f"tau 0..{whole.t[11]:g} in 12 frames" in shown[1] and "in 1 part files" in shown[2]
+
+
+def test_a_checkpoint_of_a_run_that_dropped_its_first_frames_starts_afresh_and_survives_an_interruption(
+        tmp_path, monkeypatch):
+    """After 5 frames, a run that now keeps only frames 7..11 (record_from) does not go on from the frames
+    saved: the checkpoint starts afresh in a part file of a new name, which an interruption before the main
+    file leaves unlisted (the previous checkpoint reads back); once the main file is written, the old part
+    is deleted and the checkpoint reads back as the kept frames."""
+    x0 = wv.perturbed_clusters(SCENE, 2, 0.05, seed=2)
+    whole = wv.simulate(SCENE, x0, 1.1, dt=0.01, record_every=10)
+    frames = lambda a, b: dataclasses.replace(whole, t=whole.t[a:b], positions=whole.positions[a:b])
+    path = str(tmp_path / "run.unfinished")
+    segments.save_checkpoint(path, frames(0, 5), "the run")
+    original = segments.written_beside
+    monkeypatch.setattr(segments, "written_beside",
+                        lambda target: (_ for _ in ()).throw(KeyboardInterrupt) if target == path else original(target))
+    with pytest.raises(KeyboardInterrupt):
+        segments.save_checkpoint(path, frames(7, 12), "the run")
+    monkeypatch.setattr(segments, "written_beside", original)
+    np.testing.assert_array_equal(segments.load_checkpoint(path, "the run", SCENE).positions, whole.positions[:5])
+    segments.save_checkpoint(path, frames(7, 12), "the run")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.unfinished", "run.unfinished.frames-1"]
+    kept = segments.load_checkpoint(path, "the run", SCENE)
+    np.testing.assert_array_equal(kept.positions, whole.positions[7:12])
+    np.testing.assert_array_equal(kept.t, whole.t[7:12])
+    assert f"tau {whole.t[7]:g}..{whole.t[11]:g} in 5 frames" in show_lines(path)[1]

@@ -129,12 +129,34 @@ def test_initial_overlap_is_reported_at_time_zero():
     ({"integrator": "rk45", "adaptive": "no"}, "adaptive = 'no' is invalid"), ({"threads": True}, "threads = True"),
     ({"initial": np.zeros((0, 2, 3))}, r"initial has shape \(0, 2, 3\); expected \(E, 2, 3\) with E >= 1"),
     ({"t_end": 5.0, "dt": 1e-12}, r"the trajectory would hold 5000000000001 frames .* GiB"),
+    ({"record_from": -0.5}, r"record_from = -0.5 is invalid: .* in \[0, t_end = 1\]"),
+    ({"record_from": 1.5}, "record_from = 1.5 is invalid"), ({"record_from": True}, "record_from = True"),
+    ({"record_from": float("nan")}, "record_from = nan is invalid"), ({"record_from": "end"}, "record_from = 'end'"),
 ])
 def test_bad_run_arguments_are_refused(kwargs, match):
     scene = wv.Scene(2, 10.0, 1.0)
     args = {"initial": wv.regular_cluster(scene), "t_end": 1.0, **kwargs}
     with pytest.raises(ValueError, match=match):
         wv.simulate(scene, **args)
+
+
+@pytest.mark.parametrize("integrator, options", [("rk4", {}), ("rk45", {"rtol": 1e-8})])
+def test_record_from_keeps_the_last_frames_of_the_whole_run(integrator, options):
+    """The frames kept from record_from on are those of the run that keeps all (bit for bit), from the last
+    frame at or before record_from; a value on a frame (to rounding) keeps that frame, t_end keeps only the
+    last."""
+    scene = wv.Scene(3, 10.0, 10.0)
+    x0 = wv.perturbed_clusters(scene, 3, 0.05, seed=1)
+    run = lambda **more: wv.simulate(scene, x0, 20.0, dt=0.01, record_every=10, integrator=integrator, **options,
+                                     **more)
+    whole = run()  # frames every 0.1 tau
+    for record_from, first in ((0.0, 0), (0.05, 0), (0.1, 1), (0.3 * 1.000000000001, 3), (7.33, 73), (19.95, 199),
+                               (20.0, 200)):
+        kept = run(record_from=record_from)
+        np.testing.assert_array_equal(kept.t, whole.t[first:])
+        np.testing.assert_array_equal(kept.positions, whole.positions[first:])
+        np.testing.assert_array_equal(kept.status, whole.status)
+        np.testing.assert_array_equal(kept.steps, whole.steps)
 
 
 def test_numpy_scalars_are_valid_run_arguments():

@@ -190,6 +190,10 @@ MALFORMED = [
     (sweep_text(analysis="compute = ['characteristic_frequency']\nstart = 1.9\n"), ["characteristic_frequency",
                                                                                      "frames"]),
     (sweep_text(run="t_end = 2.0\ncheckpoint_every = 0.0\n"), ["checkpoint_every = 0.0", "> 0"]),
+    (sweep_text(run="t_end = 2.0\nrecord_from = -1.0\n"), ["record_from = -1.0", "[0, t_end = 2]"]),
+    (sweep_text(run="t_end = 2.0\nrecord_from = 2.5\n"), ["record_from = 2.5 is invalid"]),
+    (sweep_text(run="t_end = 2.0\nrecord_from = 1.0\n", analysis="compute = ['limit_cycle']\nstart = 0.5\n"),
+     ["start = 0.5 is before the first frame kept", "record_from = 1"]),
     (sweep_text(run="t_end = 2.0\nintegrator = 'rk45'\nmax_steps = 10\ncheckpoint_every = 1.0\n"),
      ["max_steps", "checkpoint_every", "per segment"]),
     ("[scene\nn = 3\n", ["not valid TOML"]),
@@ -530,6 +534,31 @@ def test_a_point_interrupted_between_checkpoints_resumes_and_ends_as_the_uninter
             got = res.trajectory(i).load().positions
             np.testing.assert_array_equal(got, whole.trajectory(i).load().positions)
             np.testing.assert_allclose(got, plain.trajectory(i).load().positions, rtol=0, atol=1e-12)
+
+
+def test_record_from_stores_the_last_frames_of_the_full_sweep_in_one_go_and_in_checkpointed_segments(tmp_path):
+    """[run] record_from = 4 (of 6 tau): each point stores the full sweep's frames from the last at or
+    before tau = 4, bit for bit in one go and to rounding in checkpointed segments of 2 tau, and the same
+    mean frequency over [4.5, 6]; the point records record_from."""
+    window = "[analysis]\ncompute = ['mean_frequency']\nstart = 4.5\n"
+    run_sweep(CHECKPOINTED + window, tmp_path / "full.h5", progress=False)
+    run_sweep(CHECKPOINTED + "record_from = 4.0\n" + window, tmp_path / "kept.h5", progress=False)
+    run_sweep(CHECKPOINTED + "record_from = 4.0\ncheckpoint_every = 2.0\n" + window, tmp_path / "segments.h5",
+              progress=False)
+    with results.open_results(tmp_path / "full.h5") as full, results.open_results(tmp_path / "kept.h5") as kept, \
+            results.open_results(tmp_path / "segments.h5") as parts:
+        for i in (0, 1):
+            whole, tail, pieces = (f.trajectory(i).load() for f in (full, kept, parts))
+            first = len(whole.t) - len(tail.t)
+            assert whole.t[first] <= 4.0 < whole.t[first + 1]
+            np.testing.assert_array_equal(tail.positions, whole.positions[first:])
+            np.testing.assert_allclose(pieces.positions, tail.positions, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(pieces.t, tail.t, rtol=1e-14)
+            for f in (kept, parts):
+                np.testing.assert_allclose(f.point_summary(i)["mean_frequency"],
+                                           full.point_summary(i)["mean_frequency"], rtol=1e-12)
+                assert f.group(i).attrs["record_from"] == 4.0
+    assert not list(tmp_path.glob("segments.h5.point-*"))
 
 
 def test_a_trajectory_read_from_a_results_file_continues_as_the_longer_run(tmp_path):

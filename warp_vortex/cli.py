@@ -208,7 +208,8 @@ def _cycle(args) -> int:
         if pathlib.Path(args.output).exists():
             raise ValueError(f"-o {args.output} exists: cycle writes a new file (remove it or choose another name)")
         unfinished = f"{args.output}.unfinished"
-        identity = json.dumps({name: getattr(args, name) for name in CYCLE_IDENTITY})
+        identity = json.dumps({name: getattr(args, name) for name in CYCLE_IDENTITY}
+                              | ({"window_only": True} if args.window_only else {}))
         resume = segments.load_checkpoint(unfinished, identity, scene)
         if resume is not None:
             print(f"resuming {unfinished}: tau 0..{resume.t[-1]:g} already computed")
@@ -216,7 +217,8 @@ def _cycle(args) -> int:
     try:
         result = limit_cycle_run(scene, count=args.ensembles, amplitude=args.amplitude, seed=args.seed,
                                  t_end=args.t_end, device=args.device, progress=not args.quiet,
-                                 checkpoint=checkpoint, resume=resume, **options)
+                                 checkpoint=checkpoint, resume=resume, keep_transient=not args.window_only,
+                                 **options)
     except KeyboardInterrupt:
         if args.output and os.path.exists(unfinished):
             _say_kept(unfinished)
@@ -224,7 +226,8 @@ def _cycle(args) -> int:
     traj = result.traj
     rtol_text = f" rtol={tolerances['rtol']:g}" if tolerances else ""
     print(f"N={scene.n}  R/a={scene.radius:g}  K={scene.stiffness:g}  mobility={scene.mobility}  "
-          f"integrator={traj.integrator}{rtol_text}  tau 0..{traj.t[-1]:g}, cycle analysed from {result.start:g}")
+          f"integrator={traj.integrator}{rtol_text}  tau 0..{traj.t[-1]:g}, cycle analysed from {result.start:g}"
+          + (f" (frames kept from {traj.t[0]:g})" if traj.t[0] > 0 else ""))
     print(f"Omega_N/Omega_1 of the regular cluster: {result.omega_n:.6f}")
     print(f"cost: {result.wall_time:.2f} s wall, {int(traj.steps.sum())} accepted steps over the "
           f"{len(traj.steps)} ensembles")
@@ -367,6 +370,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="relative tolerance of adaptive methods (default 1e-8; atol = rtol / 100 in a)")
     cyc.add_argument("--device", default="cpu", help="Warp device (default cpu)")
     cyc.add_argument("--quiet", action="store_true", help="no progress bar")
+    cyc.add_argument("--window-only", action="store_true",
+                     help="keep (and store) only the frames of the analysed window, not the transient: for many "
+                          "ensembles whose frames would not fit in memory; the transition time is then not "
+                          "computed")
     cyc.add_argument("-o", "--output", default=None, metavar="OUT.h5",
                      help="also store the trajectories and every number printed in this new HDF5 results file; "
                           "the run so far is kept in OUT.h5.unfinished after every segment of 600 tau, and the "

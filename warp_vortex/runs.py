@@ -38,7 +38,7 @@ from .integrators import tableau
 from .linear import stability
 from .paths import written_beside
 from .scene import Scene, perturbed_clusters
-from .segments import extended, resumable, simulate_in_segments
+from .segments import extended, frames_done, kept_from, resumable, simulate_in_segments
 from .simulate import DEFAULT_DT, Trajectory, _step_plan, simulate
 
 LIMIT_CYCLE_RUN = {"integrator": "rk45", "rtol": 1e-8, "atol": 1e-10}
@@ -119,7 +119,7 @@ def transition_estimate(scene: Scene, amplitude: float) -> float:
 def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed: int = 0,
                     t_end: float | None = None, cycle_window: float = 600.0, initial=None,
                     device=None, progress: bool | None = None, extensions: int = 4, checkpoint=None,
-                    resume: Trajectory | None = None, **run) -> CycleRun:
+                    resume: Trajectory | None = None, keep_transient: bool = True, **run) -> CycleRun:
     """Simulate ``count`` randomly perturbed regular clusters into the limit cycle and analyse it.
 
     ``amplitude``: relative random displacement (:func:`perturbed_clusters`); ``t_end`` and
@@ -138,6 +138,12 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
     adaptive controller's next step (``Trajectory.next_step``), which agrees with one unsegmented run to
     rounding (1e-14 in the positions).  ``resume``: such a trajectory, from a checkpoint of the same call;
     the run goes on from it and ends as the uninterrupted checkpointed run would have, bit for bit.
+
+    ``keep_transient``: False keeps only the frames of the analysed window (from ``t_end - cycle_window`` on;
+    an extension drops the frames that leave it), for many ensembles with long transients whose frames
+    would not fit in memory.  The numbers are the same to rounding (1e-13: phases unwrap from another
+    frame) but ``transition_time`` (NaN: the transition is not kept); ``traj.t`` starts at the last frame
+    at or before the window's start.
     """
     cycle_window = positive_real("cycle_window", cycle_window, "the analysed window must be a finite reduced time > 0")
     if t_end is not None:
@@ -162,28 +168,35 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
         raise ValueError(f"cycle_window = {cycle_window!r} is invalid: the analysis needs at least 6 frames and "
                          f"frames come every {every * dt:.4g} tau, so cycle_window >= {6 * every * dt:.4g}")
     x0 = perturbed_clusters(scene, count, amplitude, seed) if initial is None else initial
+    if not isinstance(keep_transient, (bool, np.bool_)):
+        raise ValueError(f"keep_transient = {keep_transient!r} is invalid: must be True (all frames) or False "
+                         "(only the analysed window's)")
     clock, cpu = time.perf_counter(), time.process_time()
     frames, dtau = _step_plan(t_end, dt, every)
     frame = every * dtau
     segment = max(1, round(cycle_window / frame))  # frames of a checkpointed segment and of an extension
     common = {"record_every": every, "device": device, "progress": progress, **options}
-    if resume is not None and len(resume.t) - 1 > frames:  # interrupted in the extensions
+    window = lambda end: 0.0 if keep_transient else max(0.0, end - cycle_window)  # record_from, run to end
+    if resume is not None and frames_done(resume, frame) > frames:  # interrupted in the extensions
         traj = resumable(resume, x0, frames + (extensions if automatic else 0) * segment, frame)
     elif checkpoint is None and resume is None:
-        traj = simulate(scene, x0, t_end, dt=dt, **common)
+        traj = simulate(scene, x0, t_end, dt=dt, record_from=window(frames * frame), **common)
     else:
-        traj = simulate_in_segments(scene, x0, t_end, cycle_window, checkpoint, resume, dt=dt, **common)
+        traj = simulate_in_segments(scene, x0, t_end, cycle_window, checkpoint, resume, dt=dt,
+                                    record_from=window(frames * frame), **common)
     omega_n = regular_frequency(scene)
     lc = analysis.limit_cycle(traj, start=traj.t[-1] - cycle_window, omega_n=omega_n)
-    for _ in range(extensions - (len(traj.t) - 1 - frames) // segment if automatic else 0):
+    for _ in range(extensions - (frames_done(traj, frame) - frames) // segment if automatic else 0):
         window_start = traj.t[-1] - cycle_window
         settled = lc.periodic & (lc.onset <= window_start + 0.25 * cycle_window)
         if not np.any(~settled & traj.ok):
             break
-        traj = extended(scene, traj, segment * frame, frame / every, **common)
+        traj = extended(scene, traj, segment * frame, frame / every,
+                        record_from=window((frames_done(traj, frame) + segment) * frame), **common)
         if checkpoint is not None:
             checkpoint(traj)
         lc = analysis.limit_cycle(traj, start=traj.t[-1] - cycle_window, omega_n=omega_n)
+    traj = kept_from(traj, window(float(traj.t[-1])))  # a resumed checkpoint may keep more
     start = traj.t[-1] - cycle_window
     return CycleRun(
         traj=traj, start=start, omega_n=omega_n, periodic=lc.periodic,
@@ -191,7 +204,8 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
         mean_frequency=lc.mean_frequency, period=lc.period,
         omega_star=analysis.characteristic_frequency(traj, start=start),
         harmonic_ratios=analysis.harmonic_ratios(traj, start=start),
-        transition_time=lc.transition_time, velocity_range=lc.velocity_range,
+        transition_time=lc.transition_time if keep_transient else np.full(len(lc.periodic), np.nan),
+        velocity_range=lc.velocity_range,
         wall_time=time.perf_counter() - clock, cpu_time=time.process_time() - cpu,
     )
 

@@ -109,6 +109,17 @@ def _step_plan(t_end: float, dt: float | None, record_every: int) -> tuple[int, 
     return frames, t_end / (frames * record_every)
 
 
+def first_kept(record_from: float, frame: float, frames: int, t_end: float) -> int:
+    """Index of the first frame kept from ``record_from`` on, of the frames ``k * frame`` (k = 0 ..
+    ``frames``) of a run to ``t_end``: the last at or before it (to 1e-9 of a frame), so that the kept frames
+    cover ``[record_from, t_end]``.  A ValueError unless ``0 <= record_from <= t_end``."""
+    if isinstance(record_from, (bool, np.bool_)) or not isinstance(record_from, (int, float, np.integer, np.floating)) \
+            or not 0.0 <= record_from <= t_end:
+        raise ValueError(f"record_from = {record_from!r} is invalid: frames are kept from a reduced time in "
+                         f"[0, t_end = {t_end:g}]")
+    return min(frames, math.floor(record_from / frame + 1e-9))
+
+
 SHORTENED_STEP_WARNING = 0.1
 """``simulate`` warns when whole frames shorten the step (or an adaptive method's frame interval) by more
 than this fraction."""
@@ -364,6 +375,7 @@ def simulate(
     adaptive: bool | None = None,
     kernel_layout: str = "auto",
     first_step=None,
+    record_from: float = 0.0,
 ) -> Trajectory:
     """Integrate E independent ensembles of ``scene`` from ``initial`` to ``t_end``.
 
@@ -380,6 +392,10 @@ def simulate(
     integrator : a method of :mod:`warp_vortex.integrators`: fixed-step
         ``"euler"``, ``"rk4"``; adaptive ``"rk23"``, ``"rk45"``, ``"ros2"``.
     record_every : steps between recorded frames; frame 0 is ``initial``.
+    record_from : reduced time from which frames are kept (default 0: all).  The trajectory starts at the
+        last frame at or before it (:func:`first_kept`), so a window that begins at ``record_from`` is
+        whole; the earlier frames are computed but never copied to the host.  For long transients of
+        many ensembles, whose frames would not fit in memory.
     device : Warp device name, ``"cpu"`` (default) or ``"cuda:0"``.
     threads : on the CPU, ensembles are split over this many host threads
         (default: the number of cores); ignored on CUDA devices.
@@ -441,16 +457,18 @@ def simulate(
     xy = planar(p, scene.n)
     xy = xy[None] if p.ndim == 2 else xy
     frames, dtau = _step_plan(t_end, dt, record_every)
+    skipped = first_kept(record_from, dtau * record_every, frames, t_end)
     first_step = np.full(xy.shape[0], dtau) if first_step is None else _first_steps(first_step, xy.shape[0])
     for name, value in (("rtol", rtol), ("atol", atol)):
         positive_real(name, value)
     warn_shortened(dt, dtau, frames, record_every, t_end, method.adaptive and not fixed, stacklevel=3)
-    trajectory_bytes = (frames + 1) * xy.shape[0] * scene.n * 3 * 8
+    kept = frames + 1 - skipped
+    trajectory_bytes = kept * xy.shape[0] * scene.n * 3 * 8
     memory = _physical_memory()
     if memory and trajectory_bytes > memory:
-        raise ValueError(f"the trajectory would hold {frames + 1} frames of {xy.shape[0]} ensembles "
+        raise ValueError(f"the trajectory would hold {kept} frames of {xy.shape[0]} ensembles "
                          f"({trajectory_bytes / 2**30:.3g} GiB), more than this machine's {memory / 2**30:.3g} GiB; "
-                         f"raise record_every or dt, or shorten t_end")
+                         f"raise record_every or dt, shorten t_end, or keep only the last frames (record_from)")
     dev = _warp.device(device)
     k = scene_kernels(scene)
     np_dtype = _warp.numpy_dtype(scene.precision)
@@ -496,25 +514,28 @@ def simulate(
             _launch_fixed_step(kernel, layout, ws, a, b, dt_phys, record_every,
                                k.scalar(steps_done * dtau * time_scale), view, args, dev)
 
-    out = np.empty((frames + 1, e_total, n, 3))
-    out[0, ..., :2] = xy
+    out = np.empty((kept, e_total, n, 3))
+    if skipped == 0:
+        out[0, ..., :2] = xy
     out[..., 2] = 0.0
     bar = _Progress(frames, sys.stderr.isatty() if progress is None else progress)
     start = time.perf_counter()
 
-    def advance(ws: _Workspace, count: int, steps_done: int) -> np.ndarray:
+    def advance(ws: _Workspace, count: int, steps_done: int, wanted: slice) -> np.ndarray:
         view = ws.frames[:count]
         launch(ws, view, steps_done)
-        return view.numpy()
+        return view[wanted].numpy() if wanted.start < wanted.stop else None
 
     _preload(kernel, layout, dev, largest)
     done = 0
     with concurrent.futures.ThreadPoolExecutor(max_workers=threads) as pool:
         while done < frames:
             count = min(frames_per_launch, frames - done)
-            results = pool.map(lambda ws: advance(ws, count, done * record_every), spaces)
+            wanted = slice(min(count, max(0, skipped - 1 - done)), count)  # frames 1 + done + k, k in wanted
+            results = pool.map(lambda ws, w=wanted: advance(ws, count, done * record_every, w), spaces)
             for s, chunk in zip(slices, results):
-                out[1 + done:1 + done + count, s, :, :2] = chunk
+                if chunk is not None:
+                    out[1 + done + wanted.start - skipped:1 + done + count - skipped, s, :, :2] = chunk
             done += count
             bar.update(done)
     wall = time.perf_counter() - start
@@ -533,7 +554,7 @@ def simulate(
         rejected = np.zeros(e_total, dtype=np.int64)
     traj = Trajectory(
         scene=scene,
-        t=np.arange(frames + 1) * (dtau * record_every),
+        t=np.arange(skipped, frames + 1) * (dtau * record_every),
         positions=out,
         status=status,
         fail_time=fail_time,

@@ -26,6 +26,8 @@ scenes raise :class:`SweepError` naming the key)::
     # dt = 0.01        # reduced step; omitted: warp_vortex.DEFAULT_DT = pi/180
     integrator = "rk4" # default rk4
     record_every = 10  # steps between stored frames (default 10)
+    # record_from = 500.0  # keep only the frames from this reduced time on (default 0: all);
+                       # for many ensembles with long transients (see warp_vortex.simulate)
     device = "cpu"     # default cpu; run_sweep(device=...) / --device overrides it
     # rtol, atol, h_min (numbers), max_steps (integer), adaptive (true/false):
     # for the adaptive integrators only, passed on to simulate (defaults there)
@@ -134,7 +136,7 @@ _TABLES = {
                   "phase": _REAL},
     "run": {"t_end": _REAL, "dt": _REAL, "integrator": _STR, "record_every": _INT, "device": _STR,
             "rtol": _REAL, "atol": _REAL, "h_min": _REAL, "max_steps": _INT, "adaptive": _BOOL,
-            "checkpoint_every": _REAL},
+            "checkpoint_every": _REAL, "record_from": _REAL},
     "analysis": {"compute": "a list of strings", "start": _REAL, "stop": _REAL, "tolerance": _REAL,
                  "particle": _INT, "stability_method": _STR},
 }
@@ -201,6 +203,8 @@ class RunSettings:
     passed on to simulate."""
     checkpoint_every: float | None = None
     """Reduced time between checkpoints of a running point (None: a point runs in one go)."""
+    record_from: float = 0.0
+    """Reduced time from which frames are kept (simulate's ``record_from``)."""
 
     def frames(self) -> tuple[int, float]:
         """(number of frames after the first, reduced step actually used)."""
@@ -209,8 +213,12 @@ class RunSettings:
         return _step_plan(self.t_end, self.dt, self.record_every)
 
     def times(self) -> np.ndarray:
+        """(T,) the reduced times of the frames kept."""
+        from .simulate import first_kept
+
         frames, dtau = self.frames()
-        return np.arange(frames + 1) * (dtau * self.record_every)
+        frame = dtau * self.record_every
+        return np.arange(first_kept(self.record_from, frame, frames, self.t_end), frames + 1) * frame
 
 
 @dataclasses.dataclass(frozen=True)
@@ -387,10 +395,14 @@ def parse_sweep(text: str, source: str = "<text>") -> Sweep:
         raise SweepError(f"[run] checkpoint_every = {every!r} is invalid: must be a reduced time > 0")
     if every is not None and "max_steps" in run:
         raise SweepError("[run] max_steps is invalid with checkpoint_every: the step budget counts per segment")
+    record_from = run.get("record_from", 0.0)
+    if not 0 <= record_from <= run["t_end"]:
+        raise SweepError(f"[run] record_from = {record_from!r} is invalid: frames are kept from a reduced time in "
+                         f"[0, t_end = {run['t_end']:g}]")
     settings = RunSettings(t_end=float(run["t_end"]), dt=None if "dt" not in run else float(run["dt"]),
                            integrator=integrator, record_every=run.get("record_every", 10),
                            device=run.get("device", "cpu"), engine_options=tuple(adaptive),
-                           checkpoint_every=None if every is None else float(every))
+                           checkpoint_every=None if every is None else float(every), record_from=float(record_from))
     t = settings.times()
 
     # [analysis]
@@ -410,6 +422,9 @@ def parse_sweep(text: str, source: str = "<text>") -> Sweep:
     lo, hi = float(t[0]) if start is None else float(start), float(t[-1]) if stop is None else float(stop)
     if not 0.0 <= lo < hi:
         raise SweepError(f"[analysis] start = {start!r}, stop = {stop!r}: the window must satisfy 0 <= start < stop")
+    if lo < float(t[0]) - 1e-9 * float(t[-1]):
+        raise SweepError(f"[analysis] start = {start!r} is before the first frame kept, tau = {float(t[0]):g} "
+                         f"([run] record_from = {settings.record_from:g}): start later or keep more frames")
     if stop is not None and hi > float(t[-1]) * (1 + 1e-12):
         raise SweepError(f"[analysis] stop = {stop!r} is after [run] t_end = {settings.t_end:g}")
     tol = an.get("tolerance", 1e-3)
@@ -780,7 +795,8 @@ def run_sweep(path_or_text, output, device: str | None = None, progress: bool = 
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", category=_failure_warning())
                 options = dict(dt=sweep.run.dt, integrator=sweep.run.integrator, record_every=sweep.run.record_every,
-                               device=dev, progress=False, **dict(sweep.run.engine_options))
+                               device=dev, progress=False, record_from=sweep.run.record_from,
+                               **dict(sweep.run.engine_options))
                 if sweep.run.checkpoint_every is None:
                     traj = simulate(scene, initial, sweep.run.t_end, **options)
                 else:
@@ -792,6 +808,7 @@ def run_sweep(path_or_text, output, device: str | None = None, progress: bool = 
                                  f"the {finished} finished points are kept in {output}") from err
             traj.provenance["wall_time"] = time.perf_counter() - t0
             attrs = {"t_end": sweep.run.t_end, "record_every": sweep.run.record_every,
+                     **({"record_from": sweep.run.record_from} if sweep.run.record_from else {}),
                      "analyses": _str_array(sweep.analysis.compute), **dict(sweep.run.engine_options),
                      **sweep.ensembles.attrs()}
             hook = None

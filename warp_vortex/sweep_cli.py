@@ -169,9 +169,10 @@ def _checkpoint_lines(f, path) -> list[str]:
 
     a, got = f.attrs, checkpoint_extent(f)
     return [f"{path}: unfinished run ({a['unfinished']})",
-            f"  tau 0..{got['tau_end']:g} in {got['frames']} frames, {got['ensembles']} ensembles of N = {got['n']}, "
+            f"  tau {got['tau_start']:g}..{got['tau_end']:g} in {got['frames']} frames, {got['ensembles']} ensembles of N = {got['n']}, "
             f"integrator {a['integrator']}, git_revision {a.get('git_revision', '?')}",
-            (f"  frames in {got['parts']} part files {path}.frames-0..{got['parts'] - 1}" if got["parts"]
+            (f"  frames in {got['parts']} part files {path}.frames-{got['first_part']}.."
+             f"{got['first_part'] + got['parts'] - 1}" if got["parts"]
              else "  frames in this file (the one-file layout)"),
             f"  options: {a['checkpoint_of']}"]
 
