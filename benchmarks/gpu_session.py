@@ -62,6 +62,16 @@ def check(out: str) -> None:
                        "mobility_matrix_max_rel_diff_vs_numpy":
                            float(np.abs(m - stokesian.mobility_matrix(x[0])).max() / np.abs(m).max())}
         print(key, result[key], flush=True)
+    for integrator in ("rk4", "rk45"):  # record_from on CUDA: the tail of the full run, bit for bit
+        scene = bench_scene(3, "rpy", "float64")
+        x0 = wv.perturbed_clusters(scene, 37, 0.01, seed=1)
+        run = lambda **more: wv.simulate(scene, x0, 2.0, dt=0.005, record_every=4, device="cuda:0",
+                                         integrator=integrator, **more)
+        whole, kept = run(), run(record_from=1.23)
+        key = f"record_from {integrator}"
+        result[key] = {"tail_equal": bool(np.array_equal(kept.positions, whole.positions[-len(kept.t):])),
+                       "first_kept": float(kept.t[0])}
+        print(key, result[key], flush=True)
     with open(f"{out}/gpu_check.json", "w") as fh:
         json.dump(result, fh, indent=1)
 
