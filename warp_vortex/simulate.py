@@ -53,7 +53,8 @@ class Trajectory:
     Attributes
     ----------
     scene : Scene
-    t : (T,) reduced times ``tau = Omega_1 t`` of the frames.
+    t : (T,) reduced times ``tau = Omega_1 t`` of the frames; ``t[0] = 0`` (the initial state) unless
+        ``simulate(..., record_from=...)`` dropped the first frames.
     positions : (T, E, N, 3) sphere centres in units of ``a`` (z = 0).
     status : (E,) int32 :class:`Status` codes.
     fail_time : (E,) reduced time of the step that failed (NaN where OK).
