@@ -178,11 +178,11 @@ def continued(traj: Trajectory) -> dict:
 
 
 _CLAIMED: dict[int, int] = {}
-"""id of a frame buffer made by :func:`_appended` -> how many of its leading frames are in use."""
+"""id of a frame buffer made by :func:`_appended` -> where its used part ends (frames before it written)."""
 
 
 def _appended(head: np.ndarray, tail: np.ndarray) -> np.ndarray:
-    """``head`` followed by ``tail`` along axis 0, as the leading part of a buffer with room to spare.
+    """``head`` followed by ``tail`` along axis 0, as a view of a buffer with room to spare after it.
 
     If ``head`` ends where the used part of such a buffer ends (it may begin later: leading frames
     dropped) and the buffer has room, ``tail`` is written after it and nothing else is copied; otherwise
@@ -190,10 +190,10 @@ def _appended(head: np.ndarray, tail: np.ndarray) -> np.ndarray:
     segments so copies each frame about twice in all, where concatenating copies it S / 2 times on average.
     Room that is never written costs no memory on systems that commit pages on first touch.
     """
-    buffer, used = head.base, len(head)
+    buffer = head.base
     if isinstance(buffer, np.ndarray) and buffer.shape[1:] == head.shape[1:] and buffer.dtype == head.dtype \
             == tail.dtype and head.flags.c_contiguous and id(buffer) in _CLAIMED:
-        row = head.strides[0] if head.ndim else 0
+        row = head.strides[0]
         begin = (head.ctypes.data - buffer.ctypes.data) // row if row else -1
         if begin >= 0 and begin + len(head) == _CLAIMED[id(buffer)] and begin + len(head) + len(tail) <= len(buffer):
             used = begin + len(head)
