@@ -265,6 +265,8 @@ def test_a_limit_cycle_run_that_keeps_only_its_window_has_the_same_numbers_and_r
     np.testing.assert_allclose(whole.traj.positions, window.traj.positions, rtol=0, atol=1e-8)  # 5e-10: rounding,
     np.testing.assert_allclose(whole.mean_frequency, full.mean_frequency, rtol=1e-12)  # grown by the transient
     assert max(len(t.t) for t in seen) <= len(window.traj.t) + 1  # never more than the window's frames
+    for frames in (whole.traj.positions, resumed.traj.positions):  # nor holds the frames it dropped
+        assert frames.base is None or frames.ctypes.data == frames.base.ctypes.data
     final = segments.load_checkpoint(path, "the run", scene)
     frame = whole.traj.t[1] - whole.traj.t[0]
     assert final.t[0] > whole.traj.t[0] - 300.0 - frame and final.t[-1] == whole.traj.t[-1]  # one segment more

@@ -38,7 +38,7 @@ from .integrators import tableau
 from .linear import stability
 from .paths import written_beside
 from .scene import Scene, perturbed_clusters
-from .segments import extended, frames_done, kept_from, resumable, simulate_in_segments
+from .segments import compacted, extended, frames_done, kept_from, resumable, simulate_in_segments
 from .simulate import DEFAULT_DT, Trajectory, _step_plan, simulate
 
 LIMIT_CYCLE_RUN = {"integrator": "rk45", "rtol": 1e-8, "atol": 1e-10}
@@ -196,7 +196,7 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
         if checkpoint is not None:
             checkpoint(traj)
         lc = analysis.limit_cycle(traj, start=traj.t[-1] - cycle_window, omega_n=omega_n)
-    traj = kept_from(traj, window(float(traj.t[-1])))  # a resumed checkpoint may keep more
+    traj = compacted(kept_from(traj, window(float(traj.t[-1]))))  # a resumed checkpoint may keep more
     start = traj.t[-1] - cycle_window
     return CycleRun(
         traj=traj, start=start, omega_n=omega_n, periodic=lc.periodic,

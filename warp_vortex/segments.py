@@ -239,6 +239,18 @@ def kept_from(traj: Trajectory, record_from: float) -> Trajectory:
     return traj if skip == 0 else dataclasses.replace(traj, t=traj.t[skip:], positions=traj.positions[skip:])
 
 
+def compacted(traj: Trajectory) -> Trajectory:
+    """``traj`` with its frames copied out where they are a view into a buffer of joined segments that
+    begins before them: the frames dropped there (``record_from``) would otherwise stay in memory."""
+    def own(frames: np.ndarray) -> np.ndarray:
+        buffer = frames.base
+        held = isinstance(buffer, np.ndarray) and id(buffer) in _CLAIMED and frames.ctypes.data != buffer.ctypes.data
+        return frames.copy() if held else frames
+
+    t, positions = own(traj.t), own(traj.positions)
+    return traj if t is traj.t and positions is traj.positions else dataclasses.replace(traj, t=t, positions=positions)
+
+
 def extended(scene: Scene, traj: Trajectory, span: float, dt: float, record_every: int = 1, first_step=None,
              record_from: float = 0.0, **options) -> Trajectory:
     """``traj`` continued from its last frame for ``span`` tau (whole frames of ``dt`` and ``record_every``)
@@ -299,4 +311,4 @@ def simulate_in_segments(scene: Scene, initial, t_end: float, segment_time: floa
             else extended(scene, traj, span, dtau, record_every, traj.next_step, record_from, **options)
         if checkpoint is not None:
             checkpoint(traj)
-    return kept_from(traj, record_from)
+    return compacted(kept_from(traj, record_from))
