@@ -248,6 +248,35 @@ def test_repulsion_exponent_reaches_the_scene_and_sets_the_default_strength(caps
     assert "repulsion_exponent = 1 is invalid" in capsys.readouterr().err
 
 
+def test_run_record_from_keeps_the_last_frames_and_prints_the_same_means(tmp_path, capsys):
+    """``run --record-from 12`` (t_end 30): the same means as the full run, printed and stored; the stored
+    frames are the full run's from tau = 12 (frames every 10 steps of ~pi/180 rk45 trial steps); a value
+    past t_end / 2 is refused, since the means are over the second half."""
+    import re
+
+    import numpy as np
+
+    from warp_vortex import open_results
+
+    args = ["run", "--t-end", "30", "--ensembles", "2", "--quiet"]
+    means = lambda text: [float(m) for m in re.findall(r"second half ([0-9.]+) Omega_1", text)]
+    assert cli.main(args + ["-o", str(tmp_path / "full.h5")]) == 0
+    full = means(capsys.readouterr().out)
+    assert cli.main(args + ["--record-from", "12", "-o", str(tmp_path / "kept.h5")]) == 0
+    assert means(capsys.readouterr().out) == full and len(full) == 2
+    assert cli.main(args + ["--record-from", "12"]) == 0
+    assert means(capsys.readouterr().out) == full
+    with open_results(tmp_path / "full.h5") as a, open_results(tmp_path / "kept.h5") as b:
+        whole, kept = a.trajectory(0).load(), b.trajectory(0).load()
+        np.testing.assert_allclose(b.point_summary(0)["mean_frequency"], a.point_summary(0)["mean_frequency"],
+                                   rtol=1e-12)
+    first = len(whole.t) - len(kept.t)
+    assert whole.t[first] <= 12.0 < whole.t[first + 1]
+    np.testing.assert_array_equal(kept.positions, whole.positions[first:])
+    assert cli.main(args + ["--record-from", "16"]) == 2
+    assert "--record-from 16 is invalid: the means are over the second half" in capsys.readouterr().err
+
+
 def test_run_checkpoints_go_into_the_one_point_sweep_and_need_its_file(tmp_path, capsys):
     """``run -o --checkpoint-every`` writes the same file as a sweep of the text with checkpoint_every (the
     sweep's own test interrupts and resumes it); without -o, or at a step <= 0, it is refused by name."""

@@ -72,7 +72,8 @@ def _run_as_sweep(args, scene, tolerances: dict) -> str:
         fields["repulsion_strength"] = args.repulsion_strength
     run = {"t_end": args.t_end, "integrator": args.integrator, "record_every": args.record_every,
            "device": args.device, **({} if args.dt is None else {"dt": args.dt}), **tolerances,
-           **({} if args.checkpoint_every is None else {"checkpoint_every": args.checkpoint_every})}
+           **({} if args.checkpoint_every is None else {"checkpoint_every": args.checkpoint_every}),
+           **({"record_from": args.record_from} if args.record_from else {})}
     tables = {"scene": fields,
               "ensembles": {"count": args.ensembles, "perturbation": "random", "amplitude": args.amplitude,
                             "seed": args.seed},
@@ -105,6 +106,9 @@ def _run(args) -> int:
         positive_real("--checkpoint-every", args.checkpoint_every, "the reduced time between checkpoints must be > 0")
         if not args.output:
             raise ValueError("--checkpoint-every needs -o OUT.h5: the checkpoints go beside it")
+    if not 0.0 <= args.record_from <= 0.5 * args.t_end:
+        raise ValueError(f"--record-from {args.record_from:g} is invalid: the means are over the second half, so "
+                         f"frames must be kept from a reduced time in [0, t_end / 2 = {0.5 * args.t_end:g}]")
     print(f"scene: N={scene.n}  R/a={scene.radius:g}  K={scene.stiffness:g}  mobility={scene.mobility}  "
           f"W={scene.repulsion_strength:.4g}  m={scene.repulsion_exponent}  precision={scene.precision}")
     print(f"ensembles: {args.ensembles} regular clusters perturbed by {args.amplitude:g} (seed {args.seed})")
@@ -133,7 +137,7 @@ def _run(args) -> int:
         initial = wv.perturbed_clusters(scene, args.ensembles, args.amplitude, args.seed)
         traj = wv.simulate(scene, initial, args.t_end, dt=args.dt, integrator=args.integrator,
                            record_every=args.record_every, device=args.device, progress=not args.quiet,
-                           **tolerances)
+                           record_from=args.record_from, **tolerances)
     wall = time.perf_counter() - start
     per_ensemble = np.asarray(traj.steps)
     omega_n = wv.regular_frequency(scene, device=args.device)
@@ -341,6 +345,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--record-every", type=at_least(1), default=10,
                    help="frames every record_every * dt in tau (fixed-step methods: steps between frames, dt "
                         "shortened so that whole blocks of frames end at --t-end) (default 10)")
+    g.add_argument("--record-from", type=float, default=0.0, metavar="TAU",
+                   help="keep (and store) only the frames from TAU on, at most t_end / 2 (the means are over the "
+                        "second half): for many ensembles whose frames would not fit in memory (default 0: all)")
     g.add_argument("--device", default="cpu", help="Warp device, e.g. cpu or cuda:0 (default cpu)")
     g.add_argument("--quiet", action="store_true", help="no progress bar")
     g.add_argument("-o", "--output", default=None, metavar="OUT.h5",
