@@ -106,7 +106,7 @@ def _run(args) -> int:
         positive_real("--checkpoint-every", args.checkpoint_every, "the reduced time between checkpoints must be > 0")
         if not args.output:
             raise ValueError("--checkpoint-every needs -o OUT.h5: the checkpoints go beside it")
-    if not 0.0 <= args.record_from <= 0.5 * args.t_end:
+    if args.record_from != 0.0 and not 0.0 <= args.record_from <= 0.5 * args.t_end:
         raise ValueError(f"--record-from {args.record_from:g} is invalid: the means are over the second half, so "
                          f"frames must be kept from a reduced time in [0, t_end / 2 = {0.5 * args.t_end:g}]")
     print(f"scene: N={scene.n}  R/a={scene.radius:g}  K={scene.stiffness:g}  mobility={scene.mobility}  "
