@@ -141,9 +141,9 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
 
     ``keep_transient``: False keeps only the frames of the analysed window (from ``t_end - cycle_window`` on;
     an extension drops the frames that leave it), for many ensembles with long transients whose frames
-    would not fit in memory.  The numbers are the same to rounding (1e-13: phases unwrap from another
-    frame) but ``transition_time`` (NaN: the transition is not kept); ``traj.t`` starts at the last frame
-    at or before the window's start.
+    would not fit in memory.  The numbers are the same to rounding (measured: 4e-12 relative in
+    ``velocity_range``, 1e-13 in the others; the phases unwrap from another frame) but ``transition_time``
+    (NaN: the transition is not kept); ``traj.t`` starts at the last frame at or before the window's start.
     """
     cycle_window = positive_real("cycle_window", cycle_window, "the analysed window must be a finite reduced time > 0")
     if t_end is not None:
