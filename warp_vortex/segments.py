@@ -62,11 +62,10 @@ def save_checkpoint(path: str, traj: Trajectory, identity: str) -> None:
 
     first, parts, tau_start, tau_end = _saved(path, identity)
     fresh = int(np.searchsorted(traj.t, tau_end, side="right"))
-    if not (parts and traj.t[0] <= tau_end <= traj.t[-1] and traj.t[fresh - 1] == tau_end):
-        obsolete, first, parts, fresh, tau_start = range(first, first + len(parts)), first + len(parts), [], 0, \
-            float(traj.t[0])
-    else:
-        obsolete = range(0)
+    obsolete = range(0)
+    if not (parts and traj.t[0] <= tau_end <= traj.t[-1] and traj.t[fresh - 1] == tau_end):  # start afresh
+        obsolete = range(first, first + len(parts))
+        first, parts, fresh, tau_start = obsolete.stop, [], 0, float(traj.t[0])
     if fresh < len(traj.t):
         with written_beside(_part(path, first + len(parts))) as partial, h5py.File(partial, "w") as f:
             f.create_dataset("t", data=traj.t[fresh:])
