@@ -148,6 +148,30 @@ def test_angle_keeps_a_cluster_across_the_branch_cut_contiguous():
     np.testing.assert_allclose(got - got[:, :1], np.broadcast_to([0.0, 0.15, 0.3], got.shape), atol=1e-12)
 
 
+def test_angles_are_the_same_whatever_block_of_frames_they_are_unwrapped_in(monkeypatch):
+    """angle() and radial_displacement() go through a run in blocks of an.BLOCK_ELEMENTS: with blocks of
+    1 frame, 7 frames and the whole run the results agree bit for bit (so an ensemble's numbers do not
+    depend on the batch, whose size sets the blocks); the angles are the generating ones (random turns of
+    up to 3 rad per frame, forwards and backwards) plus a constant whole number of turns (1e-9 rad), and
+    the radii are the generating ones (1e-12)."""
+    rng = np.random.default_rng(3)
+    t = np.arange(400) * STEP
+    phi = np.cumsum(np.clip(rng.normal(0.3, 1.2, (t.size, 5, 3)), -3.0, 3.0), axis=0)
+    r = R * (1.0 + 0.1 * rng.standard_normal(phi.shape))
+    traj = make_traj(t, phi, r)
+    got = {}
+    for block in (1, 7 * 15, 10**9):
+        monkeypatch.setattr(an, "BLOCK_ELEMENTS", block)
+        got[block] = an.angle(traj), an.radial_displacement(traj)
+    for block in (1, 7 * 15):
+        np.testing.assert_array_equal(got[block][0], got[10**9][0])
+        np.testing.assert_array_equal(got[block][1], got[10**9][1])
+    turns = (got[1][0] - phi) / (2 * np.pi)
+    assert np.abs(turns - np.round(turns)).max() < 1e-9 / (2 * np.pi)
+    assert np.ptp(np.round(turns), axis=0).max() == 0
+    np.testing.assert_allclose(got[1][1], r / R - 1.0, rtol=0, atol=1e-12)
+
+
 def test_rigid_rotation_mean_frequency_is_exact_and_cycle_is_regular():
     """A rigid rotation at Omega: mean_frequency = Omega to 1e-12 over 50 turns, with or without a
     window; limit_cycle calls it regular with the same frequency; cycle_type says 'regular'."""
@@ -295,12 +319,13 @@ def test_limit_cycle_with_two_section_crossings_per_period():
     assert abs(lc.period[0] / (2 * np.pi / W) - 1) < 1e-6
 
 
-def test_transition_time_of_a_ramp_from_omega_n():
+def test_transition_time_of_a_ramp_from_omega_n(monkeypatch):
     """Mean angular velocity Omega_N + dOmega (1 + tanh((tau - tau_c)/5)) / 2 with a relative motion
     growing with the same envelope: the centred one-period mean passes halfway exactly at tau_c = 100
     by symmetry (found to 1e-3); the cycle (after the transient) has mean frequency Omega_N + dOmega
     to 1e-9 and starts after tau_c.  Omega_N is left for limit_cycle to evaluate for the trajectory's
-    scene (N = 3, R = 10, K = 10, RPY)."""
+    scene (N = 3, R = 10, K = 10, RPY).  The sliding mean taken in blocks of 7 frames gives the same
+    time bit for bit."""
     t = grid(60)
     tau_c, width, om_n, d_om = 100.0, 5.0, wv.regular_frequency(wv.Scene(3, R, 10.0)), 0.05
     x = (t - tau_c) / width
@@ -319,6 +344,8 @@ def test_transition_time_of_a_ramp_from_omega_n():
     assert abs(lc.mean_frequency[0] - (om_n + d_om)) < 1e-9
     assert lc.onset[0] > tau_c
     assert abs(lc.transition_time[0] - tau_c) < 1e-3
+    monkeypatch.setattr(an, "BLOCK_ELEMENTS", 7)  # the sliding mean in blocks of 7 frames: the same crossing
+    assert an.limit_cycle(traj).transition_time[0] == lc.transition_time[0]
 
 
 def test_irregular_motion_is_not_periodic():
@@ -377,7 +404,8 @@ def test_worm_cycle_of_four_spheres():
     """Four-sphere chain in which the first and third sphere exchange places every shape cycle ts = 15
     (the second stays): 3 passings per ts (counted from the closed form: cos x = 0.3, cos x = -0.3,
     cos x = 0 with x = pi tau / ts), labelled period 2 ts, type 'worm'.  The same chain with the
-    second and third exchanging is a plain 'passing' cycle (1 passing per ts)."""
+    second and third exchanging is a plain 'passing' cycle (1 passing per ts); both also in a window from
+    a third of the run on."""
     ts = 15.0
     t = np.arange(int(round(24 * ts / STEP))) * STEP
     worm = four_chain(t, ts, "worm")
@@ -392,6 +420,7 @@ def test_worm_cycle_of_four_spheres():
     np.testing.assert_allclose(lc.period, [2 * ts, 2 * ts], rtol=1e-6)
     assert list(an.cycle_type(traj)) == ["worm", "passing"]
     assert an.cycle_type(make_traj(t, *worm))[0] == "worm"  # alone as in the batch
+    assert list(an.cycle_type(traj, start=t[-1] / 3)) == ["worm", "passing"]  # in a window that starts late
 
 
 # --------------------------------------------------------------------------- batching and failures

@@ -176,9 +176,61 @@ def _window_weights(window, m: int) -> np.ndarray:
     return np.asarray(get_window(window, m, fftbins=True), dtype=np.float64)
 
 
-def _polar(traj) -> tuple[np.ndarray, np.ndarray]:
-    """Unwrapped angles (T, E, N) and radial displacements r/R - 1 (T, E, N)."""
-    return angle(traj), radial_displacement(traj)
+BLOCK_ELEMENTS = 1 << 19
+"""Elements (frames x ensembles x spheres) that the passes over a whole run (polar coordinates, the
+transition's sliding mean) take at a time: their temporaries stay near 4 MB each whatever the run's
+length, and only their results are whole-run arrays."""
+
+
+def _polar(traj, particle=None, radial: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+    """Unwrapped angles (T, E, N) (see :func:`angle`) and radial displacements r/R - 1 (T, E, N)
+    (None unless ``radial``); with ``particle`` (an index) only that sphere's, (T, E).
+
+    Frames go in blocks of :data:`BLOCK_ELEMENTS`.  The unwrapping is ``numpy.unwrap``'s along the
+    frame axis, step for step: the same corrections, accumulated in the same order across the blocks.
+    """
+    _grid(traj)
+    positions = traj.positions
+    frames = np.shape(positions)[0]
+    pick = slice(None) if particle is None else particle
+    p0 = np.asarray(positions[0], dtype=np.float64)
+    first = np.arctan2(p0[..., 1], p0[..., 0])                   # (E, N)
+    s = np.sort(first, axis=-1)
+    gaps = np.diff(np.concatenate([s, s[..., :1] + TWO_PI], axis=-1), axis=-1)
+    k = np.argmax(gaps, axis=-1)[..., None]
+    cut = np.take_along_axis(s, k, -1) + 0.5 * np.take_along_axis(gaps, k, -1)
+    cut = cut - TWO_PI * np.round(cut / TWO_PI)  # into [-pi, pi]
+    previous = (cut + np.mod(first - cut, TWO_PI))[:, pick]       # the branch of frame 0
+    shape = (frames,) + previous.shape
+    phi = np.empty(shape)
+    phi[0] = previous
+    rad = np.empty(shape) if radial else None
+    if radial:
+        rad[0] = np.hypot(p0[:, pick, 0], p0[:, pick, 1])
+    correction = None
+    block = max(1, BLOCK_ELEMENTS // max(1, previous.size))
+    for lo in range(1, frames, block):
+        hi = min(frames, lo + block)
+        p = np.asarray(positions[lo:hi, :, pick], dtype=np.float64)
+        raw = np.arctan2(p[..., 1], p[..., 0])
+        if radial:
+            rad[lo:hi] = np.hypot(p[..., 0], p[..., 1])
+        dd = np.diff(raw, axis=0, prepend=previous[None])
+        previous = raw[-1].copy()
+        ddmod = np.mod(dd + math.pi, TWO_PI) - math.pi
+        np.copyto(ddmod, math.pi, where=(ddmod == -math.pi) & (dd > 0))
+        ddmod -= dd
+        np.copyto(ddmod, 0.0, where=np.abs(dd) < math.pi)
+        if correction is not None:                               # carry the sum over from the last block
+            ddmod[0] += correction
+        np.cumsum(ddmod, axis=0, out=ddmod)
+        correction = ddmod[-1].copy()
+        raw += ddmod
+        phi[lo:hi] = raw
+    if radial:
+        rad /= traj.scene.radius
+        rad -= 1.0
+    return phi, rad
 
 
 def _interp_frames(y: np.ndarray, t0: float, step: float, times: np.ndarray) -> np.ndarray:
@@ -210,24 +262,12 @@ def angle(traj) -> np.ndarray:
     Differences ``phi_i - phi_j`` then measure the position along the ring
     without jumps of ``2 pi``.
     """
-    _grid(traj)
-    p = np.asarray(traj.positions, dtype=np.float64)
-    phi = np.arctan2(p[..., 1], p[..., 0])
-    first = phi[0]
-    s = np.sort(first, axis=-1)
-    gaps = np.diff(np.concatenate([s, s[..., :1] + TWO_PI], axis=-1), axis=-1)
-    k = np.argmax(gaps, axis=-1)[..., None]
-    cut = np.take_along_axis(s, k, -1) + 0.5 * np.take_along_axis(gaps, k, -1)
-    cut = cut - TWO_PI * np.round(cut / TWO_PI)  # into [-pi, pi]
-    phi[0] = cut + np.mod(first - cut, TWO_PI)
-    return np.unwrap(phi, axis=0)
+    return _polar(traj, radial=False)[0]
 
 
 def radial_displacement(traj) -> np.ndarray:
     """Relative radial displacements ``r_i / R - 1``, shape (T, E, N), dimensionless."""
-    _grid(traj)
-    p = np.asarray(traj.positions, dtype=np.float64)
-    return np.hypot(p[..., 0], p[..., 1]) / traj.scene.radius - 1.0
+    return _polar(traj)[1]
 
 
 def angular_velocity(traj) -> np.ndarray:
@@ -309,7 +349,7 @@ def spectrum(traj, particle: int = 0, start=None, stop=None, window="hann", pad:
     tw = t[sl]
     m = tw.size
     pad = positive_integer("pad", pad)
-    phi = angle(traj)[sl, :, _particle(traj, particle)]
+    phi = _polar(traj, _particle(traj, particle), radial=False)[0][sl]
     if omega_mean is not None:
         omega_mean = _omega_array("omega_mean", omega_mean, phi.shape[1])
     x, _, _ = _detrend(tw, phi, omega_mean)
@@ -541,7 +581,7 @@ def fit_harmonics(traj, particle: int = 0, start=None, stop=None, harmonics: int
     sl = _frames(traj, start, stop, min_frames=2 * harmonics + 4)
     t, step = _grid(traj)
     tw = t[sl]
-    phi = angle(traj)[sl, :, particle]
+    phi = _polar(traj, particle, radial=False)[0][sl]
     e = phi.shape[1]
     x, slope0, icpt0 = _detrend(tw, phi)
     if omega is None:
@@ -755,6 +795,13 @@ def _return_mismatch(qa: np.ndarray, qb: np.ndarray, n: int) -> np.ndarray:
     return np.maximum(dr, da)
 
 
+def _window_gradient(y: np.ndarray, t: np.ndarray, sl: slice) -> np.ndarray:
+    """``numpy.gradient(y, t, axis=0, edge_order=2)[sl]`` (y (T, ...)) from the frames of ``sl`` and their
+    neighbours only: central differences inside the run, one-sided at its ends."""
+    lo, hi = max(0, sl.start - 1), min(len(t), sl.stop + 1)
+    return np.gradient(y[lo:hi], t[lo:hi], axis=0, edge_order=2)[sl.start - lo:sl.stop - lo]
+
+
 def _trailing_true(ok: np.ndarray) -> np.ndarray:
     """Number of trailing True values along axis 1 of a (E, K) bool array."""
     rev = ~ok[:, ::-1]
@@ -772,9 +819,8 @@ def _limit_cycle(traj, start, stop, tolerance, omega_n, min_returns, max_lag, tr
     sl = _frames(traj, start, stop, min_frames=6)
     phi, rad = _polar(traj) if polar is None else polar
     big_phi = phi.mean(axis=-1)                                  # (T, E)
-    q_all = np.concatenate([rad, phi - big_phi[..., None]], axis=-1)  # (T, E, 2N)
     tw = t[sl]
-    qw = q_all[sl]
+    qw = np.concatenate([rad[sl], phi[sl] - big_phi[sl, :, None]], axis=-1)  # (M, E, 2N)
     pw = big_phi[sl]
     mw, e, nq = qw.shape
     failed = _failed(traj)
@@ -850,8 +896,8 @@ def _limit_cycle(traj, start, stop, tolerance, omega_n, min_returns, max_lag, tr
     lo_t = np.where(regular, th[0], t_a)
     hi_t = np.where(regular, th[-1], t_b)
 
-    omega = np.gradient(big_phi, t, axis=0, edge_order=2)[sl]        # (M, E)
-    omega_i = np.gradient(phi, t, axis=0, edge_order=2)[sl]          # (M, E, N)
+    omega = _window_gradient(big_phi, t, sl)                         # (M, E)
+    omega_i = _window_gradient(phi, t, sl)                           # (M, E, N)
     inside = (tw[:, None] >= lo_t[None, :] - 1e-9 * step) & (tw[:, None] <= hi_t[None, :] + 1e-9 * step)
     has = inside.any(axis=0)
 
@@ -894,14 +940,16 @@ def _transition_time(t, step, big_phi, period, freq, omega_n) -> np.ndarray:
     """First time the centred one-period sliding mean of dPhi/dtau passes halfway to ``freq``."""
     tn, e = big_phi.shape
     p = np.where(np.isfinite(period), period, np.inf)
-    times = np.broadcast_to(t[:, None], (tn, e))
-    hi = _interp_frames(big_phi, t[0], step, times + 0.5 * p[None, :])
-    lo = _interp_frames(big_phi, t[0], step, times - 0.5 * p[None, :])
-    with np.errstate(invalid="ignore"):
-        sliding = (hi - lo) / p[None, :]
-        target = 0.5 * (omega_n + freq)
-        sign = np.sign(freq - omega_n)
-        g = sign[None, :] * (sliding - target[None, :])
+    target = 0.5 * (omega_n + freq)
+    sign = np.sign(freq - omega_n)
+    g = np.empty((tn, e))
+    block = max(1, BLOCK_ELEMENTS // max(1, e))  # the interpolation's temporaries stay a few blocks
+    for lo in range(0, tn, block):
+        times = np.broadcast_to(t[lo:lo + block, None], (min(tn, lo + block) - lo, e))
+        hi = _interp_frames(big_phi, t[0], step, times + 0.5 * p[None, :])
+        low = _interp_frames(big_phi, t[0], step, times - 0.5 * p[None, :])
+        with np.errstate(invalid="ignore"):
+            g[lo:lo + block] = sign[None, :] * ((hi - low) / p[None, :] - target[None, :])
     valid = np.isfinite(g)
     cond = valid & (g >= 0)
     k = np.argmax(cond, axis=0)
@@ -962,16 +1010,16 @@ def _chain_ranks(phi: np.ndarray) -> np.ndarray:
     return np.argsort(np.argsort(-key, axis=-1, kind="stable"), axis=-1, kind="stable")
 
 
-def _worm(traj, phi, rad, lc: LimitCycle, tolerance, samples: int = 16) -> np.ndarray:
-    """(E,) bool: N = 4 cycles whose half-period relabelling swaps the first and third sphere."""
-    t, step = _grid(traj)
+def _worm(t, step, phi, rad, lc: LimitCycle, tolerance, samples: int = 16) -> np.ndarray:
+    """(E,) bool: N = 4 cycles whose half-period relabelling swaps the first and third sphere; ``t`` (M,)
+    the frames of the analysed window (``step`` apart), ``phi`` and ``rad`` (M, E, N) their polar coordinates."""
     e, n = phi.shape[1], phi.shape[2]
     out = np.zeros(e, dtype=bool)
     cand = lc.periodic & np.isfinite(lc.period)
     if n != 4 or not cand.any():
         return out
     psi = phi - phi.mean(axis=-1, keepdims=True)
-    q = np.stack([rad, psi], axis=-1)                         # (T, E, N, 2)
+    q = np.stack([rad, psi], axis=-1)                         # (M, E, N, 2)
     wrap_psi = np.array([0.0, 1.0])
     p = np.where(cand, lc.period, 0.0)
     ta = np.where(cand, lc.span[:, 0], t[0])
@@ -992,7 +1040,7 @@ def _worm(traj, phi, rad, lc: LimitCycle, tolerance, samples: int = 16) -> np.nd
     swap &= np.all(np.where(moved, pm[np.arange(e)[:, None], pm] == np.arange(n), True), axis=-1)
     i1 = np.argmax(moved, axis=-1)
     i2 = n - 1 - np.argmax(moved[:, ::-1], axis=-1)
-    ranks = _chain_ranks(phi)                                 # (T, E, N), 0 = leader
+    ranks = _chain_ranks(phi)                                 # (M, E, N), 0 = leader
     r1 = np.take_along_axis(ranks, np.broadcast_to(i1[None, :, None], (ranks.shape[0], e, 1)), -1)[..., 0]
     r2 = np.take_along_axis(ranks, np.broadcast_to(i2[None, :, None], (ranks.shape[0], e, 1)), -1)[..., 0]
     inside = (t[:, None] >= lc.span[None, :, 0]) & (t[:, None] <= lc.span[None, :, 1])
@@ -1025,7 +1073,7 @@ def cycle_type(traj, start=None, stop=None, tolerance: float = 1e-3, min_returns
     phi, rad = _polar(traj)
     lc = _limit_cycle(traj, start, stop, tolerance, None, min_returns, max_lag, transition=False,
                       polar=(phi, rad))
-    t, _ = _grid(traj)
+    t, step = _grid(traj)
     sl = _frames(traj, start, stop)
     tw = t[sl]
     onset = np.where(np.isfinite(lc.onset), lc.onset, np.inf)
@@ -1034,7 +1082,7 @@ def cycle_type(traj, start=None, stop=None, tolerance: float = 1e-3, min_returns
     out = np.full(phi.shape[1], "irregular", dtype="<U9")
     out[lc.periodic] = "drafting"
     out[lc.periodic & (passes > 0)] = "passing"
-    worm = _worm(traj, phi, rad, lc, tolerance) & (passes > 0)
+    worm = _worm(tw, step, phi[sl], rad[sl], lc, tolerance) & (passes > 0)
     out[worm] = "worm"
     out[lc.regular] = "regular"
     out[_failed(traj)] = "failed"
