@@ -3,38 +3,77 @@
 Usage: python benchmarks/plot_bench.py OUT.png RECORD [RECORD ...]
 
 A record is a ``warp-vortex bench -o`` JSON file (its rows carry the device
-name at the top level) or a JSON-lines file of rows each with ``device_name``
-(``benchmarks/gpu_session.py``).  Left: RK4 ensemble-steps/s against E for
-N = 3 and 8; right: against N at the largest E measured per device and N.
-Warp layouts are solid lines, the JAX, CuPy and NumPy peers dashed, dash-dotted and dotted; JAX rates
-only from rows that name the peer's layout (``jax_layout``), the earlier ones were timed wrongly.
-A row of a later record replaces one of an earlier record with the same device, precision, N, E,
-layout and threads (e.g. a newer kernel measured at a few points over a whole table).
+name at the top level), a JSON-lines file of rows each with ``device_name``
+(``benchmarks/gpu_session.py``), or a JSON-lines file of the JAX peer alone
+(``benchmarks/jax_peer_rates.py``: rows with ``batch``; only the variant that
+``warp-vortex bench`` times, ``bench.JAX_LAYOUTS`` with unroll ``bench.JAX_UNROLL``
+and the step count compiled in, is drawn, labelled as a separate run).
+
+Top row float64, bottom row float32; left: RK4 ensemble-steps/s against E for
+N = 3 (circles) and 8 (squares), for the devices measured at several E; right:
+against N at the largest E measured per device, implementation and N.  Colour: the implementation (Warp's fastest layout measured
+at the point, and the NumPy, JAX and CuPy peers); line style: the device (and
+the CPU threads); on the right the Warp marker names the layout.  JAX rates
+come only from rows that name the peer's layout (``jax_layout``) or from
+peer-alone records: the earlier ones were timed wrongly.  A row of a later
+record replaces one of an earlier record with the same device, precision, N,
+E, layout and threads (e.g. a newer kernel measured at a few points over a
+whole table).
 """
 
+import pathlib
 import sys
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.ticker import FixedLocator, NullLocator, ScalarFormatter  # noqa: E402
 from readme_table import has_valid_jax_rate, load_rows  # noqa: E402  (this script's folder)
 
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
+from warp_vortex.bench import JAX_LAYOUTS, JAX_UNROLL  # noqa: E402
 
-def series(rows: list[dict]) -> dict:
-    """{(label, style): [(x_key_value, rate), ...]} for the Warp layouts and the peers."""
+COLOURS = {"Warp": "tab:blue", "JAX": "tab:green", "JAX (peer alone, separate run)": "tab:olive",
+           "CuPy": "tab:red", "NumPy": "tab:gray"}
+LAYOUT_MARKERS = {"registers": "o", "lanes": "s", "arrays": "^"}
+PEER_MARKER = "D"
+N_MARKERS = {3: "o", 8: "s"}
+DEVICE_STYLES = ("-", "--", ":", "-.")
+
+
+def device_label(row: dict) -> str:
+    """The device as the legend names it: the card, or the CPU with its threads."""
+    name = row["device_name"].replace("NVIDIA ", "")
+    threads = row.get("threads", 1)
+    return f"{name}, {threads} thread{'s' if threads > 1 else ''}" if name == "CPU" else name
+
+
+def points(rows: list[dict]) -> dict:
+    """{(precision, device, implementation): {(n, e): (rate, warp layout or None)}}; Warp keeps the fastest
+    layout measured at each point."""
     out = {}
+
+    def put(row, implementation, rate, layout=None):
+        key = (row["precision"], device_label(row), implementation)
+        old = out.setdefault(key, {}).get((row["n"], row["ensembles"]))
+        if old is None or rate > old[0]:
+            out[key][row["n"], row["ensembles"]] = (rate, layout)
+
     for r in rows:
-        base = f"{r['device_name'].replace('NVIDIA ', '')} {r['precision']}"
-        if r["threads"] > 1:
-            base += f" {r['threads']} threads"
-        out.setdefault((f"{base} Warp {r['layout']}", "-"), []).append(r)
+        if "batch" in r:  # the JAX peer alone
+            if r["batch"] in JAX_LAYOUTS and r.get("unroll") == JAX_UNROLL and r.get("static_steps"):
+                put(r, "JAX (peer alone, separate run)", r["ensemble_steps_per_s"])
+            continue
+        if r.get("model", "rpy") != "rpy":
+            continue
+        put(r, "Warp", r["rk4_steps_per_s"], r.get("layout"))
         if has_valid_jax_rate(r):
-            out.setdefault((f"{base} JAX", "--"), []).append({**r, "rk4_steps_per_s": r["jax_rk4_steps_per_s"]})
-        if "cupy_rk4_steps_per_s" in r:
-            out.setdefault((f"{base} CuPy", "-."), []).append({**r, "rk4_steps_per_s": r["cupy_rk4_steps_per_s"]})
-        if "numpy_rk4_steps_per_s" in r:
-            out.setdefault((f"{base} NumPy", ":"), []).append({**r, "rk4_steps_per_s": r["numpy_rk4_steps_per_s"]})
+            put(r, "JAX", r["jax_rk4_steps_per_s"])
+        for peer in ("CuPy", "NumPy"):
+            if f"{peer.lower()}_rk4_steps_per_s" in r:
+                put(r, peer, r[f"{peer.lower()}_rk4_steps_per_s"])
     return out
 
 
@@ -42,35 +81,54 @@ def latest(rows: list[dict]) -> list[dict]:
     """``rows`` with each (device, precision, N, E, layout, threads) kept from its last occurrence only."""
     keep = {}
     for r in rows:
-        keep[(r["device_name"], r["precision"], r["n"], r["ensembles"], r.get("layout"), r["threads"])] = r
+        kind = ("peer alone", r["batch"], r.get("unroll"), r.get("static_steps")) if "batch" in r else r.get("layout")
+        keep[(r["device_name"], r["precision"], r["n"], r["ensembles"], kind, r.get("threads", 1))] = r
     return list(keep.values())
 
 
 def main(png: str, paths: list[str]) -> None:
-    rows = latest([row for row in load_rows(*paths) if row.get("model", "rpy") == "rpy"])
-    plt.rcParams["axes.prop_cycle"] = plt.cycler(color=plt.cm.tab20.colors + plt.cm.tab20b.colors)  # up to 40 series
-    fig, (ax_e, ax_n) = plt.subplots(1, 2, figsize=(14, 8))
-    for (label, style), sub in series(rows).items():
-        for n, marker in ((3, "o"), (8, "s")):
-            pts = sorted((r["ensembles"], r["rk4_steps_per_s"]) for r in sub if r["n"] == n)
-            if len(pts) > 1:
-                ax_e.loglog(*zip(*pts), style, marker=marker, ms=4, label=f"{label} N={n}")
-        largest = {}
-        for r in sub:
-            if r["ensembles"] >= largest.get(r["n"], {"ensembles": 0})["ensembles"]:
-                largest[r["n"]] = r
-        pts = sorted((n, r["rk4_steps_per_s"]) for n, r in largest.items())
-        if pts:  # a lone point (a layout at one N only, e.g. the CPU arrays kernel at N = 32) shows as its marker
-            ax_n.loglog(*zip(*pts), style, marker="o", ms=4, label=label)
-    ax_e.set_xlabel("ensembles E")
-    ax_e.set_title("RK4, RPY: throughput against batch size (N = 3 circles, N = 8 squares)", fontsize=9)
-    ax_n.set_xlabel("spheres per ensemble N")
-    ax_n.set_title("RK4, RPY: throughput against N at the largest E measured", fontsize=9)
-    for ax in (ax_e, ax_n):
-        ax.set_ylabel("ensemble-steps per second")
-        ax.grid(True, which="both", lw=0.3)
-        ax.legend(fontsize=6, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.1))  # below: off the data
-    fig.tight_layout()
+    series = points(latest(load_rows(*paths)))
+    devices = list(dict.fromkeys(device for _, device, _ in series))
+    styles = {device: DEVICE_STYLES[k % len(DEVICE_STYLES)] for k, device in enumerate(devices)}
+    precisions = [p for p in ("float64", "float32") if any(key[0] == p for key in series)]
+    fig, axes = plt.subplots(len(precisions), 2, figsize=(13, 5.2 * len(precisions)), squeeze=False)
+    for (ax_e, ax_n), precision in zip(axes, precisions):
+        for (prec, device, implementation), at in series.items():
+            if prec != precision:
+                continue
+            line = {"color": COLOURS[implementation], "ls": styles[device], "lw": 1.3, "ms": 5}
+            for n, marker in N_MARKERS.items():
+                xy = sorted((e, rate) for (m, e), (rate, _) in at.items() if m == n)
+                if len(xy) > 1:  # a device measured at one E (the CPU records) shows on the right only
+                    ax_e.loglog(*zip(*xy), marker=marker, **line)
+            largest = {}
+            for (n, e), value in at.items():
+                if e >= largest.get(n, (0,))[0]:
+                    largest[n] = (e, *value)
+            xy = sorted((n, rate, layout) for n, (_, rate, layout) in largest.items())
+            ax_n.loglog([x for x, _, _ in xy], [y for _, y, _ in xy], **line)
+            for n, rate, layout in xy:
+                ax_n.loglog([n], [rate], marker=LAYOUT_MARKERS.get(layout, PEER_MARKER), color=line["color"],
+                            ms=5, ls="none")
+        ax_e.set_xlabel("ensembles E")
+        ax_e.set_title(f"{precision}: RK4, RPY, against the batch size (N = 3 circles, N = 8 squares)", fontsize=9)
+        ax_n.set_xlabel("spheres per ensemble N")
+        ax_n.set_title(f"{precision}: against N, each at the largest E it was measured at", fontsize=9)
+        ns = sorted({n for at in series.values() for n, _ in at})
+        ax_n.xaxis.set_major_locator(FixedLocator(ns))
+        ax_n.xaxis.set_minor_locator(NullLocator())
+        ax_n.xaxis.set_major_formatter(ScalarFormatter())
+        for ax in (ax_e, ax_n):
+            ax.set_ylabel("ensemble-steps per second")
+            ax.grid(True, which="both", lw=0.3)
+    implementations = [i for i in COLOURS if any(key[2] == i for key in series)]
+    handles = [Line2D([], [], color=COLOURS[i], lw=2, label=i) for i in implementations]
+    handles += [Line2D([], [], color="k", ls=styles[d], lw=1.3, label=d) for d in devices]
+    handles += [Line2D([], [], color=COLOURS["Warp"], marker=m, ls="none", label=f"Warp {layout} (right)")
+                for layout, m in LAYOUT_MARKERS.items()]
+    handles.append(Line2D([], [], color="k", marker=PEER_MARKER, ls="none", label="a peer (right)"))
+    fig.legend(handles=handles, loc="lower center", ncol=5, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     fig.savefig(png, dpi=130)
 
 
