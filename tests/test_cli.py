@@ -3,6 +3,7 @@
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from warp_vortex import cli
@@ -318,12 +319,35 @@ def test_bench_config_file_is_read_and_checked(tmp_path, capsys):
     assert record["warp_version"] == wp.__version__ and record["warp_vortex_version"] == warp_vortex.__version__
     assert isinstance(record["git_revision"], str)
     assert rows[0]["speedup_vs_numpy"] > 0
+    from warp_vortex.bench import CPU_PEAK_SOURCE
+
+    assert rows[0]["peak_source"] == CPU_PEAK_SOURCE  # the CPU's reference is the measured one
+    assert rows[0]["peak_fraction"] == rows[0]["rk4_gflops"] / rows[0]["peak_gflops"]
     cfg.write_text('[bench]\nn = [2]\nensembles = [4]\nrepeats = 1\nnumpy = false\n')
     assert cli.main(["bench", "--config", str(cfg), "--threads", "1", "-o", str(out)]) == 0
     assert "numpy_rk4_steps_per_s" not in json.loads(out.read_text())["rows"][0]
     cfg.write_text('[bench]\nsizes = [2]\n')
     assert cli.main(["bench", "--config", str(cfg)]) == 2
     assert "bench.sizes" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("precision", ["float64", "float32"])
+def test_cpu_reference_kernel_does_the_multiply_adds_it_is_credited_with(precision):
+    """The CPU's reference rate (warp_vortex.cpu_reference) counts 2 operations for each of the
+    ``iterations`` multiply-adds of each chain: after 3 iterations of x <- x / 2 + 1 every chain is
+    x0 / 8 + 7 / 4, so thread i writes the sum over the chains c of (1 + i / 4096 + c / 64) / 8 + 7 / 4
+    (summed here in NumPy), for every chain count tried."""
+    import warp as wp
+
+    from warp_vortex import _warp, cpu_reference
+
+    for chains in cpu_reference.CHAINS:
+        out = wp.zeros(5, dtype=_warp.scalar_type(precision), device="cpu")
+        wp.launch(cpu_reference.multiply_add_kernel(precision, chains), dim=5, inputs=[out, 0.5, 1.0, 3],
+                  device="cpu")
+        start = 1.0 + np.arange(5)[:, None] / 4096.0 + np.arange(chains)[None, :] / 64.0
+        want = (start / 8.0 + 1.75).sum(axis=1)
+        np.testing.assert_allclose(out.numpy(), want, rtol=1e-12 if precision == "float64" else 1e-6)
 
 
 @pytest.mark.parametrize("options, named", [(["--layout", "auto,register"], "'register'"),

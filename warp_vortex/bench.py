@@ -19,7 +19,7 @@ import time
 import numpy as np
 import warp as wp
 
-from . import _warp, peers
+from . import _warp, cpu_reference, peers
 from .evaluate import scene_arguments, scene_kernels
 from .integrators import tableau
 from .kernels import STATUS_OK
@@ -92,6 +92,11 @@ BOOST_CLOCKS_GHZ = (("H100 PCIe", 1.755), ("H100 NVL", 1.785), ("H100", 1.98), (
 ("NVIDIA H100 80GB HBM3" is the SXM card)."""
 FMA_PER_SM_CLOCK = {80: {"float64": 32, "float32": 64}, 90: {"float64": 64, "float32": 128}}
 """Vector (CUDA-core, not tensor-core) fused multiply-adds per SM per clock, by compute capability."""
+
+
+PEAK_SOURCE = "datasheet: SMs x vector FMA per SM and clock x 2 x boost clock"
+CPU_PEAK_SOURCE = ("measured: the fastest multiply-add chains of a Warp CPU kernel on the row's threads "
+                   "(warp_vortex.cpu_reference)")
 
 
 def peak_gflops(dev, precision: str) -> float | None:
@@ -249,8 +254,9 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
     ``threads``: CPU host threads splitting the ensembles (default: all cores).
     Rows carry ``rk4_steps_per_s`` and ``velocity_evals_per_s`` (ensemble-steps
     per second, median over ``repeats``) with their min/max, the NumPy
-    peer's RK4 rate where measured, the fraction of the card's peak
-    (``peak_fraction``, CUDA) and ``running_fraction``: the ensembles still
+    peer's RK4 rate where measured, the fraction of the device's peak
+    (``peak_fraction``; ``peak_source`` says where the peak comes from: the card's datasheet, or on the CPU
+    :func:`warp_vortex.cpu_reference.reference_gflops` on the row's threads) and ``running_fraction``: the ensembles still
     integrating after the timed steps (below 1: failed ensembles froze and the
     rate is overstated; the row text says so).  ``progress`` gets each row's text,
     ``on_row`` the row itself as soon as it is measured (to save it before a long run ends).
@@ -263,6 +269,7 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
     dev = _warp.device(device)
     threads = host_threads(threads, max(es, default=1), dev)
     rows = []
+    cpu_peaks = {}  # (precision, threads) -> measured reference GFLOP/s
     for precision in precisions:
         for model in models:
             for n in ns:
@@ -290,8 +297,13 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                     row["rk4_gflops"] = row["rk4_steps_per_s"] * row["flops_per_step"] * 1e-9
                     peak = peak_gflops(dev, precision)
                     if peak is not None:
-                        row["peak_gflops"] = peak
-                        row["peak_fraction"] = row["rk4_gflops"] / peak
+                        row.update(peak_gflops=peak, peak_fraction=row["rk4_gflops"] / peak, peak_source=PEAK_SOURCE)
+                    elif dev.is_cpu:
+                        key = (precision, run.threads)
+                        if key not in cpu_peaks:
+                            cpu_peaks[key] = cpu_reference.reference_gflops(precision, run.threads)
+                        row.update(peak_gflops=cpu_peaks[key], peak_fraction=row["rk4_gflops"] / cpu_peaks[key],
+                                   peak_source=CPU_PEAK_SOURCE)
                     if jax_peer and layout == layouts[0] and model in peers.PEER_MODELS:
                         row.update(_jax_rate(scene, run, e, repeats))
                         if "jax_rk4_steps_per_s" in row:
@@ -454,7 +466,9 @@ def format_row(row: dict) -> str:
             + (f" x{row['lanes_per_sphere']} lanes/sphere" if row.get("lanes_per_sphere", 1) > 1 else "")
             + f": RK4 {row['rk4_steps_per_s']:.3g} ens-steps/s "
             f"[{row['rk4_min']:.3g}, {row['rk4_max']:.3g}] ({row.get('rk4_gflops', float('nan')):.3g} GFLOP/s"
-            + (f", {100 * row['peak_fraction']:.1f} % of peak" if "peak_fraction" in row else "")
+            + (f", {100 * row['peak_fraction']:.1f} % of "
+               + ("the measured reference" if row.get("peak_source") == CPU_PEAK_SOURCE else "peak")
+               if "peak_fraction" in row else "")
             + f"), velocity {row['velocity_evals_per_s']:.3g}/s")
     if "jax_rk4_steps_per_s" in row:
         text += f", JAX RK4 {row['jax_rk4_steps_per_s']:.3g}/s {row['jax_layout']} (x{row['speedup_vs_jax']:.1f})"
