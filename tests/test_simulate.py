@@ -235,29 +235,35 @@ def test_small_batches_are_spread_over_every_sm_of_a_card():
 def test_device_memory_per_ensemble_is_stated_and_linear_in_e(layout, scratch_vectors):
     """float64, N = 5, one frame per launch: the state and a frame (2 N vec2 of 16 B), status (4 B),
     fail time and closest distance (8 B each); the tableau kernel adds its RK4 scratch: stage
-    positions, forces and four stage velocities (6 N vec2).  Register kernel: nothing else."""
+    positions, forces and four stage velocities (6 N vec2).  Packed kernel (what auto runs here): nothing
+    else."""
     n, scene = 5, wv.Scene(5, 10.0, 10.0)
     want = (2 * n + scratch_vectors * n) * 16 + 4 + 8 + 8
     for e in (3, 30):
         traj = wv.simulate(scene, wv.perturbed_clusters(scene, e, 0.01, seed=0), 0.1, dt=0.01, record_every=10,
                            kernel_layout=layout)
-        assert traj.provenance["kernel_layout"] == ("registers" if layout == "auto" else "arrays")
+        assert traj.provenance["kernel_layout"] == ("packed" if layout == "auto" else "arrays")
         assert traj.provenance["device_bytes_per_ensemble"] == want
 
 
+@pytest.mark.parametrize("layout", ["registers", "packed"])
 @pytest.mark.parametrize("exponent", [2, 5, 12, 24])
-def test_register_kernel_with_its_exponent_compiled_in_matches_the_numpy_peer(exponent):
-    """Neighbours 0.26 a apart, so that the repulsion (x^(m-1) unrolled at compile time) matters."""
+def test_cpu_kernels_with_the_exponent_compiled_in_match_the_numpy_peer(exponent, layout):
+    """Neighbours 0.26 a apart, so that the repulsion (x^(m-1) unrolled at compile time) matters: the
+    register kernel and the packed one (what auto runs on the CPU at N = 4) agree with the NumPy peer
+    to 1e-12 after 50 RK4 steps of 8 ensembles."""
     from warp_vortex import peers
+    from warp_vortex.bench import DEFAULT_DT, check_against_numpy
 
     scene = wv.Scene(4, 1.6, 10.0, repulsion_strength=1e-3, repulsion_exponent=exponent)
-    x0 = wv.perturbed_clusters(scene, 5, 0.02, seed=3)
-    traj = wv.simulate(scene, x0, 0.5, dt=0.01, record_every=50)
-    want = peers.rk4(x0[..., :2], 0.01 * scene.radius, 50, scene.radius, scene.trap_constant, 1e-3, exponent, "rpy")
-    without = peers.rk4(x0[..., :2], 0.01 * scene.radius, 50, scene.radius, scene.trap_constant, 0.0, exponent, "rpy")
-    assert traj.provenance["kernel_layout"] == "registers"
+    x0 = wv.perturbed_clusters(scene, 8, 0.01, seed=0)[..., :2]  # the states the check starts from
+    dt = DEFAULT_DT * scene.radius
+    want = peers.rk4(x0, dt, 50, scene.radius, scene.trap_constant, 1e-3, exponent, "rpy")
+    without = peers.rk4(x0, dt, 50, scene.radius, scene.trap_constant, 0.0, exponent, "rpy")
     assert np.abs(want - without).max() > 1e-6  # the repulsion moved the spheres
-    np.testing.assert_allclose(traj.positions[-1, ..., :2], want, atol=1e-12, rtol=0)
+    assert check_against_numpy(scene, steps=50, layout=layout) <= 1e-12
+    traj = wv.simulate(scene, wv.perturbed_clusters(scene, 2, 0.01, seed=0), 0.1, dt=0.01, record_every=5)
+    assert traj.provenance["kernel_layout"] == "packed"
 
 
 def test_auto_layout_follows_the_measured_rates():

@@ -10,6 +10,7 @@ Same physics, same status semantics, same result to rounding.
 """
 
 import functools
+import types
 
 import warp as wp
 
@@ -28,14 +29,12 @@ but 1.14 at N = 12; ``benchmarks/cpu.md``)."""
 
 
 @functools.cache
-def register_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: int | None = None):
-    """The fused RK4 kernel with static N; same arguments as ``kernels(...).explicit_rk`` less the scratch.
-
-    ``exponent``: the repulsion exponent m compiled in (x^(m-1) unrolled:
-    no loop and no branch in the pair chain); the kernel then ignores its
-    run-time ``exponent`` argument, so launch it only for scenes with this m.
-    None: m is read at run time.
-    """
+def ensemble_functions(precision: str, model: str, repulsion: bool, n: int, exponent: int | None = None):
+    """The functions of one ensemble held in registers, N = ``n`` static, as a namespace: ``scalar``,
+    ``vec2``, ``state`` (the vector type of the 2N coordinates), ``velocity(q, ring_radius, trap_constant,
+    strength, exponent, table)`` (the velocities), ``check(q)`` (status, closest distance), and the
+    parts of ``velocity``: ``repel(d, strength, exponent)``, ``pair_velocities`` and ``hydro``.
+    ``exponent`` as in :func:`register_rk4`."""
     base = kernels(precision, model, repulsion)
     if base.manybody:
         raise ValueError(f"model = {model!r} is many-body: it has no register-resident kernel (use the arrays layout)")
@@ -99,6 +98,22 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: 
         if r_min < scalar(2.0):
             return STATUS_OVERLAP, r_min
         return STATUS_OK, r_min
+
+    return types.SimpleNamespace(scalar=scalar, vec2=vec2, state=state, velocity=velocity, check=check, repel=repel,
+                                 pair_velocities=pair_velocities, hydro=hydro)
+
+
+@functools.cache
+def register_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: int | None = None):
+    """The fused RK4 kernel with static N; same arguments as ``kernels(...).explicit_rk`` less the scratch.
+
+    ``exponent``: the repulsion exponent m compiled in (x^(m-1) unrolled:
+    no loop and no branch in the pair chain); the kernel then ignores its
+    run-time ``exponent`` argument, so launch it only for scenes with this m.
+    None: m is read at run time.
+    """
+    f = ensemble_functions(precision, model, repulsion, n, exponent)
+    scalar, vec2, state, velocity, check = f.scalar, f.vec2, f.state, f.velocity, f.check
 
     @wp.kernel(enable_backward=False, module="unique",
                module_options={"cpu_compiler_flags": _warp.cpu_flags_without_slp_cap()})

@@ -16,7 +16,7 @@ import warnings
 import numpy as np
 import warp as wp
 
-from . import _warp, lanes
+from . import _warp, lanes, packed
 from .arguments import checked, positive_integer, positive_real
 from . import kernels as kmod
 from .evaluate import planar, scene_arguments, scene_kernels
@@ -193,6 +193,7 @@ class _Workspace:
     def __init__(self, k, xy: np.ndarray, method, frames_per_launch: int, dev, np_dtype, first_step=0.0,
                  scratch: bool = True):
         e, n = xy.shape[:2]
+        self.precision = np.dtype(np_dtype).name
         self.q = wp.array(xy.astype(np_dtype), dtype=k.vec2, device=dev)
         self.stage_q = self.force = self.k = None
         if scratch or method.adaptive:
@@ -279,6 +280,20 @@ oseen 0.58-0.82 and none 0.57-0.87 at every N to 16 (rounds the host ran at half
 0.96-1.12 (level; the register kernel stays)."""
 
 
+CPU_PACKED_MAX_N = 6
+"""Largest N for which ``kernel_layout="auto"`` runs RK4 in the packed kernel (:mod:`warp_vortex.packed`,
+several ensembles a thread in SIMD lanes) on the CPU, for its models (``packed.MODELS``).  One core of an
+AMD EPYC (AVX2), E = 1027, RPY, 2026-12-18, packed / register kernel, same run: 3.5 (N = 3) and 2.0
+(N = 5) in float64, 6.1 (N = 3) in float32; 1.8 and 1.5 at N = 8 and 12 in float64, but its compile
+time grows steeply with N (N = 6: 8 s float64, 19 s float32; N = 8: 18 s; N = 16 float32: 12 min),
+so above N = 6 the register kernel stays."""
+
+
+def cpu_packed_preferred(n: int, mobility: str) -> bool:
+    """Whether ``kernel_layout="auto"`` runs RK4 for N = ``n`` in the packed kernel on the CPU."""
+    return n <= CPU_PACKED_MAX_N and mobility in packed.MODELS
+
+
 def cpu_registers_preferred(n: int, mobility: str) -> bool:
     """Whether ``kernel_layout="auto"`` runs RK4 for N = ``n`` in the register kernel on the CPU
     (:data:`CPU_REGISTERS_MAX_N`)."""
@@ -290,9 +305,9 @@ def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto"
     """(kernel, layout name) that runs a fixed-step explicit ``method`` for N = ``n``.
 
     ``auto`` on a CUDA device ``dev`` with ``ensembles`` per launch picks lanes where
-    :func:`lanes_preferred`, else registers for N <= 16, else the tableau kernel; on the CPU, registers
-    where :func:`cpu_registers_preferred`, else the tableau kernel; ``registers`` forces them for
-    N <= 16 (benchmarks); lanes take
+    :func:`lanes_preferred`, else registers for N <= 16, else the tableau kernel; on the CPU, the packed
+    kernel where :func:`cpu_packed_preferred`, else registers where :func:`cpu_registers_preferred`, else
+    the tableau kernel; ``registers`` and ``packed`` force them for N <= 16 (benchmarks); lanes take
     :func:`warp_vortex.lanes.split_for` lanes a sphere (one on the CPU).
     """
     repulsion = scene.repulsion_strength > 0.0
@@ -300,8 +315,16 @@ def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto"
     if kernel_layout == "auto" and method.name == "rk4" and pairwise and dev is not None:
         if dev.is_cuda and ensembles is not None and lanes_preferred(n, ensembles, scene.precision):
             kernel_layout = "lanes"
+        elif dev.is_cpu and cpu_packed_preferred(n, scene.mobility):
+            kernel_layout = "packed"
         elif dev.is_cpu and not cpu_registers_preferred(n, scene.mobility):
             kernel_layout = "arrays"
+    if kernel_layout == "packed":
+        if method.name != "rk4" or scene.mobility not in packed.MODELS or n > MAX_N or dev is None or not dev.is_cpu:
+            raise ValueError(f"kernel_layout = 'packed' is invalid for integrator {method.name!r}, mobility "
+                             f"{scene.mobility!r}, N = {n} on {dev}: it runs RK4 on the CPU for N <= {MAX_N} with "
+                             f"the mobility models {', '.join(packed.MODELS)}")
+        return packed.packed_rk4(scene.precision, scene.mobility, repulsion, n, scene.repulsion_exponent), "packed"
     if kernel_layout == "lanes":
         if method.name != "rk4" or not pairwise:
             raise ValueError(f"kernel_layout = 'lanes' is invalid for integrator {method.name!r} with mobility "
@@ -350,13 +373,14 @@ def _launch_fixed_step(kernel, layout: str, ws: "_Workspace", a, b, dt, steps_pe
         launch_lanes(kernel, ws.q, dt, steps_per_frame, start_time, frames, ws.status, ws.fail_time,
                      ws.min_distance, args, dev)
         return
-    if layout == "registers":
+    if layout in ("registers", "packed"):
         inputs = [ws.q, dt, steps_per_frame, start_time, frames, ws.status, ws.fail_time, ws.min_distance, *args]
     else:
         inputs = [ws.q, ws.stage_q, ws.force, ws.k, a, b, dt, steps_per_frame, start_time, frames,
                   ws.status, ws.fail_time, ws.min_distance, *args]
     e = ws.q.shape[0]
-    wp.launch(kernel, dim=e, device=dev, inputs=inputs, block_dim=ensemble_block_dim(e, dev))
+    threads = packed.launch_dim(e, ws.precision) if layout == "packed" else e
+    wp.launch(kernel, dim=threads, device=dev, inputs=inputs, block_dim=ensemble_block_dim(e, dev))
 
 
 def simulate(

@@ -1,0 +1,66 @@
+"""The packed CPU kernel (warp_vortex.packed: several ensembles a thread, in SIMD lanes) against the
+register kernel (warp_vortex.fast, one ensemble a thread; itself checked against the NumPy peer):
+the same frames, states, statuses, failure times and closest distances, bit for bit, including
+ensembles that fail at different steps while running, one that starts failed, and a batch that does
+not fill the last thread's lanes."""
+
+import numpy as np
+import pytest
+import warp as wp
+
+import warp_vortex as wv
+from warp_vortex import _warp, packed
+from warp_vortex.evaluate import scene_arguments, scene_kernels
+from warp_vortex.fast import register_rk4
+from warp_vortex.integrators import tableau
+from warp_vortex.simulate import Status, _launch_fixed_step, _Workspace
+
+
+def integrate(scene, xy, layout, frames=6, steps_per_frame=40, dtau=0.02):
+    """RK4 of xy (E, N, 2) with the register or the packed kernel, as simulate() launches them."""
+    dev = _warp.device("cpu")
+    k = scene_kernels(scene)
+    ws = _Workspace(k, np.asarray(xy), tableau("rk4"), frames, dev, _warp.numpy_dtype(scene.precision),
+                    scratch=False)
+    wp.launch(k.initial_check, dim=ws.q.shape[0], inputs=[ws.q, ws.status, ws.fail_time, ws.min_distance],
+              device=dev)
+    repulsion = scene.repulsion_strength > 0.0
+    if layout == "packed":
+        kernel = packed.packed_rk4(scene.precision, scene.mobility, repulsion, scene.n, scene.repulsion_exponent)
+    else:
+        kernel = register_rk4(scene.precision, scene.mobility, repulsion, scene.n, scene.repulsion_exponent)
+    args = scene_arguments(scene, k, dev)
+    _launch_fixed_step(kernel, layout, ws, None, None, k.scalar(dtau * scene.radius), steps_per_frame,
+                       k.scalar(0.0), ws.frames, args, dev)
+    return {"frames": ws.frames.numpy(), "q": ws.q.numpy(), "status": ws.status.numpy(),
+            "fail_time": ws.fail_time.numpy(), "min_distance": ws.min_distance.numpy()}
+
+
+@pytest.mark.parametrize("n, precision, model, dtau", [(3, "float64", "rpy", 0.3), (3, "float32", "rpy", 0.3),
+                                                       (4, "float64", "oseen", 0.3), (2, "float64", "none", 0.3),
+                                                       (5, "float64", "rpy", 0.1), (5, "float32", "rpy", 0.1)])
+def test_packed_kernel_equals_the_register_kernel_bit_for_bit(n, precision, model, dtau):
+    """13 ensembles (not a multiple of the 4 or 8 lanes of a thread) on a crowded ring (R = 0.55 N a,
+    perturbed by 0.1), integrated at steps so long that they overlap at different times (at dtau = 0.1
+    some run through); the last one starts overlapping."""
+    scene = wv.Scene(n, 0.55 * n if n > 2 else 1.3, 10.0, mobility=model, precision=precision,
+                     repulsion_strength=1e-4)
+    xy = wv.perturbed_clusters(scene, 13, 0.1, seed=1)[..., :2]
+    xy[-1, 1] = xy[-1, 0] + 0.5  # closer than 2 a: failed before the first step
+    got, want = integrate(scene, xy, "packed", dtau=dtau), integrate(scene, xy, "registers", dtau=dtau)
+    failed_running = want["status"][:-1] != Status.OK
+    assert want["status"][-1] == Status.OVERLAP
+    assert len(set(want["fail_time"][:-1][failed_running])) > 1  # failures at different steps while running
+    for name in want:
+        np.testing.assert_array_equal(got[name], want[name], err_msg=name)
+
+
+def test_packed_kernel_is_refused_where_it_does_not_apply():
+    """Only RK4 on the CPU with a closed-form pair mobility: twobody and the GPU are refused by name."""
+    from warp_vortex.simulate import _fixed_step_kernel
+
+    cpu = _warp.device("cpu")
+    with pytest.warns(wv.TwoBodyWarning), pytest.raises(ValueError, match="'twobody'"):
+        _fixed_step_kernel(wv.Scene(3, 10.0, 10.0, mobility="twobody"), tableau("rk4"), 3, "packed", cpu)
+    with pytest.raises(ValueError, match="'rk45'"):
+        _fixed_step_kernel(wv.Scene(3, 10.0, 10.0), tableau("rk45"), 3, "packed", cpu)

@@ -1,0 +1,185 @@
+"""Register-resident RK4 on the CPU with several ensembles per thread, one in each SIMD lane.
+
+Warp's CPU kernels run one thread's code after the other, so the register kernel of
+:mod:`warp_vortex.fast` (one ensemble a thread) computes in scalar instructions.  Here thread t
+integrates the :data:`PACK` ensembles ``t P .. t P + P - 1``; every operation of the RK4 step is
+written as a loop over those lanes, innermost, so that the compiler's vectoriser turns the P copies
+into one SIMD instruction.  Two things it cannot vectorise are kept out of the step: a branch in
+the pair mobility (the RPY overlap form is chosen with a select, not an ``if``) and an early exit of
+the state check (a failing lane is frozen by selects and its status and failure time are written
+at the end).  The arithmetic of each ensemble is that of :func:`warp_vortex.fast.register_rk4`
+operation for operation, so the results are the same bit for bit (tested).  CPU only: on a GPU one
+thread per ensemble is the better layout.
+"""
+
+import functools
+
+import warp as wp
+
+from . import _warp, physics
+from .fast import ensemble_functions
+from .kernels import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP
+
+PACK = {"float64": 4, "float32": 8}
+"""Ensembles per thread: the lanes of a 256-bit (AVX2) register."""
+MODELS = ("none", "oseen", "rpy")
+"""Mobility models with a packed kernel (those whose pair mobility is a closed form)."""
+
+
+def _pair_velocities(f, model: str):
+    """``pair_velocities(d, r, inv_r, fi, fj, table)`` of :func:`warp_vortex.kernels.kernels` for the
+    packed kernel: the same, but for RPY without the branch between the far and the overlap form."""
+    if model != "rpy":
+        return f.pair_velocities
+    scalar, vec2 = f.scalar, f.vec2
+
+    @wp.func
+    def rpy_velocities(d: vec2, r: scalar, inv_r: scalar, fi: vec2, fj: vec2, table: wp.array(dtype=scalar)):
+        u = inv_r * d
+        c = scalar(0.75) * inv_r
+        inv_r2 = inv_r * inv_r
+        far = r >= scalar(2.0)
+        a = wp.where(far, c * (scalar(1.0) + scalar(2.0) / scalar(3.0) * inv_r2), scalar(1.0) - scalar(0.28125) * r)
+        b = wp.where(far, c * (scalar(1.0) - scalar(2.0) * inv_r2), scalar(0.09375) * r)
+        return a * fj + (b * wp.dot(u, fj)) * u, a * fi + (b * wp.dot(u, fi)) * u
+
+    return rpy_velocities
+
+
+@functools.cache
+def packed_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: int):
+    """The packed RK4 kernel for N = ``n``, repulsion exponent ``exponent`` compiled in; the arguments of
+    :func:`warp_vortex.fast.register_rk4`, launched over ``ceil(E / PACK[precision])`` threads
+    (:func:`launch_dim`)."""
+    if model not in MODELS:
+        raise ValueError(f"model = {model!r} has no packed kernel; those of {', '.join(MODELS)} have")
+    f = ensemble_functions(precision, model, repulsion, n, exponent)
+    scalar, vec2, repel, hydro = f.scalar, f.vec2, f.repel, f.hydro
+    pair_velocities = _pair_velocities(f, model)
+    pack = PACK[precision]
+    lanes = wp.types.matrix(shape=(2 * n, pack), dtype=scalar)   # coordinate c of lane l at [c, l]
+    lane_ints = wp.types.vector(length=pack, dtype=wp.int32)
+    lane_scalars = wp.types.vector(length=pack, dtype=scalar)
+
+    @wp.func
+    def velocity(q: lanes, ring_radius: scalar, trap_constant: scalar, strength: scalar, exponent: int,
+                 table: wp.array(dtype=scalar)):
+        force = lanes()
+        for i in range(wp.static(n)):
+            for l in range(wp.static(pack)):
+                fi = physics.trap_force(vec2(q[2 * i, l], q[2 * i + 1, l]), ring_radius, trap_constant)
+                force[2 * i, l] = fi[0]
+                force[2 * i + 1, l] = fi[1]
+        if wp.static(repulsion):
+            for i in range(wp.static(n)):
+                for j in range(wp.static(n)):
+                    if j > i:
+                        for l in range(wp.static(pack)):
+                            fr = repel(vec2(q[2 * i, l] - q[2 * j, l], q[2 * i + 1, l] - q[2 * j + 1, l]), strength,
+                                       exponent)
+                            force[2 * i, l] = force[2 * i, l] + fr[0]
+                            force[2 * i + 1, l] = force[2 * i + 1, l] + fr[1]
+                            force[2 * j, l] = force[2 * j, l] - fr[0]
+                            force[2 * j + 1, l] = force[2 * j + 1, l] - fr[1]
+        v = force
+        if wp.static(hydro):
+            for i in range(wp.static(n)):
+                for j in range(wp.static(n)):
+                    if j > i:
+                        for l in range(wp.static(pack)):
+                            d = vec2(q[2 * i, l] - q[2 * j, l], q[2 * i + 1, l] - q[2 * j + 1, l])
+                            r, inv_r = physics.separation(d)
+                            vi, vj = pair_velocities(d, r, inv_r, vec2(force[2 * i, l], force[2 * i + 1, l]),
+                                                     vec2(force[2 * j, l], force[2 * j + 1, l]), table)
+                            v[2 * i, l] = v[2 * i, l] + vi[0]
+                            v[2 * i + 1, l] = v[2 * i + 1, l] + vi[1]
+                            v[2 * j, l] = v[2 * j, l] + vj[0]
+                            v[2 * j + 1, l] = v[2 * j + 1, l] + vj[1]
+        return v
+
+    @wp.kernel(enable_backward=False, module="unique",
+               module_options={"cpu_compiler_flags": _warp.cpu_flags_without_slp_cap()})
+    def rk4(
+        q_io: wp.array2d(dtype=vec2),
+        dt: scalar,
+        steps_per_frame: int,
+        start_time: scalar,
+        frames: wp.array3d(dtype=vec2),
+        status: wp.array(dtype=wp.int32),
+        fail_time: wp.array(dtype=scalar),
+        min_distance: wp.array(dtype=scalar),
+        ring_radius: scalar,
+        trap_constant: scalar,
+        strength: scalar,
+        exponent: int,
+        table: wp.array(dtype=scalar),
+    ):
+        t = wp.tid()
+        count = q_io.shape[0]
+        q = lanes()
+        code = lane_ints()
+        closest = lane_scalars()
+        fail_step = lane_ints()
+        for l in range(wp.static(pack)):
+            e = wp.min(t * pack + l, count - 1)  # lanes past the last ensemble repeat it and write nothing
+            for i in range(wp.static(n)):
+                p = q_io[e, i]
+                q[2 * i, l] = p[0]
+                q[2 * i + 1, l] = p[1]
+            code[l] = status[e]
+            closest[l] = min_distance[e]
+            fail_step[l] = -1
+        half = dt * scalar(0.5)
+        sixth = dt / scalar(6.0)
+        for frame in range(frames.shape[0]):
+            for s in range(steps_per_frame):
+                k = velocity(q, ring_radius, trap_constant, strength, exponent, table)
+                total = k
+                k = velocity(q + half * k, ring_radius, trap_constant, strength, exponent, table)
+                total = total + scalar(2.0) * k
+                k = velocity(q + half * k, ring_radius, trap_constant, strength, exponent, table)
+                total = total + scalar(2.0) * k
+                k = velocity(q + dt * k, ring_radius, trap_constant, strength, exponent, table)
+                trial = q + sixth * (total + k)
+                for l in range(wp.static(pack)):  # fast.register_rk4's check, as selects
+                    bad = int(0)
+                    for c in range(wp.static(2 * n)):
+                        bad = bad + wp.where(wp.isfinite(trial[c, l]), 0, 1)
+                    r2_min = scalar(1.0e30)
+                    for i in range(wp.static(n)):
+                        for j in range(wp.static(n)):
+                            if j > i:
+                                d = vec2(trial[2 * i, l] - trial[2 * j, l], trial[2 * i + 1, l] - trial[2 * j + 1, l])
+                                r2_min = wp.min(r2_min, wp.dot(d, d))
+                    r_min = wp.sqrt(r2_min)
+                    verdict = wp.where(bad == 0, wp.where(r_min < scalar(2.0), STATUS_OVERLAP, STATUS_OK),
+                                       STATUS_NONFINITE)
+                    running = code[l] == STATUS_OK
+                    failing = wp.where(running, wp.where(verdict == STATUS_OK, 0, 1), 0)  # no && : it branches
+                    accept = wp.where(running, wp.where(verdict == STATUS_OK, 1, 0), 0) == 1
+                    fail_step[l] = wp.where(failing == 1, frame * steps_per_frame + s, fail_step[l])
+                    code[l] = wp.where(running, verdict, code[l])
+                    closest[l] = wp.where(accept, wp.min(closest[l], r_min), closest[l])
+                    for c in range(wp.static(2 * n)):
+                        q[c, l] = wp.where(accept, trial[c, l], q[c, l])
+            for l in range(wp.static(pack)):
+                e = t * pack + l
+                if e < count:
+                    for i in range(wp.static(n)):
+                        frames[frame, e, i] = vec2(q[2 * i, l], q[2 * i + 1, l])
+        for l in range(wp.static(pack)):
+            e = t * pack + l
+            if e < count:
+                for i in range(wp.static(n)):
+                    q_io[e, i] = vec2(q[2 * i, l], q[2 * i + 1, l])
+                status[e] = code[l]
+                min_distance[e] = closest[l]
+                if fail_step[l] >= 0:
+                    fail_time[e] = start_time + scalar(fail_step[l]) * dt
+
+    return rk4
+
+
+def launch_dim(ensembles: int, precision: str) -> int:
+    """Threads of a packed launch over ``ensembles``."""
+    return -(-ensembles // PACK[precision])
