@@ -443,7 +443,9 @@ def simulate(
         where it is faster (:func:`lanes_preferred`: N > 8, or E <= 1e4 with
         3 <= N <= 8 in float64 and N = 8 in float32), else with N <= 16 (on the CPU:
         :func:`cpu_registers_preferred`, RPY N <= 12) in the register-resident kernel of
-        :mod:`warp_vortex.fast`; ``"arrays"`` forces the general tableau
+        :mod:`warp_vortex.fast`, which on the CPU for N <= 6 and the models none, oseen and rpy
+        (:func:`cpu_packed_preferred`) takes several ensembles a thread in SIMD lanes
+        (:mod:`warp_vortex.packed`, the same results bit for bit); ``"arrays"`` forces the general tableau
         kernel, ``"lanes"`` the lane kernel (one thread per sphere; on CUDA a
         batch too small to fill the card gives each sphere several,
         :func:`warp_vortex.lanes.split_for`).  Same result to rounding.
