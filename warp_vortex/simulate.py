@@ -283,10 +283,11 @@ oseen 0.58-0.82 and none 0.57-0.87 at every N to 16 (rounds the host ran at half
 CPU_PACKED_MAX_N = 6
 """Largest N for which ``kernel_layout="auto"`` runs RK4 in the packed kernel (:mod:`warp_vortex.packed`,
 several ensembles a thread in SIMD lanes) on the CPU, for its models (``packed.MODELS``).  One core of an
-AMD EPYC (AVX2), E = 1027, RPY, 2026-12-18, packed / register kernel, same run: 3.5 (N = 3) and 2.0
-(N = 5) in float64, 6.1 (N = 3) in float32; 1.8 and 1.5 at N = 8 and 12 in float64, but its compile
-time grows steeply with N (N = 6: 8 s float64, 19 s float32; N = 8: 18 s; N = 16 float32: 12 min),
-so above N = 6 the register kernel stays."""
+AMD EPYC (AVX2), E = 1024, RPY, 2026-12-18, packed / register kernel in the same run
+(``benchmarks/bench_cpu1_packed_2026-12-18.json``): 2.8 (N = 3) and 2.2 (N = 5) in float64, 6.1 and
+1.9 in float32.  Above N = 6 it was still ahead (a first check, float64, E = 1027: 1.8x at N = 8, 1.5x
+at N = 12), but its compile time grows steeply with N (N = 6: 8 s float64, 19 s float32; N = 8: 18 s;
+N = 16 float32: 12 min), so there the register kernel stays."""
 
 
 def cpu_packed_preferred(n: int, mobility: str) -> bool:
