@@ -18,7 +18,7 @@ come only from rows that name the peer's layout (``jax_layout``) or from
 peer-alone records: the earlier ones were timed wrongly.  A row of a later
 record replaces one of an earlier record with the same device, precision, N,
 E, layout and threads (e.g. a newer kernel measured at a few points over a
-whole table).
+whole table); a peer shows its fastest rate over all records.
 """
 
 import pathlib
@@ -37,7 +37,7 @@ from warp_vortex.bench import JAX_LAYOUTS, JAX_UNROLL  # noqa: E402
 
 COLOURS = {"Warp": "tab:blue", "JAX": "tab:green", "JAX (peer alone, separate run)": "tab:olive",
            "CuPy": "tab:red", "NumPy": "tab:gray"}
-LAYOUT_MARKERS = {"registers": "o", "lanes": "s", "arrays": "^"}
+LAYOUT_MARKERS = {"registers": "o", "lanes": "s", "arrays": "^", "packed": "P"}
 PEER_MARKER = "D"
 N_MARKERS = {3: "o", 8: "s"}
 DEVICE_STYLES = ("-", "--", ":", "-.")
@@ -51,8 +51,8 @@ def device_label(row: dict) -> str:
 
 
 def points(rows: list[dict]) -> dict:
-    """{(precision, device, implementation): {(n, e): (rate, warp layout or None)}}; Warp keeps the fastest
-    layout measured at each point."""
+    """{(precision, device, implementation): {(n, e): (rate, warp layout or None)}}: Warp's fastest layout
+    measured at each point among the latest rows (:func:`latest`), each peer's fastest among all rows."""
     out = {}
 
     def put(row, implementation, rate, layout=None):
@@ -61,6 +61,7 @@ def points(rows: list[dict]) -> dict:
         if old is None or rate > old[0]:
             out[key][row["n"], row["ensembles"]] = (rate, layout)
 
+    newest = {id(r) for r in latest(rows)}
     for r in rows:
         if "batch" in r:  # the JAX peer alone
             if r["batch"] in JAX_LAYOUTS and r.get("unroll") == JAX_UNROLL and r.get("static_steps"):
@@ -68,7 +69,8 @@ def points(rows: list[dict]) -> dict:
             continue
         if r.get("model", "rpy") != "rpy":
             continue
-        put(r, "Warp", r["rk4_steps_per_s"], r.get("layout"))
+        if id(r) in newest:
+            put(r, "Warp", r["rk4_steps_per_s"], r.get("layout"))
         if has_valid_jax_rate(r):
             put(r, "JAX", r["jax_rk4_steps_per_s"])
         for peer in ("CuPy", "NumPy"):
@@ -87,7 +89,7 @@ def latest(rows: list[dict]) -> list[dict]:
 
 
 def main(png: str, paths: list[str]) -> None:
-    series = points(latest(load_rows(*paths)))
+    series = points(load_rows(*paths))
     devices = list(dict.fromkeys(device for _, device, _ in series))
     styles = {device: DEVICE_STYLES[k % len(DEVICE_STYLES)] for k, device in enumerate(devices)}
     precisions = [p for p in ("float64", "float32") if any(key[0] == p for key in series)]
