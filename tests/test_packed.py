@@ -6,24 +6,22 @@ not fill the last thread's lanes."""
 
 import numpy as np
 import pytest
-import warp as wp
 
 import warp_vortex as wv
 from warp_vortex import _warp, packed
 from warp_vortex.evaluate import scene_arguments, scene_kernels
 from warp_vortex.fast import register_rk4
 from warp_vortex.integrators import tableau
-from warp_vortex.simulate import Status, _launch_fixed_step, _Workspace
+from warp_vortex.simulate import Status, _launch_fixed_step
+
+from .test_lanes import result, workspace
 
 
 def integrate(scene, xy, layout, frames=6, steps_per_frame=40, dtau=0.02):
     """RK4 of xy (E, N, 2) with the register or the packed kernel, as simulate() launches them."""
     dev = _warp.device("cpu")
     k = scene_kernels(scene)
-    ws = _Workspace(k, np.asarray(xy), tableau("rk4"), frames, dev, _warp.numpy_dtype(scene.precision),
-                    scratch=False)
-    wp.launch(k.initial_check, dim=ws.q.shape[0], inputs=[ws.q, ws.status, ws.fail_time, ws.min_distance],
-              device=dev)
+    ws = workspace(scene, xy, frames)
     repulsion = scene.repulsion_strength > 0.0
     if layout == "packed":
         kernel = packed.packed_rk4(scene.precision, scene.mobility, repulsion, scene.n, scene.repulsion_exponent)
@@ -32,8 +30,7 @@ def integrate(scene, xy, layout, frames=6, steps_per_frame=40, dtau=0.02):
     args = scene_arguments(scene, k, dev)
     _launch_fixed_step(kernel, layout, ws, None, None, k.scalar(dtau * scene.radius), steps_per_frame,
                        k.scalar(0.0), ws.frames, args, dev)
-    return {"frames": ws.frames.numpy(), "q": ws.q.numpy(), "status": ws.status.numpy(),
-            "fail_time": ws.fail_time.numpy(), "min_distance": ws.min_distance.numpy()}
+    return result(ws)
 
 
 @pytest.mark.parametrize("n, precision, model, dtau", [(3, "float64", "rpy", 0.3), (3, "float32", "rpy", 0.3),
