@@ -28,7 +28,8 @@ MODELS = ("none", "oseen", "rpy")
 
 def _pair_velocities(f, model: str):
     """``pair_velocities(d, r, inv_r, fi, fj, table)`` of :func:`warp_vortex.kernels.kernels` for the
-    packed kernel: the same, but for RPY without the branch between the far and the overlap form."""
+    packed kernel: the same, but for RPY with :func:`warp_vortex.physics.rpy_pair_selected` (no branch
+    between the far and the overlap form)."""
     if model != "rpy":
         return f.pair_velocities
     scalar, vec2 = f.scalar, f.vec2
@@ -36,11 +37,7 @@ def _pair_velocities(f, model: str):
     @wp.func
     def rpy_velocities(d: vec2, r: scalar, inv_r: scalar, fi: vec2, fj: vec2, table: wp.array(dtype=scalar)):
         u = inv_r * d
-        c = scalar(0.75) * inv_r
-        inv_r2 = inv_r * inv_r
-        far = r >= scalar(2.0)
-        a = wp.where(far, c * (scalar(1.0) + scalar(2.0) / scalar(3.0) * inv_r2), scalar(1.0) - scalar(0.28125) * r)
-        b = wp.where(far, c * (scalar(1.0) - scalar(2.0) * inv_r2), scalar(0.09375) * r)
+        a, b, unused_as, unused_bs = physics.rpy_pair_selected(r, inv_r, table)
         return a * fj + (b * wp.dot(u, fj)) * u, a * fi + (b * wp.dot(u, fi)) * u
 
     return rpy_velocities

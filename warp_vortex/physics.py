@@ -83,6 +83,20 @@ def rpy_pair(r: Any, inv_r: Any, table: wp.array(dtype=Any)):
 
 
 @wp.func
+def rpy_pair_selected(r: Any, inv_r: Any, table: wp.array(dtype=Any)):
+    """:func:`rpy_pair` with the far or overlap form chosen by a select, not a branch: the same values,
+    and code the CPU's vectoriser can pack (:mod:`warp_vortex.packed`)."""
+    one = type(r)(1.0)
+    zero = type(r)(0.0)
+    c = type(r)(0.75) * inv_r
+    inv_r2 = inv_r * inv_r
+    far = r >= type(r)(2.0)
+    a = wp.where(far, c * (one + type(r)(2.0) / type(r)(3.0) * inv_r2), one - type(r)(0.28125) * r)
+    b = wp.where(far, c * (one - type(r)(2.0) * inv_r2), type(r)(0.09375) * r)
+    return a, b, zero, zero
+
+
+@wp.func
 def trap_force(p: Any, ring_radius: Any, trap_constant: Any):
     """Drive plus harmonic radial trap on a sphere at in-plane position ``p``.
 
