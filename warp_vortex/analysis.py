@@ -176,6 +176,15 @@ def _window_weights(window, m: int) -> np.ndarray:
     return np.asarray(get_window(window, m, fftbins=True), dtype=np.float64)
 
 
+def _largest_gap_middle(phi: np.ndarray) -> np.ndarray:
+    """The angle (..., 1) in the middle of the largest angular gap between the angles ``phi`` (..., N) of
+    one ring (radians, each within one turn of the smallest)."""
+    s = np.sort(phi, axis=-1)
+    gaps = np.diff(np.concatenate([s, s[..., :1] + TWO_PI], axis=-1), axis=-1)
+    k = np.argmax(gaps, axis=-1)[..., None]
+    return np.take_along_axis(s, k, -1) + 0.5 * np.take_along_axis(gaps, k, -1)
+
+
 BLOCK_ELEMENTS = 1 << 19
 """Elements (frames x ensembles x spheres) that the passes over a whole run (polar coordinates, the
 transition's sliding mean) take at a time: their temporaries stay near 4 MB each whatever the run's
@@ -195,10 +204,7 @@ def _polar(traj, particle=None, radial: bool = True) -> tuple[np.ndarray, np.nda
     pick = slice(None) if particle is None else particle
     p0 = np.asarray(positions[0], dtype=np.float64)
     first = np.arctan2(p0[..., 1], p0[..., 0])                   # (E, N)
-    s = np.sort(first, axis=-1)
-    gaps = np.diff(np.concatenate([s, s[..., :1] + TWO_PI], axis=-1), axis=-1)
-    k = np.argmax(gaps, axis=-1)[..., None]
-    cut = np.take_along_axis(s, k, -1) + 0.5 * np.take_along_axis(gaps, k, -1)
+    cut = _largest_gap_middle(first)
     cut = cut - TWO_PI * np.round(cut / TWO_PI)  # into [-pi, pi]
     previous = (cut + np.mod(first - cut, TWO_PI))[:, pick]       # the branch of frame 0
     shape = (frames,) + previous.shape
@@ -1002,11 +1008,7 @@ def _chain_ranks(phi: np.ndarray) -> np.ndarray:
     the sphere just behind the cut (largest angle past it) leads.
     """
     a = np.mod(phi, TWO_PI)
-    s = np.sort(a, axis=-1)
-    gaps = np.diff(np.concatenate([s, s[..., :1] + TWO_PI], axis=-1), axis=-1)
-    k = np.argmax(gaps, axis=-1)[..., None]
-    cut = np.take_along_axis(s, k, -1) + 0.5 * np.take_along_axis(gaps, k, -1)
-    key = np.mod(a - cut, TWO_PI)
+    key = np.mod(a - _largest_gap_middle(a), TWO_PI)
     return np.argsort(np.argsort(-key, axis=-1, kind="stable"), axis=-1, kind="stable")
 
 
