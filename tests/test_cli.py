@@ -1,5 +1,6 @@
 """The command line: the main job runs and every command explains itself."""
 
+import os
 import subprocess
 import sys
 
@@ -302,6 +303,20 @@ def test_subcommand_help(command):
     assert res.returncode == 0 and f"usage: warp-vortex {command}" in res.stdout
 
 
+def test_bench_help_names_every_layout_and_the_cpu_choice():
+    """The --layout help states the layouts a bench accepts and the CPU limits ``auto`` applies."""
+    from warp_vortex import fast, packed
+    from warp_vortex.bench import BENCH_LAYOUTS
+    from warp_vortex.simulate import CPU_PACKED_MAX_N, CPU_REGISTERS_MAX_N
+
+    res = subprocess.run([sys.executable, "-m", "warp_vortex", "bench", "--help"], capture_output=True, text=True,
+                         env=os.environ | {"COLUMNS": "1000"})
+    text = " ".join(res.stdout.split())
+    assert all(f" {layout} (" in text for layout in BENCH_LAYOUTS if layout != "auto")
+    assert f"packed for N <= {CPU_PACKED_MAX_N} with {', '.join(packed.MODELS[:-1])} and {packed.MODELS[-1]}" in text
+    assert f"registers for N <= {fast.MAX_N}, RPY N <= {CPU_REGISTERS_MAX_N['rpy']}, else arrays" in text
+
+
 def test_bench_config_file_is_read_and_checked(tmp_path, capsys):
     cfg = tmp_path / "bench.toml"
     cfg.write_text('[bench]\nn = [2]\nensembles = [4]\nrepeats = 2\n')
@@ -471,7 +486,8 @@ def test_bench_flags_rows_whose_ensembles_froze():
 
     row = {"n": 3, "ensembles": 4, "precision": "float64", "model": "rpy", "threads": 1, "rk4_steps_per_s": 1.0,
            "rk4_min": 1.0, "rk4_max": 1.0, "velocity_evals_per_s": 1.0, "running_fraction": 0.75}
-    assert "25.0% of the ensembles failed" in format_row(row)
+    assert "25.0% of the ensembles failed" in format_row(row) and "overstated" in format_row(row)
+    assert "rate stands" in format_row(row | {"layout": "packed"})
 
 
 def test_bench_reset_restores_every_slice():

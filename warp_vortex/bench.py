@@ -257,8 +257,8 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
     peer's RK4 rate where measured, the fraction of the device's peak
     (``peak_fraction``; ``peak_source`` says where the peak comes from: the card's datasheet, or on the CPU
     :func:`warp_vortex.cpu_reference.reference_gflops` on the row's threads) and ``running_fraction``: the ensembles still
-    integrating after the timed steps (below 1: failed ensembles froze and the
-    rate is overstated; the row text says so).  ``progress`` gets each row's text,
+    integrating after the timed steps (below 1: failed ensembles froze, and the
+    rate is overstated unless the layout is ``"packed"``, whose frozen lanes compute on; the row text says which).  ``progress`` gets each row's text,
     ``on_row`` the row itself as soon as it is measured (to save it before a long run ends).
     """
     unknown = [lay for lay in layouts if lay not in BENCH_LAYOUTS]
@@ -481,8 +481,9 @@ def format_row(row: dict) -> str:
     if "numpy_rk4_steps_per_s" in row:
         text += f", NumPy RK4 {row['numpy_rk4_steps_per_s']:.3g}/s (x{row['speedup_vs_numpy']:.1f})"
     if row.get("running_fraction", 1.0) < 1.0:
-        text += (f"  WARNING: {1 - row['running_fraction']:.1%} of the ensembles failed while timed; "
-                 "frozen ensembles cost nothing, so this rate is overstated")
+        text += f"  WARNING: {1 - row['running_fraction']:.1%} of the ensembles failed while timed; "
+        text += ("the packed kernel computes frozen lanes as running ones, so the rate stands"
+                 if row.get("layout") == "packed" else "frozen ensembles cost nothing, so this rate is overstated")
     return text
 
 
