@@ -307,14 +307,13 @@ def test_bench_help_names_every_layout_and_the_cpu_choice():
     """The --layout help states the layouts a bench accepts and the CPU limits ``auto`` applies."""
     from warp_vortex import fast, packed
     from warp_vortex.bench import BENCH_LAYOUTS
-    from warp_vortex.simulate import CPU_PACKED_MAX_N, CPU_REGISTERS_MAX_N
 
     res = subprocess.run([sys.executable, "-m", "warp_vortex", "bench", "--help"], capture_output=True, text=True,
                          env=os.environ | {"COLUMNS": "1000"})
     text = " ".join(res.stdout.split())
     assert all(f" {layout} (" in text for layout in BENCH_LAYOUTS if layout != "auto")
-    assert f"packed for N <= {CPU_PACKED_MAX_N} with {', '.join(packed.MODELS[:-1])} and {packed.MODELS[-1]}" in text
-    assert f"registers for N <= {fast.MAX_N}, RPY N <= {CPU_REGISTERS_MAX_N['rpy']}, else arrays" in text
+    assert f"packed at every N with {', '.join(packed.MODELS[:-1])} and {packed.MODELS[-1]}" in text
+    assert f"registers with the others for N <= {fast.MAX_N}, else arrays" in text
 
 
 def test_bench_config_file_is_read_and_checked(tmp_path, capsys):

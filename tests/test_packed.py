@@ -35,11 +35,13 @@ def integrate(scene, xy, layout, frames=6, steps_per_frame=40, dtau=0.02):
 
 @pytest.mark.parametrize("n, precision, model, dtau", [(3, "float64", "rpy", 0.3), (3, "float32", "rpy", 0.3),
                                                        (4, "float64", "oseen", 0.3), (2, "float64", "none", 0.3),
-                                                       (5, "float64", "rpy", 0.1), (5, "float32", "rpy", 0.1)])
+                                                       (5, "float64", "rpy", 0.1), (5, "float32", "rpy", 0.1),
+                                                       (8, "float64", "rpy", 0.1), (12, "float32", "oseen", 0.1)])
 def test_packed_kernel_equals_the_register_kernel_bit_for_bit(n, precision, model, dtau):
     """13 ensembles (not a multiple of the 4 or 8 lanes of a thread) on a crowded ring (R = 0.55 N a,
     perturbed by 0.1), integrated at steps so long that they overlap at different times (at dtau = 0.1
-    some run through); the last one starts overlapping."""
+    some run through); the last one starts overlapping.  N = 8 (float64) and 12 (float32) run the
+    sphere and pair loops at run time (:func:`warp_vortex.packed.loop_unroll_limit`)."""
     scene = wv.Scene(n, 0.55 * n if n > 2 else 1.3, 10.0, mobility=model, precision=precision,
                      repulsion_strength=1e-4)
     xy = wv.perturbed_clusters(scene, 13, 0.1, seed=1)[..., :2]
@@ -61,3 +63,15 @@ def test_packed_kernel_is_refused_where_it_does_not_apply():
         _fixed_step_kernel(wv.Scene(3, 10.0, 10.0, mobility="twobody"), tableau("rk4"), 3, "packed", cpu)
     with pytest.raises(ValueError, match="'rk45'"):
         _fixed_step_kernel(wv.Scene(3, 10.0, 10.0), tableau("rk45"), 3, "packed", cpu)
+
+
+@pytest.mark.parametrize("n, precision, model, tolerance", [(20, "float64", "rpy", 1e-10), (17, "float32", "oseen", 1e-3)])
+def test_packed_kernel_beyond_the_register_kernel_matches_the_numpy_peer(n, precision, model, tolerance):
+    """Above N = 16 the packed kernel has no register twin: 5 RK4 steps of 8 ensembles agree with the
+    NumPy peer (the bench's tolerances: rounding in float64, ~1e-5 in float32), and auto runs it."""
+    from warp_vortex.bench import check_against_numpy
+
+    scene = wv.Scene(n, float(n), 10.0, mobility=model, precision=precision)
+    assert check_against_numpy(scene, layout="packed") <= tolerance
+    traj = wv.simulate(scene, wv.perturbed_clusters(scene, 2, 0.01, seed=0), 0.05, dt=0.01, device="cpu")
+    assert traj.provenance["kernel_layout"] == "packed"

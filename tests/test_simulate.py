@@ -282,33 +282,3 @@ def test_auto_layout_follows_the_measured_rates():
     assert len(both) == 8
     for (n, e, precision), r in both.items():
         assert lanes_preferred(n, e, precision) == (r["lanes"] > r["registers"]), (n, e, precision, r)
-
-
-def test_cpu_auto_layout_follows_the_measured_rates():
-    """Where both CPU crossover runs put the same kernel ahead by more than 8 %, ``cpu_registers_preferred``
-    must pick it; and ``simulate`` must follow it (RPY, N = 13: the tableau kernel)."""
-    import json
-    import pathlib
-
-    from warp_vortex.simulate import cpu_registers_preferred
-
-    folder = pathlib.Path(__file__).parents[1] / "benchmarks"
-    runs = [("bench_cpu1_crossover_2026-12-16b.json", "bench_cpu1_crossover_2026-12-16c.json"),
-            ("bench_cpu1_crossover_none_2026-12-16.json", "bench_cpu1_crossover_none_2026-12-16b.json")]
-    decided = {}
-    for names in runs:
-        ratios = {}
-        for name in names:
-            rates = {}
-            for row in json.loads((folder / name).read_text())["rows"]:
-                rates.setdefault((row["n"], row["model"], row["precision"]), {})[row["layout"]] = row["rk4_steps_per_s"]
-            for key, r in rates.items():
-                ratios.setdefault(key, []).append(r["arrays"] / r["registers"])
-        decided.update({key: min(q) > 1 for key, q in ratios.items()
-                        if len(q) == 2 and (min(q) > 1.08 or max(q) < 1 / 1.08)})
-    assert len(decided) == 28 and sum(decided.values()) == 5
-    for (n, model, precision), arrays_ahead in decided.items():
-        assert cpu_registers_preferred(n, model) != arrays_ahead, (n, model, precision)
-    scene = wv.Scene(13, 13.0, 10.0)
-    traj = wv.simulate(scene, wv.perturbed_clusters(scene, 2, 0.01, seed=0), 0.05, dt=0.01, device="cpu")
-    assert traj.provenance["kernel_layout"] == "arrays"

@@ -425,9 +425,9 @@ def build_parser() -> argparse.ArgumentParser:
                        help="also time the CuPy peer: the NumPy peer's code on CuPy arrays (needs CuPy and a GPU)")
     bench.add_argument("--layout", default=None,
                        help="kernel layouts, comma-separated (default auto): auto (what simulate runs: lanes or "
-                            "registers by N, E and precision on CUDA; on the CPU packed for N <= 6 with none, oseen "
-                            "and rpy, else registers for N <= 16, RPY N <= 12, else arrays), registers (N <= 16), "
-                            "packed (CPU, RK4, N <= 16: several ensembles a thread in SIMD lanes), "
+                            "registers by N, E and precision on CUDA; on the CPU packed at every N with none, oseen "
+                            "and rpy, registers with the others for N <= 16, else arrays), registers (N <= 16), "
+                            "packed (CPU, RK4: several ensembles a thread in SIMD lanes), "
                             "arrays (the general tableau kernel), lanes (one thread per sphere, several for a small "
                             "batch on CUDA); e.g. auto,registers")
     bench.add_argument("--config", default=None,

@@ -7,9 +7,11 @@ written as a loop over those lanes, innermost, so that the compiler's vectoriser
 into one SIMD instruction.  Two things it cannot vectorise are kept out of the step: a branch in
 the pair mobility (the RPY overlap form is chosen with a select, not an ``if``) and an early exit of
 the state check (a failing lane is frozen by selects and its status and failure time are written
-at the end).  The arithmetic of each ensemble is that of :func:`warp_vortex.fast.register_rk4`
-operation for operation, so the results are the same bit for bit (tested).  CPU only: on a GPU one
-thread per ensemble is the better layout.
+at the end).  The loops over spheres, pairs and coordinates are unrolled where their count is at most
+the lanes' (:func:`loop_unroll_limit`; the state stays in registers) and run-time loops above (the
+state in memory, and code that does not grow with N: any N compiles in seconds).  The arithmetic of each ensemble is that of :func:`warp_vortex.fast.register_rk4` operation
+for operation, so the results are the same bit for bit (tested).  CPU only: on a GPU one thread per
+ensemble is the better layout.
 """
 
 import functools
@@ -24,6 +26,13 @@ PACK = {"float64": 4, "float32": 8}
 """Ensembles per thread: the lanes of a 256-bit (AVX2) register."""
 MODELS = ("none", "oseen", "rpy")
 """Mobility models with a packed kernel (those whose pair mobility is a closed form)."""
+
+
+def loop_unroll_limit(precision: str) -> int:
+    """Warp's ``max_unroll`` for the packed kernel: the lanes, :data:`PACK`.  Warp unrolls a loop of constant
+    count up to this (the lane loops always, those over spheres and pairs for N <= PACK, over the 2N
+    coordinates for 2N <= PACK) and runs a larger one as a run-time loop."""
+    return PACK[precision]
 
 
 def _pair_velocities(f, model: str):
@@ -54,7 +63,9 @@ def packed_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: in
     scalar, vec2, repel, hydro = f.scalar, f.vec2, f.repel, f.hydro
     pair_velocities = _pair_velocities(f, model)
     pack = PACK[precision]
-    lanes = wp.types.matrix(shape=(2 * n, pack), dtype=scalar)   # coordinate c of lane l at [c, l]
+    coords = 2 * n
+    # plain ``range`` over closure constants, no wp.static (which would force every enclosing loop to unroll)
+    lanes = wp.types.matrix(shape=(coords, pack), dtype=scalar)   # coordinate c of lane l at [c, l]
     lane_ints = wp.types.vector(length=pack, dtype=wp.int32)
     lane_scalars = wp.types.vector(length=pack, dtype=scalar)
 
@@ -62,16 +73,16 @@ def packed_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: in
     def velocity(q: lanes, ring_radius: scalar, trap_constant: scalar, strength: scalar, exponent: int,
                  table: wp.array(dtype=scalar)):
         force = lanes()
-        for i in range(wp.static(n)):
-            for l in range(wp.static(pack)):
+        for i in range(n):
+            for l in range(pack):
                 fi = physics.trap_force(vec2(q[2 * i, l], q[2 * i + 1, l]), ring_radius, trap_constant)
                 force[2 * i, l] = fi[0]
                 force[2 * i + 1, l] = fi[1]
         if wp.static(repulsion):
-            for i in range(wp.static(n)):
-                for j in range(wp.static(n)):
+            for i in range(n):
+                for j in range(n):
                     if j > i:
-                        for l in range(wp.static(pack)):
+                        for l in range(pack):
                             fr = repel(vec2(q[2 * i, l] - q[2 * j, l], q[2 * i + 1, l] - q[2 * j + 1, l]), strength,
                                        exponent)
                             force[2 * i, l] = force[2 * i, l] + fr[0]
@@ -80,10 +91,10 @@ def packed_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: in
                             force[2 * j + 1, l] = force[2 * j + 1, l] - fr[1]
         v = force
         if wp.static(hydro):
-            for i in range(wp.static(n)):
-                for j in range(wp.static(n)):
+            for i in range(n):
+                for j in range(n):
                     if j > i:
-                        for l in range(wp.static(pack)):
+                        for l in range(pack):
                             d = vec2(q[2 * i, l] - q[2 * j, l], q[2 * i + 1, l] - q[2 * j + 1, l])
                             r, inv_r = physics.separation(d)
                             vi, vj = pair_velocities(d, r, inv_r, vec2(force[2 * i, l], force[2 * i + 1, l]),
@@ -95,7 +106,8 @@ def packed_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: in
         return v
 
     @wp.kernel(enable_backward=False, module="unique",
-               module_options={"cpu_compiler_flags": _warp.cpu_flags_without_slp_cap()})
+               module_options={"cpu_compiler_flags": _warp.cpu_flags_without_slp_cap(),
+                               "max_unroll": loop_unroll_limit(precision)})
     def rk4(
         q_io: wp.array2d(dtype=vec2),
         dt: scalar,
@@ -117,9 +129,9 @@ def packed_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: in
         code = lane_ints()
         closest = lane_scalars()
         fail_step = lane_ints()
-        for l in range(wp.static(pack)):
+        for l in range(pack):
             e = wp.min(t * pack + l, count - 1)  # lanes past the last ensemble repeat it and write nothing
-            for i in range(wp.static(n)):
+            for i in range(n):
                 p = q_io[e, i]
                 q[2 * i, l] = p[0]
                 q[2 * i + 1, l] = p[1]
@@ -138,36 +150,43 @@ def packed_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: in
                 total = total + scalar(2.0) * k
                 k = velocity(q + dt * k, ring_radius, trap_constant, strength, exponent, table)
                 trial = q + sixth * (total + k)
-                for l in range(wp.static(pack)):  # fast.register_rk4's check, as selects
-                    bad = int(0)
-                    for c in range(wp.static(2 * n)):
-                        bad = bad + wp.where(wp.isfinite(trial[c, l]), 0, 1)
-                    r2_min = scalar(1.0e30)
-                    for i in range(wp.static(n)):
-                        for j in range(wp.static(n)):
-                            if j > i:
+                # fast.register_rk4's check, as selects, lanes innermost
+                bad = lane_ints()
+                for c in range(coords):
+                    for l in range(pack):
+                        bad[l] = bad[l] + wp.where(wp.isfinite(trial[c, l]), 0, 1)
+                r2_min = lane_scalars()
+                for l in range(pack):
+                    r2_min[l] = scalar(1.0e30)
+                for i in range(n):
+                    for j in range(n):
+                        if j > i:
+                            for l in range(pack):
                                 d = vec2(trial[2 * i, l] - trial[2 * j, l], trial[2 * i + 1, l] - trial[2 * j + 1, l])
-                                r2_min = wp.min(r2_min, wp.dot(d, d))
-                    r_min = wp.sqrt(r2_min)
-                    verdict = wp.where(bad == 0, wp.where(r_min < scalar(2.0), STATUS_OVERLAP, STATUS_OK),
+                                r2_min[l] = wp.min(r2_min[l], wp.dot(d, d))
+                accept = lane_ints()
+                for l in range(pack):
+                    r_min = wp.sqrt(r2_min[l])
+                    verdict = wp.where(bad[l] == 0, wp.where(r_min < scalar(2.0), STATUS_OVERLAP, STATUS_OK),
                                        STATUS_NONFINITE)
                     running = code[l] == STATUS_OK
                     failing = wp.where(running, wp.where(verdict == STATUS_OK, 0, 1), 0)  # no && : it branches
-                    accept = wp.where(running, wp.where(verdict == STATUS_OK, 1, 0), 0) == 1
+                    accept[l] = wp.where(running, wp.where(verdict == STATUS_OK, 1, 0), 0)
                     fail_step[l] = wp.where(failing == 1, frame * steps_per_frame + s, fail_step[l])
                     code[l] = wp.where(running, verdict, code[l])
-                    closest[l] = wp.where(accept, wp.min(closest[l], r_min), closest[l])
-                    for c in range(wp.static(2 * n)):
-                        q[c, l] = wp.where(accept, trial[c, l], q[c, l])
-            for l in range(wp.static(pack)):
+                    closest[l] = wp.where(accept[l] == 1, wp.min(closest[l], r_min), closest[l])
+                for c in range(coords):
+                    for l in range(pack):
+                        q[c, l] = wp.where(accept[l] == 1, trial[c, l], q[c, l])
+            for l in range(pack):
                 e = t * pack + l
                 if e < count:
-                    for i in range(wp.static(n)):
+                    for i in range(n):
                         frames[frame, e, i] = vec2(q[2 * i, l], q[2 * i + 1, l])
-        for l in range(wp.static(pack)):
+        for l in range(pack):
             e = t * pack + l
             if e < count:
-                for i in range(wp.static(n)):
+                for i in range(n):
                     q_io[e, i] = vec2(q[2 * i, l], q[2 * i + 1, l])
                 status[e] = code[l]
                 min_distance[e] = closest[l]

@@ -270,35 +270,13 @@ def lanes_preferred(n: int, ensembles: int, precision: str = "float64") -> bool:
     return n > 8 or (n >= LANES_MIN_N[precision] and ensembles <= 10_000)
 
 
-CPU_REGISTERS_MAX_N = {"none": MAX_N, "oseen": MAX_N, "rpy": 12, "twobody": MAX_N}
-"""Largest N for which ``kernel_layout="auto"`` runs RK4 in the register kernel on the CPU, by model;
-above it the tableau kernel.  Measured on one core of an AMD EPYC (AVX2), E = 1024, float64 and
-float32, both layouts in the same run, two runs (``benchmarks/bench_cpu1_crossover_2026-12-16b.json``,
-``-16c``, ``bench_cpu1_crossover_none_2026-12-16.json``, ``-16b``): the tableau kernel / the register
-kernel, RPY 0.67-0.82 at N = 10, 0.99-1.06 at N = 12, 1.00-1.16 at N = 13, 1.10-1.23 at N = 15 and 16;
-oseen 0.58-0.82 and none 0.57-0.87 at every N to 16 (rounds the host ran at half rate aside); twobody
-0.96-1.12 (level; the register kernel stays)."""
-
-
-CPU_PACKED_MAX_N = 6
-"""Largest N for which ``kernel_layout="auto"`` runs RK4 in the packed kernel (:mod:`warp_vortex.packed`,
-several ensembles a thread in SIMD lanes) on the CPU, for its models (``packed.MODELS``).  One core of an
-AMD EPYC (AVX2), E = 1024, RPY, 2026-12-18, packed / register kernel in the same run
-(``benchmarks/bench_cpu1_packed_2026-12-18.json``): 2.8 (N = 3) and 2.2 (N = 5) in float64, 6.1 and
-1.9 in float32.  Above N = 6 it was still ahead (a first check, float64, E = 1027: 1.8x at N = 8, 1.5x
-at N = 12), but its compile time grows steeply with N (N = 6: 8 s float64, 19 s float32; N = 8: 18 s;
-N = 16 float32: 12 min), so there the register kernel stays."""
-
-
-def cpu_packed_preferred(n: int, mobility: str) -> bool:
-    """Whether ``kernel_layout="auto"`` runs RK4 for N = ``n`` in the packed kernel on the CPU."""
-    return n <= CPU_PACKED_MAX_N and mobility in packed.MODELS
-
-
-def cpu_registers_preferred(n: int, mobility: str) -> bool:
-    """Whether ``kernel_layout="auto"`` runs RK4 for N = ``n`` in the register kernel on the CPU
-    (:data:`CPU_REGISTERS_MAX_N`)."""
-    return n <= CPU_REGISTERS_MAX_N[mobility]
+def cpu_packed_preferred(mobility: str) -> bool:
+    """Whether ``kernel_layout="auto"`` runs RK4 in the packed kernel on the CPU (:mod:`warp_vortex.packed`,
+    several ensembles a thread in SIMD lanes): for its models (``packed.MODELS``), at every N; the register
+    kernel for the others up to N = 16, the tableau kernel above.  Measured on one core of an AMD EPYC (AVX2),
+    E = 1024, all three kernels in the same run, two runs (``benchmarks/bench_cpu1_crossover_2026-12-18.json``,
+    ``-18b``; ``benchmarks/cpu.md``)."""
+    return mobility in packed.MODELS
 
 
 def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto", dev=None,
@@ -307,8 +285,8 @@ def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto"
 
     ``auto`` on a CUDA device ``dev`` with ``ensembles`` per launch picks lanes where
     :func:`lanes_preferred`, else registers for N <= 16, else the tableau kernel; on the CPU, the packed
-    kernel where :func:`cpu_packed_preferred`, else registers where :func:`cpu_registers_preferred`, else
-    the tableau kernel; ``registers`` and ``packed`` force them for N <= 16 (benchmarks); lanes take
+    kernel where :func:`cpu_packed_preferred`, else the same; ``registers`` (N <= 16) and ``packed``
+    force them (benchmarks); lanes take
     :func:`warp_vortex.lanes.split_for` lanes a sphere (one on the CPU).
     """
     repulsion = scene.repulsion_strength > 0.0
@@ -316,15 +294,13 @@ def _fixed_step_kernel(scene: Scene, method, n: int, kernel_layout: str = "auto"
     if kernel_layout == "auto" and method.name == "rk4" and pairwise and dev is not None:
         if dev.is_cuda and ensembles is not None and lanes_preferred(n, ensembles, scene.precision):
             kernel_layout = "lanes"
-        elif dev.is_cpu and cpu_packed_preferred(n, scene.mobility):
+        elif dev.is_cpu and cpu_packed_preferred(scene.mobility):
             kernel_layout = "packed"
-        elif dev.is_cpu and not cpu_registers_preferred(n, scene.mobility):
-            kernel_layout = "arrays"
     if kernel_layout == "packed":
-        if method.name != "rk4" or scene.mobility not in packed.MODELS or n > MAX_N or dev is None or not dev.is_cpu:
+        if method.name != "rk4" or scene.mobility not in packed.MODELS or dev is None or not dev.is_cpu:
             raise ValueError(f"kernel_layout = 'packed' is invalid for integrator {method.name!r}, mobility "
-                             f"{scene.mobility!r}, N = {n} on {dev}: it runs RK4 on the CPU for N <= {MAX_N} with "
-                             f"the mobility models {', '.join(packed.MODELS)}")
+                             f"{scene.mobility!r} on {dev}: it runs RK4 on the CPU with the mobility models "
+                             f"{', '.join(packed.MODELS)}")
         return packed.packed_rk4(scene.precision, scene.mobility, repulsion, n, scene.repulsion_exponent), "packed"
     if kernel_layout == "lanes":
         if method.name != "rk4" or not pairwise:
@@ -442,11 +418,11 @@ def simulate(
     kernel_layout : ``"auto"`` (default) runs RK4 with a pairwise model
         in the lane-parallel kernel of :mod:`warp_vortex.lanes` on CUDA
         where it is faster (:func:`lanes_preferred`: N > 8, or E <= 1e4 with
-        3 <= N <= 8 in float64 and N = 8 in float32), else with N <= 16 (on the CPU:
-        :func:`cpu_registers_preferred`, RPY N <= 12) in the register-resident kernel of
-        :mod:`warp_vortex.fast`, which on the CPU for N <= 6 and the models none, oseen and rpy
-        (:func:`cpu_packed_preferred`) takes several ensembles a thread in SIMD lanes
-        (:mod:`warp_vortex.packed`, the same results bit for bit); ``"arrays"`` forces the general tableau
+        3 <= N <= 8 in float64 and N = 8 in float32), else with N <= 16 in the register-resident
+        kernel of :mod:`warp_vortex.fast`; on the CPU the models none, oseen and rpy
+        (:func:`cpu_packed_preferred`) run at every N in the packed kernel, several ensembles a thread
+        in SIMD lanes (:mod:`warp_vortex.packed`, the register kernel's results bit for bit), the
+        others in the register kernel to N = 16; ``"arrays"`` forces the general tableau
         kernel, ``"lanes"`` the lane kernel (one thread per sphere; on CUDA a
         batch too small to fill the card gives each sphere several,
         :func:`warp_vortex.lanes.split_for`).  Same result to rounding.
