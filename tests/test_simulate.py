@@ -282,3 +282,29 @@ def test_auto_layout_follows_the_measured_rates():
     assert len(both) == 8
     for (n, e, precision), r in both.items():
         assert lanes_preferred(n, e, precision) == (r["lanes"] > r["registers"]), (n, e, precision, r)
+
+
+def test_cpu_auto_layout_follows_the_measured_rates():
+    """Where both CPU crossover runs put one kernel ahead of the others by more than 8 %, auto must run it
+    (``cpu_packed_preferred``; N = 3..64, none / oseen / rpy, float64 and float32); ``simulate`` follows it."""
+    import json
+    import pathlib
+
+    from warp_vortex.simulate import cpu_packed_preferred
+
+    folder = pathlib.Path(__file__).parents[1] / "benchmarks"
+    ratios = {}  # (n, model, precision) -> [fastest other kernel / packed, per run]
+    for run in ("", "b"):
+        rates = {}
+        for name in (f"bench_cpu1_crossover_2026-12-18{run}.json", f"bench_cpu1_crossover_large_2026-12-18{run}.json"):
+            for row in json.loads((folder / name).read_text())["rows"]:
+                rates.setdefault((row["n"], row["model"], row["precision"]), {})[row["layout"]] = row["rk4_steps_per_s"]
+        for key, r in rates.items():
+            ratios.setdefault(key, []).append(max(v for lay, v in r.items() if lay != "packed") / r["packed"])
+    decided = {key: min(q) > 1 for key, q in ratios.items() if len(q) == 2 and (min(q) > 1.08 or max(q) < 1 / 1.08)}
+    assert len(ratios) == 54 and len(decided) >= 50
+    for (n, model, precision), other_ahead in decided.items():
+        assert cpu_packed_preferred(model) != other_ahead, (n, model, precision, ratios[n, model, precision])
+    scene = wv.Scene(13, 13.0, 10.0)
+    traj = wv.simulate(scene, wv.perturbed_clusters(scene, 2, 0.01, seed=0), 0.05, dt=0.01, device="cpu")
+    assert traj.provenance["kernel_layout"] == "packed"

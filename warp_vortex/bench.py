@@ -242,8 +242,8 @@ def check_against_numpy(scene: Scene, steps: int = 5, device=None, layout: str =
 
 
 BENCH_LAYOUTS = (*KERNEL_LAYOUTS, "registers", "packed")
-"""Kernel layouts a bench times: those of ``simulate`` and the register and packed kernels (N <= 16; the
-tableau kernel above for registers; packed on the CPU only), which ``simulate`` runs only through ``auto``."""
+"""Kernel layouts a bench times: those of ``simulate`` and the register kernel (N <= 16; the tableau
+kernel above) and the packed one (CPU only), which ``simulate`` runs only through ``auto``."""
 
 
 def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",), device=None,

@@ -7,10 +7,11 @@ written as a loop over those lanes, innermost, so that the compiler's vectoriser
 into one SIMD instruction.  Two things it cannot vectorise are kept out of the step: a branch in
 the pair mobility (the RPY overlap form is chosen with a select, not an ``if``) and an early exit of
 the state check (a failing lane is frozen by selects and its status and failure time are written
-at the end).  The loops over spheres, pairs and coordinates are unrolled where their count is at most
-the lanes' (:func:`loop_unroll_limit`; the state stays in registers) and run-time loops above (the
-state in memory, and code that does not grow with N: any N compiles in seconds).  The arithmetic of each ensemble is that of :func:`warp_vortex.fast.register_rk4` operation
-for operation, so the results are the same bit for bit (tested).  CPU only: on a GPU one thread per
+at the end).  The loops over spheres, pairs and coordinates are unrolled where their count is at
+most the lanes' (:func:`loop_unroll_limit`; the state stays in registers) and run-time loops above
+(the state in memory, and code that does not grow with N: any N compiles in seconds).  The
+arithmetic of each ensemble is that of :func:`warp_vortex.fast.register_rk4` operation for
+operation, so the results are the same bit for bit (tested).  CPU only: on a GPU one thread per
 ensemble is the better layout.
 """
 
