@@ -22,15 +22,18 @@ def test_pareto_front_by_hand():
 def test_stability_map_steps_and_phase_errors_are_confirmed_by_direct_runs(tmp_path):
     """The largest stable, failing and accurate steps are re-run directly from an independently prepared
     start; their phase errors are measured against a fixed-step RK4 reference at a 16 times smaller step
-    (another integrator than the study's adaptive rk45 reference).  At the stability edge the phase error
-    (7e-5 rad) is 70 times the tolerance 1e-6; at half that step it is 100 times below it."""
+    (another integrator than the study's adaptive rk45 reference).  The stable edge of this start is a
+    rounding matter (README, "Where the methods fail"): 0.25 degree overlaps on an AVX2 host and survives
+    on an AVX-512 one, ~1 rad off.  So the steps are checked by what defines them, on whichever side:
+    the largest survives and twice it fails; the accurate step is within the tolerance 1e-6 rad and twice
+    it (stable) is not."""
     study = {"scene": {"n": 3, "radius": 10.0, "stiffness": 10.0},
              "map": {"models": ["rpy"], "methods": ["rk4"], "gaps": [1e-3], "probe_time": 40.0,
                      "levels": 8, "phase_tolerance": 1e-6}}
     result = studies.stability_map(study, progress=None)
     dt_ok, dt_bad, dt_accurate = (result[k][0, 0, 0] for k in ("largest", "failing", "accurate"))
     assert dt_bad == pytest.approx(2 * dt_ok) and result["fail_status"][0, 0, 0] == "OVERLAP"
-    assert dt_accurate == pytest.approx(dt_ok / 2)
+    assert dt_accurate < dt_ok and np.log2(dt_ok / dt_accurate) == pytest.approx(round(np.log2(dt_ok / dt_accurate)))
     scene = wv.Scene(3, 10.0, 10.0, repulsion_strength=wv.default_repulsion_strength(gap=1e-3))
     prep = wv.runs.limit_cycle_run(scene, cycle_window=40.0, rtol=1e-7, atol=1e-9)
     start = prep.traj.positions[np.searchsorted(prep.traj.t, prep.start)]
@@ -45,12 +48,14 @@ def test_stability_map_steps_and_phase_errors_are_confirmed_by_direct_runs(tmp_p
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", wv.EnsembleFailureWarning)
         assert not run(dt_bad).ok.all()
-    for dt, key in ((dt_ok, "phase_error"), (dt_accurate, "accurate_error")):
+    errors = {}
+    for dt in (dt_ok, 2 * dt_accurate, dt_accurate):
         traj = run(dt)
         assert traj.ok.all()
-        error = np.max(np.abs(wv.analysis.angle(traj)[-1, 0] - fine))
-        assert result[key][0, 0, 0] == pytest.approx(error, abs=1e-8), key
-    assert result["phase_error"][0, 0, 0] > 10 * 1e-6 and result["accurate_error"][0, 0, 0] < 1e-6 / 10
+        errors[dt] = np.max(np.abs(wv.analysis.angle(traj)[-1, 0] - fine))
+    assert result["phase_error"][0, 0, 0] == pytest.approx(errors[dt_ok], abs=1e-8)
+    assert result["accurate_error"][0, 0, 0] == pytest.approx(errors[dt_accurate], abs=1e-8)
+    assert errors[dt_accurate] < 1e-6 / 10 and errors[2 * dt_accurate] > 10 * 1e-6
     assert 0 < result["reference_error"][0, 0] < 1e-8  # the rk45 reference against rtol / 10
     path = tmp_path / "map.h5"
     result["fail_status"] = np.array([[["model: " + wv.Status.STEP_TOO_SMALL.name]]])  # the longest one written
