@@ -20,10 +20,10 @@ import sys
 import time
 
 import numpy as np
-import warp as wp
 
 from warp_vortex import _warp
-from warp_vortex.bench import _Runner, bench_scene
+from warp_vortex.bench import _Runner, bench_scene, host_cpu
+from warp_vortex.revision import source_provenance
 
 
 def _rate(run: _Runner, e: int, steps: int) -> float:
@@ -76,7 +76,7 @@ def main(argv=None) -> int:
               f"{np.median(row['rates_1']):.3g} ens-steps/s", flush=True)
     record = {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
               "platform": platform.platform(), "processor": platform.processor() or platform.machine(),
-              "cpu_count": os.cpu_count(), "load_average": os.getloadavg(), "warp_version": wp.__version__,
+              "cpu_count": os.cpu_count(), **host_cpu(), "load_average": os.getloadavg(), **source_provenance(),
               "command": " ".join(sys.argv), "rows": rows}
     with open(a.out, "w") as fh:
         json.dump(record, fh, indent=1)
