@@ -1,0 +1,59 @@
+"""The packed CPU kernel at its lane count and at twice it, rounds interleaved, one thread.
+
+    python benchmarks/pack_width.py OUT.json [--n 3,8,32,64] [--precision float64] [--rounds 2]
+
+``warp_vortex.packed.PACK`` is 4 float64 / 8 float32 ensembles a thread, the lanes of a 256-bit
+register.  On a host with 512-bit vectors (``avx512f``; Warp compiles with ``-march=native``) twice
+that may pay.  Each round runs one subprocess per width (the kernels are built once per process), RPY,
+E = 1024, and the record keeps every rate with the host's CPU features.
+"""
+
+import argparse
+import datetime
+import json
+import subprocess
+import sys
+
+CHILD = """
+import json, sys
+from warp_vortex import packed
+packed.PACK[sys.argv[2]] *= int(sys.argv[3])
+from warp_vortex.bench import run_bench
+rows = run_bench(ns=tuple(int(v) for v in sys.argv[1].split(",")), es=(1024,), precisions=(sys.argv[2],),
+                 models=("rpy",), device="cpu", threads=1, layouts=("packed",), repeats=5, numpy_peer=False,
+                 progress=None)["rows"]
+print(json.dumps([{"n": r["n"], "rate": r["rk4_steps_per_s"], "min": r["rk4_min"], "max": r["rk4_max"]} for r in rows]))
+"""
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("out", help="JSON record to write")
+    p.add_argument("--n", default="3,8,32,64", help="comma-separated sphere counts (default 3,8,32,64)")
+    p.add_argument("--precision", default="float64", choices=("float64", "float32"))
+    p.add_argument("--rounds", type=int, default=2, help="interleaved rounds (default 2)")
+    a = p.parse_args(argv)
+    from warp_vortex.bench import host_cpu
+    from warp_vortex.packed import PACK
+    from warp_vortex.revision import source_provenance
+
+    rounds = []
+    for k in range(a.rounds):
+        rates = {}
+        for factor in (1, 2):
+            res = subprocess.run([sys.executable, "-c", CHILD, a.n, a.precision, str(factor)], capture_output=True,
+                                 text=True, check=True)
+            rates[PACK[a.precision] * factor] = json.loads(res.stdout.strip().splitlines()[-1])
+            for row in rates[PACK[a.precision] * factor]:
+                print(f"round {k + 1}: {PACK[a.precision] * factor:2d} lanes N={row['n']:3d} "
+                      f"{row['rate']:.3g} ens-steps/s", flush=True)
+        rounds.append(rates)
+    record = {"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"), "precision": a.precision, "ensembles": 1024, "model": "rpy", "threads": 1, **host_cpu(),
+              **source_provenance(), "command": " ".join(sys.argv), "rounds": rounds}
+    with open(a.out, "w") as fh:
+        json.dump(record, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
