@@ -43,13 +43,14 @@ def main(argv=None) -> int:
         for factor in (1, 2):
             res = subprocess.run([sys.executable, "-c", CHILD, a.n, a.precision, str(factor)], capture_output=True,
                                  text=True, check=True)
-            rates[PACK[a.precision] * factor] = json.loads(res.stdout.strip().splitlines()[-1])
-            for row in rates[PACK[a.precision] * factor]:
-                print(f"round {k + 1}: {PACK[a.precision] * factor:2d} lanes N={row['n']:3d} "
-                      f"{row['rate']:.3g} ens-steps/s", flush=True)
+            lanes = PACK[a.precision] * factor
+            rates[lanes] = json.loads(res.stdout.strip().splitlines()[-1])
+            for row in rates[lanes]:
+                print(f"round {k + 1}: {lanes:2d} lanes N={row['n']:3d} {row['rate']:.3g} ens-steps/s", flush=True)
         rounds.append(rates)
-    record = {"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"), "precision": a.precision, "ensembles": 1024, "model": "rpy", "threads": 1, **host_cpu(),
-              **source_provenance(), "command": " ".join(sys.argv), "rounds": rounds}
+    record = {"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"), "precision": a.precision,
+              "ensembles": 1024, "model": "rpy", "threads": 1, **host_cpu(), **source_provenance(),
+              "command": " ".join(sys.argv), "rounds": rounds}
     with open(a.out, "w") as fh:
         json.dump(record, fh, indent=1)
     return 0

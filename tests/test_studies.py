@@ -49,7 +49,7 @@ def test_stability_map_steps_and_phase_errors_are_confirmed_by_direct_runs(tmp_p
         warnings.simplefilter("ignore", wv.EnsembleFailureWarning)
         assert not run(dt_bad).ok.all()
     errors = {}
-    for dt in (dt_ok, 2 * dt_accurate, dt_accurate):
+    for dt in dict.fromkeys((dt_ok, 2 * dt_accurate, dt_accurate)):  # 2 * dt_accurate may be dt_ok
         traj = run(dt)
         assert traj.ok.all()
         errors[dt] = np.max(np.abs(wv.analysis.angle(traj)[-1, 0] - fine))
