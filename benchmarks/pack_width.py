@@ -1,11 +1,14 @@
-"""The packed CPU kernel at its lane count and at twice it, rounds interleaved, one thread.
+"""The packed CPU kernel at several lane counts and unroll limits, rounds interleaved, one thread.
 
     python benchmarks/pack_width.py OUT.json [--n 3,8,32,64] [--precision float64] [--rounds 2]
+                                    [--widths 4:4,8:8]
 
 ``warp_vortex.packed.PACK`` is 4 float64 / 8 float32 ensembles a thread, the lanes of a 256-bit
 register.  On a host with 512-bit vectors (``avx512f``; Warp compiles with ``-march=native``) twice
-that may pay.  Each round runs one subprocess per width (the kernels are built once per process), RPY,
-E = 1024, and the record keeps every rate with the host's CPU features.
+that may pay.  ``--widths`` lists ``LANES:UNROLL`` pairs: ``PACK`` set to LANES and Warp's ``max_unroll``
+(:func:`warp_vortex.packed.loop_unroll_limit`, which is the lane count) to UNROLL.  Each round runs one
+subprocess per pair (the kernels are built once per process), RPY, E = 1024, and the record keeps every
+rate with the host's CPU features.
 """
 
 import argparse
@@ -17,7 +20,8 @@ import sys
 CHILD = """
 import json, sys
 from warp_vortex import packed
-packed.PACK[sys.argv[2]] *= int(sys.argv[3])
+packed.PACK[sys.argv[2]] = int(sys.argv[3])
+packed.loop_unroll_limit = lambda precision: int(sys.argv[4])
 from warp_vortex.bench import run_bench
 rows = run_bench(ns=tuple(int(v) for v in sys.argv[1].split(",")), es=(1024,), precisions=(sys.argv[2],),
                  models=("rpy",), device="cpu", threads=1, layouts=("packed",), repeats=5, numpy_peer=False,
@@ -32,21 +36,30 @@ def main(argv=None) -> int:
     p.add_argument("--n", default="3,8,32,64", help="comma-separated sphere counts (default 3,8,32,64)")
     p.add_argument("--precision", default="float64", choices=("float64", "float32"))
     p.add_argument("--rounds", type=int, default=2, help="interleaved rounds (default 2)")
+    p.add_argument("--widths", default=None,
+                   help="comma-separated LANES:UNROLL pairs (default: the lane count and twice it, each unrolled to "
+                        "its lanes)")
     a = p.parse_args(argv)
     from warp_vortex.bench import host_cpu
     from warp_vortex.packed import PACK
+
+    if a.widths is None:
+        widths = [(PACK[a.precision] * k, PACK[a.precision] * k) for k in (1, 2)]
+    else:
+        widths = [tuple(int(v) for v in w.split(":")) for w in a.widths.split(",")]
     from warp_vortex.revision import source_provenance
 
     rounds = []
     for k in range(a.rounds):
         rates = {}
-        for factor in (1, 2):
-            res = subprocess.run([sys.executable, "-c", CHILD, a.n, a.precision, str(factor)], capture_output=True,
-                                 text=True, check=True)
-            lanes = PACK[a.precision] * factor
-            rates[lanes] = json.loads(res.stdout.strip().splitlines()[-1])
-            for row in rates[lanes]:
-                print(f"round {k + 1}: {lanes:2d} lanes N={row['n']:3d} {row['rate']:.3g} ens-steps/s", flush=True)
+        for lanes, unroll in widths:
+            res = subprocess.run([sys.executable, "-c", CHILD, a.n, a.precision, str(lanes), str(unroll)],
+                                 capture_output=True, text=True, check=True)
+            key = f"{lanes}:{unroll}"
+            rates[key] = json.loads(res.stdout.strip().splitlines()[-1])
+            for row in rates[key]:
+                print(f"round {k + 1}: {lanes:2d} lanes, unroll {unroll:2d}, N={row['n']:3d} {row['rate']:.3g} "
+                      "ens-steps/s", flush=True)
         rounds.append(rates)
     record = {"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"), "precision": a.precision,
               "ensembles": 1024, "model": "rpy", "threads": 1, **host_cpu(), **source_provenance(),
