@@ -23,10 +23,13 @@ import warp as wp
 
 from . import _warp
 
-CHAINS = (32, 48, 64)
+CHAINS = (32, 48, 64, 80)
 """Independent multiply-add chains per thread tried; the fastest counts.  How many the compiler packs into
-vector registers, and how well, varies with the count (AMD EPYC, AVX2, Warp 1.20.1, float64, one core:
-5.7, 20-28, 26-41 and 13 GFLOP/s for 16, 32, 48 and 64 chains), so one count alone does not find the limit."""
+vector registers, and how well, varies with the count and not monotonically (AMD EPYC, AVX2, Warp 1.20.1,
+float64, one core: 5.7, 20-28, 26-41 and 13 GFLOP/s for 16, 32, 48 and 64 chains; AMD EPYC Zen 4,
+AVX-512, 2026-12-19, one core, 32 / 48 / 56 / 64 / 80 chains: float64 32 / 39-40 / 23 / 20 / 21,
+float32 34 / 49-50 / 33 / 37 / 67-75), so one count alone does not find the limit, and the rate is a
+lower bound of what such a kernel can reach."""
 THREADS_PER_LAUNCH = 4096
 OPERATIONS_PER_THREAD = 32768
 """Multiplies and adds of one thread: a launch does 134 Mflop, some 3-30 ms on one core."""
