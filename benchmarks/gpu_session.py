@@ -94,12 +94,22 @@ def _has_cupy() -> bool:
     return True
 
 
+def _version(module: str) -> str:
+    """``module.__version__``, or "" where it does not import."""
+    try:
+        return __import__(module).__version__
+    except ImportError:
+        return ""
+
+
 def bench(out: str, ns: str, es: str, precisions: str, layouts: str, models: str = "rpy") -> None:
     import datetime
 
     import warp as wp
 
-    stamp = {"device_name": wp.get_device(DEVICE).name, "warp_version": wp.__version__}
+    from warp_vortex.revision import source_provenance
+
+    stamp = {"device_name": wp.get_device(DEVICE).name, **source_provenance(), "jax_version": _version("jax")}
 
     def save(row):  # each row as soon as it is measured: a timeout or crash mid-call keeps those measured
         date = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
