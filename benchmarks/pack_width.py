@@ -42,12 +42,15 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     from warp_vortex.bench import host_cpu
     from warp_vortex.packed import PACK
+    from warp_vortex.revision import source_provenance
 
     if a.widths is None:
         widths = [(PACK[a.precision] * k, PACK[a.precision] * k) for k in (1, 2)]
     else:
-        widths = [tuple(int(v) for v in w.split(":")) for w in a.widths.split(",")]
-    from warp_vortex.revision import source_provenance
+        try:
+            widths = [(int(lanes), int(unroll)) for lanes, unroll in (w.split(":") for w in a.widths.split(","))]
+        except ValueError:
+            p.error(f"--widths {a.widths!r}: expected comma-separated LANES:UNROLL pairs of integers, e.g. 4:4,8:8")
 
     rounds = []
     for k in range(a.rounds):
