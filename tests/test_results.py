@@ -1,6 +1,9 @@
 """The HDF5 results layout: written points read back equal, self-describing with plain h5py."""
 
 import dataclasses
+import hashlib
+import os
+import pathlib
 
 import h5py
 import numpy as np
@@ -135,6 +138,40 @@ def test_root_attributes_record_provenance(written):
     assert prov["precision"] == "float64" and prov["integrator"] == "rk4"
     assert prov["created"].startswith("20") and isinstance(prov["git_revision"], str)
     assert prov["grid_axes"] == [["radius", [10.0, 20.0]]] and prov["points_total"] == 2
+    assert prov["source_sha256"] == _sources_hash(pathlib.Path(wv.__file__).parent)
+
+
+def _sources_hash(package: pathlib.Path) -> str:
+    """revision.source_sha256's definition, computed here by walking the folder with os.walk."""
+    files = []
+    for folder, _, names in os.walk(package):
+        files += [pathlib.Path(folder, name) for name in names if name.endswith(".py")]
+    digest = hashlib.sha256()
+    for rel, path in sorted((p.relative_to(package).as_posix(), p) for p in files):
+        digest.update(rel.encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def test_source_hash_names_the_files_not_the_git_revision(tmp_path):
+    """A copy of the package hashes as the package does; one added comment in one module changes it."""
+    import importlib.util
+    import shutil
+
+    from warp_vortex import revision
+
+    copy = tmp_path / "warp_vortex"
+    shutil.copytree(pathlib.Path(wv.__file__).parent, copy, ignore=shutil.ignore_patterns("__pycache__"))
+
+    def copied_hash():
+        spec = importlib.util.spec_from_file_location("copied_revision", copy / "revision.py")
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        return module.source_sha256()
+
+    assert copied_hash() == revision.source_sha256() == _sources_hash(copy)
+    with open(copy / "scene.py", "a") as fh:
+        fh.write("# an edit\n")
+    assert copied_hash() == _sources_hash(copy) != revision.source_sha256()
 
 
 def test_unfinished_point_is_invisible_then_replaced_and_finished_one_never_rewritten(tmp_path):

@@ -19,6 +19,7 @@ Layout (``layout_version = 1``)
         h5py_version, hdf5_version, numpy_version   str
         device, device_name  str      Warp device of the creating session ("cpu", "cuda:0") and its name
         git_revision         str      `git rev-parse HEAD` of the source tree, "" if unavailable
+        source_sha256        str      SHA-256 of the package's Python sources (revision.source_sha256)
         precision            str      kernel precision(s) of the sweep, comma-separated if several
         integrator           str      time-stepping method ("rk4")
         created              str      ISO 8601 UTC time the file was created

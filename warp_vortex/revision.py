@@ -1,5 +1,8 @@
-"""Which source produced a record: the package version and the git revision of its source tree."""
+"""Which source produced a record: the package version, the git revision of its source tree and a hash
+of its Python sources."""
 
+import functools
+import hashlib
 import os
 import pathlib
 import subprocess
@@ -16,12 +19,25 @@ def git_revision() -> str:
         return ""
 
 
+@functools.cache
+def source_sha256() -> str:
+    """SHA-256 over this package's ``*.py`` files, in sorted order of their paths relative to the package
+    folder, each as ``path NUL bytes NUL``: names the code that ran where there is no git (an installed
+    package), where the files carry uncommitted edits, or where git metadata lags a copied tree."""
+    root = pathlib.Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py"), key=lambda p: p.relative_to(root).as_posix()):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
 def source_provenance() -> dict:
-    """``warp_vortex_version``, ``warp_version``, ``numpy_version`` and ``git_revision`` (plain str values)."""
+    """``warp_vortex_version``, ``warp_version``, ``numpy_version``, ``git_revision`` and ``source_sha256``
+    (plain str values)."""
     import numpy as np
     import warp as wp
 
     from . import __version__
 
     return {"warp_vortex_version": __version__, "warp_version": wp.__version__, "numpy_version": np.__version__,
-            "git_revision": git_revision()}
+            "git_revision": git_revision(), "source_sha256": source_sha256()}
