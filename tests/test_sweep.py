@@ -432,6 +432,8 @@ def test_show_prints_the_tree_with_shapes_units_and_a_summary(reference, capsys)
     assert str(shape) in out and "float64" in out
     assert "[a (sphere radius)]" in out and "[tau = Omega_1 t]" in out and "[Omega_1]" in out
     assert "3 of 3 points complete" in out and "summary (6 rows" in out and "mean_frequency" in out
+    with h5py.File(reference, "r") as f:
+        assert f"@source_sha256 = {f.attrs['source_sha256']}" in out
     assert call("show", str(reference), "2") == 0
     out = capsys.readouterr().out
     assert "points/000002" in out and "@radius = 20" in out and "reduced time tau" in out

@@ -229,7 +229,8 @@ def show_lines(path, group: str | None = None, points: int = 1, rows: int = 40, 
                 out.append(f"  running when interrupted: {partial} keeps tau 0..{reached:g} "
                            "(the same sweep command goes on from it)")
         keys = ("created", "warp_vortex_version", "warp_version", "device", "device_name", "precision",
-                "integrator", "git_revision", "h5py_version", "hdf5_version", "numpy_version", "sweep_sha256")
+                "integrator", "git_revision", "source_sha256", "h5py_version", "hdf5_version", "numpy_version",
+                "sweep_sha256")
         for k in keys:
             if k in prov:
                 out.append(f"  @{k} = {prov[k]}")
