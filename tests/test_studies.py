@@ -10,7 +10,7 @@ import pytest
 import warp_vortex as wv
 import warp_vortex.analysis  # noqa: F401
 import warp_vortex.runs  # noqa: F401
-from warp_vortex import studies
+from warp_vortex import revision, studies
 
 
 def test_pareto_front_by_hand():
@@ -289,6 +289,11 @@ def test_cases_computed_by_other_code_are_resumed_with_a_warning(tmp_path):
     with pytest.warns(UserWarning, match=r"computed by other code \(git_revision 0123abc -> "):
         again = studies.Cases(str(tmp_path / "x.h5"), "[study]", "stability_map")
     assert again.case("a", lambda: 2.0) == 1.5
+    with h5py.File(tmp_path / "x.h5.unfinished", "a") as f:  # same commit, edited files
+        f.attrs["git_revision"] = revision.git_revision()
+        f.attrs["source_sha256"] = "0" * 64
+    with pytest.warns(UserWarning, match=r"computed by other code \(source_sha256 0{64} -> [0-9a-f]{64}\)"):
+        studies.Cases(str(tmp_path / "x.h5"), "[study]", "stability_map")
 
 
 def test_a_resumed_model_accuracy_study_gives_the_types_of_a_fresh_one(tmp_path, monkeypatch):

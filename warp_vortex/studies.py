@@ -90,7 +90,8 @@ class Cases:
                 raise ValueError(f"{self.path} holds the unfinished cases of a different study text; remove it "
                                  "or choose another output")
             self.done = {k: json.loads(v) for k, v in f["cases"].attrs.items()}
-            before = {k: str(f.attrs.get(k, "")) for k in ("git_revision", "warp_vortex_version", "warp_version")}
+            before = {k: str(f.attrs.get(k, "")) for k in ("git_revision", "source_sha256", "warp_vortex_version",
+                                                           "warp_version")}
         now = {k: str(v) for k, v in source_provenance().items() if k in before}
         changed = [f"{k} {before[k] or '?'} -> {now[k] or '?'}" for k in before if before[k] != now.get(k, "")]
         if changed:
