@@ -30,7 +30,7 @@ import numpy as np
 
 import warp_vortex as wv
 from warp_vortex import peers, stokesian
-from warp_vortex.bench import bench_scene, run_bench
+from warp_vortex.bench import bench_scene, peer_versions, record_header, run_bench
 
 os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")  # JAX would hold 75 % of the card, CuPy runs out
 DEVICE = os.environ.get("GPU_SESSION_DEVICE", "cuda:0")
@@ -94,35 +94,24 @@ def _has_cupy() -> bool:
     return True
 
 
-def _version(module: str) -> str:
-    """``module.__version__``, or "" where it does not import."""
-    try:
-        return __import__(module).__version__
-    except ImportError:
-        return ""
-
-
 def bench(out: str, ns: str, es: str, precisions: str, layouts: str, models: str = "rpy") -> None:
     import datetime
 
-    import warp as wp
-
-    from warp_vortex.revision import source_provenance
-
-    stamp = {"device_name": wp.get_device(DEVICE).name, **source_provenance(), "jax_version": _version("jax")}
+    cupy, repeats = _has_cupy(), 3
+    stamp = record_header(DEVICE, repeats)
 
     def save(row):  # each row as soon as it is measured: a timeout or crash mid-call keeps those measured
         date = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
         with open(f"{out}/bench_rows.jsonl", "a") as fh:
-            fh.write(json.dumps({**row, **stamp, "date": date}) + "\n")
+            fh.write(json.dumps({**row, **stamp, **peer_versions(True, cupy), "date": date}) + "\n")
 
     for n in (int(v) for v in ns.split(",")):  # N outer: a call cut short keeps every precision of the first N
         for precision in precisions.split(","):
             start = time.time()
             run_bench(ns=(n,), es=tuple(int(float(v)) for v in es.split(",")), precisions=(precision,),
-                      models=tuple(models.split(",")), device=DEVICE, numpy_peer=False, repeats=3,
+                      models=tuple(models.split(",")), device=DEVICE, numpy_peer=False, repeats=repeats,
                       progress=lambda r: print(r, flush=True), layouts=tuple(layouts.split(",")),
-                      jax_peer=True, cupy_peer=_has_cupy(), on_row=save)
+                      jax_peer=True, cupy_peer=cupy, on_row=save)
             print(f"# N={n} {precision}: {time.time() - start:.0f} s", flush=True)
 
 

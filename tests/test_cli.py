@@ -624,6 +624,22 @@ def test_the_jax_peer_in_each_layout_follows_the_numpy_peer():
     assert np.abs(run.get(run(q, 0.17, 7)) - peers.rk4(q, 0.17, 7, 10.0, 10.0, 1.0, 12, "rpy")).max() < 1e-4
 
 
+def test_a_bench_record_names_the_version_of_each_peer_it_timed():
+    """JAX's own ``__version__`` in the record of a run that timed it (where JAX is installed); a run that
+    was not asked to time a peer does not name it."""
+    import pytest
+
+    jax = pytest.importorskip("jax")
+    from warp_vortex.bench import run_bench
+
+    options = {"ns": (3,), "es": (4,), "repeats": 1, "numpy_peer": False, "progress": None, "threads": 1,
+               "device": "cpu"}
+    timed = run_bench(jax_peer=True, **options)
+    assert timed["jax_version"] == jax.__version__ and timed["rows"][0]["jax_rk4_steps_per_s"] > 0
+    assert "cupy_version" not in timed
+    assert "jax_version" not in run_bench(**options)
+
+
 def test_out_of_device_memory_is_told_from_other_peer_errors():
     """Messages of the H100 records (XLA, CuPy pool) and CUDA runtime errors, against other errors."""
     from warp_vortex.bench import out_of_device_memory

@@ -14,6 +14,7 @@ import datetime
 import json
 import os
 import platform
+import sys
 import time
 
 import numpy as np
@@ -324,7 +325,7 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
                         progress(format_row(row))
                     if on_row:
                         on_row(row)
-    return {**record_header(dev, repeats), "rows": rows}
+    return {**record_header(dev, repeats), **peer_versions(jax_peer, cupy_peer), "rows": rows}
 
 
 def record_header(device, repeats: int) -> dict:
@@ -337,6 +338,13 @@ def record_header(device, repeats: int) -> dict:
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "repeats": repeats,
     }
+
+
+def peer_versions(jax_peer: bool, cupy_peer: bool) -> dict:
+    """``jax_version`` / ``cupy_version`` of the array peers asked for that this process has imported (the
+    ones a bench timed; a peer whose models were not benched is not imported and not named)."""
+    wanted = (("jax", jax_peer), ("cupy", cupy_peer))
+    return {f"{name}_version": sys.modules[name].__version__ for name, used in wanted if used and name in sys.modules}
 
 
 CPU_FEATURES = ("sse4_2", "avx", "avx2", "fma", "avx512f", "neon", "asimd")
