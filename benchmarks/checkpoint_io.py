@@ -14,7 +14,7 @@ import h5py
 import numpy as np
 
 import warp_vortex as wv
-from warp_vortex import segments
+from warp_vortex.io import checkpoints as segments
 
 
 def rewrite_whole(path, traj, identity):

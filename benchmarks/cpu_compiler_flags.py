@@ -6,12 +6,12 @@
 
 "capped": every module inherits ``wp.config.cpu_compiler_flags`` (Warp's default caps the recursion
 depth of LLVM's SLP vectoriser at 4); "uncapped": every module builds with the same flags less that cap
-(``warp_vortex._warp.cpu_flags_without_slp_cap``).  For the register layout, "uncapped" is what
-``warp_vortex.fast`` builds with; the other modules (arrays, stokesian) build with Warp's flags, so
+(``warp_vortex.device.runtime.cpu_flags_without_slp_cap``).  For the register layout, "uncapped" is what
+``warp_vortex.device.layouts.registers`` builds with; the other modules (arrays, stokesian) build with Warp's flags, so
 their "uncapped" rows show what dropping the cap there would gain.  Each
 variant runs in its own process (the flags are fixed when a kernel is built), the two alternating
 for ``--rounds`` rounds so that a change of the host's load shows in both.  One JSON record of every
-row (``warp_vortex.bench.run_bench``, RPY, median of 5) with the host's CPU and both flag strings.
+row (``warp_vortex.bench.harness.run_bench``, RPY, median of 5) with the host's CPU and both flag strings.
 """
 
 import argparse
@@ -23,9 +23,10 @@ import sys
 
 import warp
 
-from warp_vortex import _warp, fast
-from warp_vortex.bench import BENCH_LAYOUTS, host_cpu, run_bench
-from warp_vortex.scene import MOBILITY_MODELS
+from warp_vortex.device import runtime as _warp
+from warp_vortex.device.layouts import registers as fast
+from warp_vortex.bench.harness import BENCH_LAYOUTS, host_cpu, run_bench
+from warp_vortex.model.scene import MOBILITY_MODELS
 
 VARIANTS = ("capped", "uncapped")
 

@@ -21,9 +21,9 @@ import time
 
 import numpy as np
 
-from warp_vortex import _warp
-from warp_vortex.bench import _Runner, bench_scene, host_cpu
-from warp_vortex.revision import source_provenance
+from warp_vortex.device import runtime as _warp
+from warp_vortex.bench.harness import _Runner, bench_scene, host_cpu
+from warp_vortex.provenance import source_provenance
 
 
 def _rate(run: _Runner, e: int, steps: int) -> float:

@@ -4,7 +4,7 @@
 
 Each variant runs in its own process (the stage threshold is read when a kernel is built), with the
 repulsion exponent read at run time in both, as the default kernels for N > 6 do.  One JSON record
-of both variants' rows (``warp_vortex.bench.run_bench``, float64 RPY, median of 5).
+of both variants' rows (``warp_vortex.bench.harness.run_bench``, float64 RPY, median of 5).
 """
 
 import argparse
@@ -17,8 +17,8 @@ import sys
 
 import warp
 
-from warp_vortex import fast
-from warp_vortex.bench import run_bench
+from warp_vortex.device.layouts import registers as fast
+from warp_vortex.bench.harness import run_bench
 
 
 def _variant(inline: bool, ns, e: int, threads: int) -> list[dict]:

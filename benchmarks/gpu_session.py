@@ -11,9 +11,9 @@ Usage (on the device machine; numpy, warp and, for the peers, jax):
 
 ``check``: the CUDA paths against the NumPy peers (the machine has no CPU
 compiler for Warp): lanes and register RK4 against ``peers.rk4``, the
-stokesian velocities against :func:`warp_vortex.stokesian.planar_mobility`.
+stokesian velocities against :func:`warp_vortex.model.stokesian.planar_mobility`.
 ``accuracy``: ``sweeps/model_accuracy_gpu.toml``.  ``bench``: RK4 rows of
-:func:`warp_vortex.bench.run_bench` (RPY unless models are given; ``sweeps/bench_gpu.toml``'s grid is
+:func:`warp_vortex.bench.harness.run_bench` (RPY unless models are given; ``sweeps/bench_gpu.toml``'s grid is
 ``bench 3,8,16,32,64 1,100,10000,1000000 float64,float32 auto none,oseen,rpy``, one N per call to stay
 within a device call) with the JAX peer (and the CuPy peer where CuPy imports), one JSON line per row
 appended to OUTDIR/bench_rows.jsonl as soon as it is measured.  ``readme``: every row of the README's
@@ -29,8 +29,9 @@ import time
 import numpy as np
 
 import warp_vortex as wv
-from warp_vortex import peers, stokesian
-from warp_vortex.bench import bench_scene, peer_versions, record_header, run_bench
+from warp_vortex.model import reference as peers
+from warp_vortex.model import stokesian
+from warp_vortex.bench.harness import bench_scene, peer_versions, record_header, run_bench
 
 os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")  # JAX would hold 75 % of the card, CuPy runs out
 DEVICE = os.environ.get("GPU_SESSION_DEVICE", "cuda:0")
@@ -77,7 +78,7 @@ def check(out: str) -> None:
 
 
 def accuracy(out: str) -> None:
-    from warp_vortex.studies import run_study
+    from warp_vortex.experiments.studies import run_study
 
     run_study("sweeps/model_accuracy_gpu.toml", f"{out}/model_accuracy_gpu.h5")
 
@@ -128,9 +129,9 @@ def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "", layout: st
 
     import warp as wp
 
-    from warp_vortex import bench as new_bench
+    from warp_vortex.bench import harness as new_bench
 
-    sim = importlib.import_module("warp_vortex.simulate")  # the module, not the function of that name
+    sim = importlib.import_module("warp_vortex.device.runtime")  # where every layout reads its block size
     sys.path.insert(0, "ab_base")
     only = [v for v in os.environ.get("AB_LABELS", "").split(",") if v]
     bases = [(path.split("warp_vortex_")[-1], importlib.import_module(path.split("/")[-1] + ".bench"))
@@ -165,11 +166,11 @@ def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "", layout: st
 
 def split(out: str, ns: str, es: str, precisions: str, splits: str = "") -> None:
     """RK4 in the lane layout with each lanes-per-sphere K forced (every power of two up to
-    :func:`warp_vortex.lanes.split_cap`, or those of ``splits`` within it); rows to OUTDIR/split_rows.jsonl."""
+    :func:`warp_vortex.device.layouts.lanes.split_cap`, or those of ``splits`` within it); rows to OUTDIR/split_rows.jsonl."""
     import warp as wp
 
-    from warp_vortex import lanes
-    from warp_vortex.bench import format_row
+    from warp_vortex.device.layouts import lanes
+    from warp_vortex.bench.harness import format_row
 
     chosen = lanes.split_for
     for precision in precisions.split(","):

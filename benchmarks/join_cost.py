@@ -12,9 +12,9 @@ import time
 
 import numpy as np
 
-from warp_vortex.scene import Scene
-from warp_vortex.segments import join
-from warp_vortex.simulate import Trajectory
+from warp_vortex.model.scene import Scene
+from warp_vortex.io.checkpoints import join
+from warp_vortex.engine.simulate import Trajectory
 
 
 def segment(frames: int, ensembles: int, n: int, scene: Scene) -> Trajectory:

@@ -3,10 +3,10 @@
     python benchmarks/pack_width.py OUT.json [--n 3,8,32,64] [--precision float64] [--rounds 2]
                                     [--widths 4:4,8:8]
 
-``warp_vortex.packed.PACK`` is 4 float64 / 8 float32 ensembles a thread, the lanes of a 256-bit
+``warp_vortex.device.layouts.packed.PACK`` is 4 float64 / 8 float32 ensembles a thread, the lanes of a 256-bit
 register.  On a host with 512-bit vectors (``avx512f``; Warp compiles with ``-march=native``) twice
 that may pay.  ``--widths`` lists ``LANES:UNROLL`` pairs: ``PACK`` set to LANES and Warp's ``max_unroll``
-(:func:`warp_vortex.packed.loop_unroll_limit`, which is the lane count) to UNROLL.  Each round runs one
+(:func:`warp_vortex.device.layouts.packed.loop_unroll_limit`, which is the lane count) to UNROLL.  Each round runs one
 subprocess per pair (the kernels are built once per process), RPY, E = 1024, and the record keeps every
 rate with the host's CPU features.
 """
@@ -19,10 +19,10 @@ import sys
 
 CHILD = """
 import json, sys
-from warp_vortex import packed
+from warp_vortex.device.layouts import packed
 packed.PACK[sys.argv[2]] = int(sys.argv[3])
 packed.loop_unroll_limit = lambda precision: int(sys.argv[4])
-from warp_vortex.bench import run_bench
+from warp_vortex.bench.harness import run_bench
 rows = run_bench(ns=tuple(int(v) for v in sys.argv[1].split(",")), es=(1024,), precisions=(sys.argv[2],),
                  models=("rpy",), device="cpu", threads=1, layouts=("packed",), repeats=5, numpy_peer=False,
                  progress=None)["rows"]
@@ -40,9 +40,9 @@ def main(argv=None) -> int:
                    help="comma-separated LANES:UNROLL pairs (default: the lane count and twice it, each unrolled to "
                         "its lanes)")
     a = p.parse_args(argv)
-    from warp_vortex.bench import host_cpu
-    from warp_vortex.packed import PACK
-    from warp_vortex.revision import source_provenance
+    from warp_vortex.bench.harness import host_cpu
+    from warp_vortex.device.layouts.packed import PACK
+    from warp_vortex.provenance import source_provenance
 
     if a.widths is None:
         widths = [(PACK[a.precision] * k, PACK[a.precision] * k) for k in (1, 2)]

@@ -33,7 +33,7 @@ from matplotlib.ticker import FixedLocator, NullLocator, ScalarFormatter  # noqa
 from readme_table import has_valid_jax_rate, load_rows  # noqa: E402  (this script's folder)
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
-from warp_vortex.bench import JAX_LAYOUTS, JAX_UNROLL  # noqa: E402
+from warp_vortex.bench.harness import JAX_LAYOUTS, JAX_UNROLL  # noqa: E402
 
 COLOURS = {"Warp": "tab:blue", "JAX": "tab:green", "JAX (peer alone, separate run)": "tab:olive",
            "CuPy": "tab:red", "NumPy": "tab:gray"}

@@ -21,7 +21,7 @@ CHILD = f"""
 import json, resource, sys, time
 import numpy as np
 import warp_vortex as wv
-from warp_vortex.runs import limit_cycle_run
+from warp_vortex.experiments.cycle_runs import limit_cycle_run
 count, stiffness, keep = int(sys.argv[1]), float(sys.argv[2]), sys.argv[3] == "all"
 cpu = time.process_time()
 r = limit_cycle_run(wv.Scene(3, 10.0, stiffness), count=count, keep_transient=keep, progress=False)

@@ -1,4 +1,4 @@
-"""Host-side analysis (warp_vortex.analysis) against hand-made trajectories with known answers.
+"""Host-side analysis (warp_vortex.analysis.timeseries) against hand-made trajectories with known answers.
 
 The synthetic trajectories are built here from closed-form angles
 ``phi_i(tau)`` and radii ``r_i(tau)``; every expected value (frequencies,
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex import analysis as an
+from warp_vortex.analysis import timeseries as an
 
 R = 10.0
 OMEGA = 1.0213  # mean orbital frequency of the synthetic signals, units Omega_1

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from warp_vortex import cli
+from warp_vortex.cli import main as cli
 
 
 def test_main_job_runs_the_default_scene(capsys):
@@ -70,7 +70,8 @@ def test_cycle_output_holds_the_printed_numbers_and_the_trajectory_they_come_fro
 
     import numpy as np
 
-    from warp_vortex import analysis, open_results
+    from warp_vortex import open_results
+    from warp_vortex.analysis import timeseries as analysis
 
     out = tmp_path / "cycle.h5"
     assert cli.main(["cycle", "--rtol", "1e-6", "--quiet", "-o", str(out)]) == 0
@@ -139,7 +140,8 @@ def test_an_interrupted_cycle_output_goes_on_from_its_checkpoint(tmp_path, capsy
 
     import numpy as np
 
-    from warp_vortex import open_results, segments
+    from warp_vortex import open_results
+    from warp_vortex.io import checkpoints as segments
 
     command = ["cycle", "--rtol", "1e-6", "--quiet", "--ensembles", "2", "-o"]
     assert cli.main(command + [str(tmp_path / "whole.h5")]) == 0
@@ -305,8 +307,9 @@ def test_subcommand_help(command):
 
 def test_bench_help_names_every_layout_and_the_cpu_choice():
     """The --layout help states the layouts a bench accepts and the CPU limits ``auto`` applies."""
-    from warp_vortex import fast, packed
-    from warp_vortex.bench import BENCH_LAYOUTS
+    from warp_vortex.device.layouts import registers as fast
+    from warp_vortex.device.layouts import packed
+    from warp_vortex.bench.harness import BENCH_LAYOUTS
 
     res = subprocess.run([sys.executable, "-m", "warp_vortex", "bench", "--help"], capture_output=True, text=True,
                          env=os.environ | {"COLUMNS": "1000"})
@@ -333,7 +336,7 @@ def test_bench_config_file_is_read_and_checked(tmp_path, capsys):
     assert record["warp_version"] == wp.__version__ and record["warp_vortex_version"] == warp_vortex.__version__
     assert isinstance(record["git_revision"], str)
     assert rows[0]["speedup_vs_numpy"] > 0
-    from warp_vortex.bench import CPU_PEAK_SOURCE
+    from warp_vortex.bench.harness import CPU_PEAK_SOURCE
 
     assert rows[0]["peak_source"] == CPU_PEAK_SOURCE  # the CPU's reference is the measured one
     assert rows[0]["peak_fraction"] == rows[0]["rk4_gflops"] / rows[0]["peak_gflops"]
@@ -347,13 +350,14 @@ def test_bench_config_file_is_read_and_checked(tmp_path, capsys):
 
 @pytest.mark.parametrize("precision", ["float64", "float32"])
 def test_cpu_reference_kernel_does_the_multiply_adds_it_is_credited_with(precision):
-    """The CPU's reference rate (warp_vortex.cpu_reference) counts 2 operations for each of the
+    """The CPU's reference rate (warp_vortex.bench.cpu_reference) counts 2 operations for each of the
     ``iterations`` multiply-adds of each chain: after 3 iterations of x <- x / 2 + 1 every chain is
     x0 / 8 + 7 / 4, so thread i writes the sum over the chains c of (1 + i / 4096 + c / 64) / 8 + 7 / 4
     (summed here in NumPy), for every chain count tried."""
     import warp as wp
 
-    from warp_vortex import _warp, cpu_reference
+    from warp_vortex.device import runtime as _warp
+    from warp_vortex.bench import cpu_reference
 
     for chains in cpu_reference.CHAINS:
         out = wp.zeros(5, dtype=_warp.scalar_type(precision), device="cpu")
@@ -377,7 +381,7 @@ def test_an_interrupted_bench_keeps_the_rows_it_measured(tmp_path, monkeypatch):
     """Ctrl-C while the second row is reported: -o holds the first, marked complete = false."""
     import json
 
-    from warp_vortex import bench
+    from warp_vortex.bench import harness as bench
 
     real, calls = bench.format_row, []
 
@@ -447,7 +451,7 @@ def test_card_peaks_match_the_datasheets():
     """Vector peaks from SM count x FMA rate x boost clock against NVIDIA's datasheet figures."""
     from types import SimpleNamespace
 
-    from warp_vortex.bench import peak_gflops
+    from warp_vortex.bench.harness import peak_gflops
 
     def card(name, sms, arch=90):
         return SimpleNamespace(is_cuda=True, name=name, sm_count=sms, arch=arch)
@@ -468,20 +472,21 @@ def test_bench_flags_rows_whose_ensembles_froze():
     import numpy as np
 
     import warp_vortex as wv
-    from warp_vortex import _warp
-    from warp_vortex.bench import _Runner, format_row
+    from warp_vortex.device import runtime as _warp
+    from warp_vortex.bench.harness import format_row
+    from warp_vortex.engine.timing import TimedEnsembles
 
     scene = wv.Scene(3, 10.0, 10.0)
-    run = _Runner(scene, 4, _warp.device("cpu"), 1)
+    run = TimedEnsembles(scene, 4, _warp.device("cpu"), 1)
     run.rk4(3)
     assert run.running_fraction() == 1.0
-    xy = run.spaces[0].q.numpy()
+    xy = run.states[0].q.numpy()
     xy[0, 1] = xy[0, 0] + np.array([1.0, 0.0])  # the first ensemble: two centres 1 a apart
-    run.spaces[0].q.assign(xy)
+    run.states[0].q.assign(xy)
     run.rk4(1)
     assert run.running_fraction() == 0.75
     run.reset()
-    assert run.running_fraction() == 1.0 and np.array_equal(run.state(), run.xy)
+    assert run.running_fraction() == 1.0 and np.array_equal(run.positions(), run.xy)
 
     row = {"n": 3, "ensembles": 4, "precision": "float64", "model": "rpy", "threads": 1, "rk4_steps_per_s": 1.0,
            "rk4_min": 1.0, "rk4_max": 1.0, "velocity_evals_per_s": 1.0, "running_fraction": 0.75}
@@ -494,22 +499,22 @@ def test_bench_reset_restores_every_slice():
     import numpy as np
 
     import warp_vortex as wv
-    from warp_vortex import _warp
-    from warp_vortex.bench import _Runner
+    from warp_vortex.device import runtime as _warp
+    from warp_vortex.engine.timing import TimedEnsembles
 
-    run = _Runner(wv.Scene(3, 10.0, 10.0), 5, _warp.device("cpu"), 2)
+    run = TimedEnsembles(wv.Scene(3, 10.0, 10.0), 5, _warp.device("cpu"), 2)
     start = wv.perturbed_clusters(wv.Scene(3, 10.0, 10.0), 5, 0.01, seed=0)[..., :2]
     run.rk4(20)
-    assert len(run.spaces) > 1 and not np.allclose(run.state(), start)
+    assert len(run.states) > 1 and not np.allclose(run.positions(), start)
     run.reset()
-    assert np.array_equal(run.state(), start)
+    assert np.array_equal(run.positions(), start)
 
 
 def test_bench_times_the_models_without_a_peer_and_skips_the_peer():
     """twobody and stokesian have no NumPy peer: their rows carry no peer rate (they used to abort the run)."""
     import warnings
 
-    from warp_vortex.bench import run_bench, stokesian_flops
+    from warp_vortex.bench.harness import run_bench, stokesian_flops
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -528,17 +533,19 @@ def test_array_module_peer_runs_the_numpy_code_on_another_module():
     import numpy as np
 
     import warp_vortex as wv
-    from warp_vortex import _warp, peers
-    from warp_vortex.bench import _array_peer_rate, _Runner
+    from warp_vortex.device import runtime as _warp
+    from warp_vortex.model import reference as peers
+    from warp_vortex.bench.harness import _array_peer_rate
+    from warp_vortex.engine.timing import TimedEnsembles
 
     scene = wv.Scene(3, 10.0, 10.0)
-    run = _Runner(scene, 8, _warp.device("cpu"), 1)
+    run = TimedEnsembles(scene, 8, _warp.device("cpu"), 1)
     row = _array_peer_rate(scene, run, 8, 1, np, np.asarray, np.asarray, lambda: None, "fake")
     assert row["fake_rk4_steps_per_s"] > 0
     with pytest.raises(RuntimeError, match="fake and NumPy RK4 disagree"):
         _array_peer_rate(scene, run, 8, 1, np, np.asarray, lambda a: np.asarray(a) + 1e-9, lambda: None, "fake")
     scene = wv.Scene(3, 10.0, 10.0, precision="float32")  # float32 peers are checked too, to 1e-3
-    run = _Runner(scene, 8, _warp.device("cpu"), 1)
+    run = TimedEnsembles(scene, 8, _warp.device("cpu"), 1)
     row = _array_peer_rate(scene, run, 8, 1, np, np.asarray, np.asarray, lambda: None, "fake")
     assert row["fake_rk4_steps_per_s"] > 0
     with pytest.raises(RuntimeError, match="fake and NumPy RK4 disagree"):
@@ -554,7 +561,7 @@ def test_bench_scene_survives_a_timed_sample():
     import warnings
 
     import warp_vortex as wv
-    from warp_vortex.bench import MAX_SAMPLE_STEPS, bench_scene
+    from warp_vortex.bench.harness import MAX_SAMPLE_STEPS, bench_scene
 
     for n in (3, 8, 16, 32, 64):
         scene = bench_scene(n, "rpy", "float64")
@@ -573,7 +580,10 @@ def test_a_peer_out_of_device_memory_is_recorded_not_fatal(monkeypatch):
     import pytest
 
     import warp_vortex as wv
-    from warp_vortex import _warp, bench, peers, peers_jax  # peers_jax imports JAX only in make_rk4
+    from warp_vortex.device import runtime as _warp  # peers_jax imports JAX only in make_rk4
+    from warp_vortex.bench import harness as bench
+    from warp_vortex.model import reference as peers
+    from warp_vortex.bench import peers_jax
 
     def fake_make_rk4(n, model, precision, radius, k, w, m, batch="leading", **options):
         def call(q, dt, steps):
@@ -585,7 +595,7 @@ def test_a_peer_out_of_device_memory_is_recorded_not_fatal(monkeypatch):
 
     monkeypatch.setattr(peers_jax, "make_rk4", fake_make_rk4)
     scene = wv.Scene(3, 10.0, 10.0)
-    run = bench._Runner(scene, 16, _warp.device("cpu"), 1)
+    run = bench.TimedEnsembles(scene, 16, _warp.device("cpu"), 1)
     message = "RESOURCE_EXHAUSTED: Out of memory while trying to allocate 34359738368 bytes."
     failing = ("leading", "trailing")
     result = bench._jax_rate(scene, run, 16, 1)
@@ -606,8 +616,8 @@ def test_the_jax_peer_in_each_layout_follows_the_numpy_peer():
     import pytest
 
     pytest.importorskip("jax")
-    from warp_vortex import peers
-    from warp_vortex.peers_jax import BATCH_AXES, make_rk4
+    from warp_vortex.model import reference as peers
+    from warp_vortex.bench.peers_jax import BATCH_AXES, make_rk4
 
     rng = np.random.default_rng(3)
     phi = np.linspace(0.0, 2.0 * np.pi, 5, endpoint=False)
@@ -630,7 +640,7 @@ def test_a_bench_record_names_the_version_of_each_peer_it_timed():
     import pytest
 
     jax = pytest.importorskip("jax")
-    from warp_vortex.bench import run_bench
+    from warp_vortex.bench.harness import run_bench
 
     options = {"ns": (3,), "es": (4,), "repeats": 1, "numpy_peer": False, "progress": None, "threads": 1,
                "device": "cpu"}
@@ -642,7 +652,7 @@ def test_a_bench_record_names_the_version_of_each_peer_it_timed():
 
 def test_out_of_device_memory_is_told_from_other_peer_errors():
     """Messages of the H100 records (XLA, CuPy pool) and CUDA runtime errors, against other errors."""
-    from warp_vortex.bench import out_of_device_memory
+    from warp_vortex.bench.harness import out_of_device_memory
 
     class OutOfMemoryError(Exception):  # cupy.cuda.memory.OutOfMemoryError, by name
         pass
@@ -665,7 +675,7 @@ def test_a_first_call_compile_stays_out_of_the_bench_calibration(monkeypatch):
     A fake clock: the first call costs 1 s, every later one 1 us a step."""
     import numpy as np
 
-    from warp_vortex import bench
+    from warp_vortex.engine import timing
 
     clock = [0.0]
     calls = []
@@ -674,15 +684,15 @@ def test_a_first_call_compile_stays_out_of_the_bench_calibration(monkeypatch):
         clock[0] += 1.0 if not calls else 1e-6 * count
         calls.append(count)
 
-    monkeypatch.setattr(bench.time, "perf_counter", lambda: clock[0])
-    m, times = bench._time(fn, 3, target=0.2)
+    monkeypatch.setattr(timing.time, "perf_counter", lambda: clock[0])
+    m, times = timing.calibrated_times(fn, 3, target=0.2)
     assert abs(m - 200_000) <= 1 and calls[0] == 1
     assert np.allclose(times, 0.2, rtol=1e-5)
 
 
 def test_bench_record_names_the_host_cpu():
     """The CPU model and vector flags come from /proc/cpuinfo's first processor, whatever its format."""
-    from warp_vortex.bench import host_cpu
+    from warp_vortex.bench.harness import host_cpu
 
     x86 = ("processor\t: 0\nvendor_id\t: AuthenticAMD\nmodel name\t: AMD EPYC 9B14\n"
            "flags\t\t: fpu sse sse4_2 avx fma avx2 avx512f avx512vl\n\n"

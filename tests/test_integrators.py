@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex.integrators import TABLEAUS
+from warp_vortex.engine.tableaus import TABLEAUS
 
 
 def rooted_trees(order):

@@ -13,12 +13,15 @@ import pytest
 import warp as wp
 
 import warp_vortex as wv
-from warp_vortex import _warp, lanes
-from warp_vortex.evaluate import scene_arguments, scene_kernels
-from warp_vortex.fast import register_rk4
-from warp_vortex.integrators import tableau
-from warp_vortex.scene import perturbed_clusters
-from warp_vortex.simulate import Status, _launch_fixed_step, _Workspace
+from warp_vortex.device import runtime as _warp
+from warp_vortex.device.layouts import lanes
+from warp_vortex.device.evaluate import scene_arguments, scene_kernels
+from warp_vortex.device.layouts.registers import register_rk4
+from warp_vortex.engine.tableaus import tableau
+from warp_vortex.model.scene import perturbed_clusters
+from warp_vortex.device.layouts import registers
+from warp_vortex.engine.stepper import EnsembleState
+from warp_vortex.engine.trajectory import Status
 
 E = 9  # a multiple of no G below (G = 16, 10, 6, 4, 7 for N = 2, 3, 5, 8, 17): the last block is partly masked
 DTAU = 0.02
@@ -40,7 +43,7 @@ def workspace(scene, xy, frames=FRAMES):
     """Device arrays as simulate() builds them, after its initial check."""
     dev = _warp.device("cpu")
     k = scene_kernels(scene)
-    ws = _Workspace(k, np.asarray(xy), tableau("rk4"), frames, dev, _warp.numpy_dtype(scene.precision))
+    ws = EnsembleState(k, np.asarray(xy), tableau("rk4"), frames, dev, _warp.numpy_dtype(scene.precision))
     wp.launch(k.initial_check, dim=ws.q.shape[0], inputs=[ws.q, ws.status, ws.fail_time, ws.min_distance],
               device=dev)
     return ws
@@ -69,7 +72,7 @@ def run(scene, xy, layout, dtau=DTAU, steps_per_frame=STEPS_PER_FRAME, frames=FR
                                ws.fail_time, ws.min_distance, args, dev)
         else:
             kernel = register_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0.0, scene.n)
-            _launch_fixed_step(kernel, "registers", ws, None, None, dt, steps_per_frame, start, view, args, dev)
+            registers.launch(kernel, ws, None, None, dt, steps_per_frame, start, view, args, dev)
     return result(ws)
 
 

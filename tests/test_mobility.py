@@ -55,7 +55,8 @@ def test_velocities_equal_direct_sum(model, seed):
 
 @pytest.mark.parametrize("model", ["none", "oseen", "rpy"])
 def test_numpy_peer_of_the_benchmark_matches_the_kernels(model):
-    from warp_vortex import bench, peers
+    from warp_vortex.bench import harness as bench
+    from warp_vortex.model import reference as peers
 
     scene = wv.Scene(4, 8.0, 10.0, mobility=model, repulsion_strength=1e-3)
     q = wv.perturbed_clusters(scene, 3, 0.05, seed=5)
@@ -66,7 +67,7 @@ def test_numpy_peer_of_the_benchmark_matches_the_kernels(model):
 
 @given(gap=st.floats(1e-5, 2.0), exponent=st.integers(2, 24))
 def test_repulsion_slope_is_the_derivative_of_the_repulsion(gap, exponent):
-    from warp_vortex import physics
+    from warp_vortex.device import physics
 
     r, w, h = 2.0 + gap, 1e-3, 1e-3 * gap
 
@@ -81,7 +82,7 @@ def test_repulsion_slope_is_the_derivative_of_the_repulsion(gap, exponent):
 
 @pytest.mark.parametrize("m", range(26))
 def test_integer_power_by_squaring_equals_numpy_power(m):
-    from warp_vortex import physics
+    from warp_vortex.device import physics
 
     for x in (0.5, 1.0, 1.0005, 1.7, 3.25):
         assert physics.integer_power(x, m) == pytest.approx(np.power(x, m), rel=1e-14)
@@ -102,7 +103,7 @@ def test_coincident_centres_and_unknown_names_are_refused_by_name():
         wv.mobility_matrix(x[1], "rpy")
     with pytest.raises(ValueError, match="precision = 'float16' is unknown; allowed: float32, float64"):
         wv.mobility_matrix(x[0], "rpy", precision="float16")
-    from warp_vortex.evaluate import model_table
+    from warp_vortex.device.evaluate import model_table
 
     with pytest.raises(ValueError, match="model = 'foo' is unknown"):
         model_table("foo", "float64", "cpu")

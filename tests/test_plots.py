@@ -1,4 +1,4 @@
-"""Figures (warp_vortex.plots): tiny sweeps in, PNGs of the requested size with the expected axes out."""
+"""Figures (warp_vortex.experiments.figures): tiny sweeps in, PNGs of the requested size with the expected axes out."""
 
 import argparse
 import math
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex import plots
-from warp_vortex.sweep import run_sweep
+from warp_vortex.experiments import figures as plots
+from warp_vortex.experiments.sweeps import run_sweep
 
 MODE_TABLE = """\
 [scene]

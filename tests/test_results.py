@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex import results
-from warp_vortex.simulate import Status, Trajectory
+from warp_vortex.io import results
+from warp_vortex.engine.simulate import Status, Trajectory
 
 SCENE = wv.Scene(3, 10.0, 10.0)
 
@@ -157,19 +157,19 @@ def test_source_hash_names_the_files_not_the_git_revision(tmp_path):
     import importlib.util
     import shutil
 
-    from warp_vortex import revision
+    from warp_vortex import provenance as revision
 
     copy = tmp_path / "warp_vortex"
     shutil.copytree(pathlib.Path(wv.__file__).parent, copy, ignore=shutil.ignore_patterns("__pycache__"))
 
     def copied_hash():
-        spec = importlib.util.spec_from_file_location("copied_revision", copy / "revision.py")
+        spec = importlib.util.spec_from_file_location("copied_revision", copy / "provenance.py")
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
         return module.source_sha256()
 
     assert copied_hash() == revision.source_sha256() == _sources_hash(copy)
-    with open(copy / "scene.py", "a") as fh:
+    with open(copy / "model" / "scene.py", "a") as fh:
         fh.write("# an edit\n")
     assert copied_hash() == _sources_hash(copy) != revision.source_sha256()
 

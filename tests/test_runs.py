@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex import runs, segments
-from warp_vortex.sweep_cli import show_lines
+from warp_vortex.experiments import cycle_runs as runs
+from warp_vortex.io import checkpoints as segments
+from warp_vortex.cli.sweeps import show_lines
 
 SCENE = wv.Scene(3, 10.0, 10.0)
 T_END = 900.0
@@ -166,7 +167,7 @@ def test_a_run_continued_from_its_last_frame_with_next_step_is_the_longer_run(in
     """Twelve frames, then eighteen more from the last frame with the controller's next step, against one
     run of thirty frames: same frames to rounding (the step goes through reduced units and back), same step
     counts."""
-    from warp_vortex.segments import continued, join
+    from warp_vortex.io.checkpoints import continued, join
 
     x0 = wv.perturbed_clusters(SCENE, 5, 0.05, seed=1)
     dt, every = (0.01, 10) if integrator == "rk4" else (0.05, 2)

@@ -202,7 +202,7 @@ def test_register_kernel_equals_the_general_tableau_kernel(model, n):
 def test_register_kernels_drop_only_the_slp_depth_cap_from_warps_cpu_flags(monkeypatch, flags, want):
     import warp as wp
 
-    from warp_vortex import _warp
+    from warp_vortex.device import runtime as _warp
 
     monkeypatch.setattr(wp.config, "cpu_compiler_flags", flags)
     assert _warp.cpu_flags_without_slp_cap() == want
@@ -211,7 +211,7 @@ def test_register_kernels_drop_only_the_slp_depth_cap_from_warps_cpu_flags(monke
 def test_the_register_kernel_module_is_built_without_the_slp_depth_cap():
     import warp as wp
 
-    from warp_vortex.fast import register_rk4
+    from warp_vortex.device.layouts.registers import register_rk4
 
     options = register_rk4("float64", "rpy", True, 5).module.options
     assert "slp-recursion-max-depth" not in options["cpu_compiler_flags"]
@@ -223,7 +223,7 @@ def test_the_register_kernel_module_is_built_without_the_slp_depth_cap():
 def test_small_batches_are_spread_over_every_sm_of_a_card():
     from types import SimpleNamespace
 
-    from warp_vortex.simulate import ensemble_block_dim
+    from warp_vortex.device.runtime import ensemble_block_dim
 
     card = SimpleNamespace(is_cuda=True, sm_count=132)
     sizes = (1, 1000, 132 * 64 - 1, 132 * 64, 10**4, 132 * 128, 10**5, 10**6)
@@ -252,8 +252,8 @@ def test_cpu_kernels_with_the_exponent_compiled_in_match_the_numpy_peer(exponent
     """Neighbours 0.26 a apart, so that the repulsion (x^(m-1) unrolled at compile time) matters: the
     register kernel and the packed one (what auto runs on the CPU at N = 4) agree with the NumPy peer
     to 1e-12 after 50 RK4 steps of 8 ensembles."""
-    from warp_vortex import peers
-    from warp_vortex.bench import DEFAULT_DT, check_against_numpy
+    from warp_vortex.model import reference as peers
+    from warp_vortex.bench.harness import DEFAULT_DT, check_against_numpy
 
     scene = wv.Scene(4, 1.6, 10.0, repulsion_strength=1e-3, repulsion_exponent=exponent)
     x0 = wv.perturbed_clusters(scene, 8, 0.01, seed=0)[..., :2]  # the states the check starts from
@@ -271,7 +271,7 @@ def test_auto_layout_follows_the_measured_rates():
     import json
     import pathlib
 
-    from warp_vortex.simulate import lanes_preferred
+    from warp_vortex.device.layouts.choice import lanes_preferred
 
     path = pathlib.Path(__file__).parents[1] / "benchmarks" / "bench_gpu_h100_auto_2026-12-14.jsonl"
     rates = {}
@@ -290,7 +290,7 @@ def test_cpu_auto_layout_follows_the_measured_rates():
     import json
     import pathlib
 
-    from warp_vortex.simulate import cpu_packed_preferred
+    from warp_vortex.device.layouts.choice import cpu_packed_preferred
 
     folder = pathlib.Path(__file__).parents[1] / "benchmarks"
     ratios = {}  # (n, model, precision) -> [fastest other kernel / packed, per run]

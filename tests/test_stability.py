@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex import linear as st
+from warp_vortex.analysis import stability as st
 
 
 def paper_table(n):
@@ -25,7 +25,7 @@ def test_analytic_oseen_jacobian_equals_numeric_jacobian_of_the_kernel(n):
 def test_numeric_jacobian_equals_finite_differences_of_an_independent_velocity_field():
     """RPY with repulsion, neighbours 0.3 a apart (where the repulsion shapes the Jacobian), two strengths
     in one batch: the kernel's Jacobians vs central differences of tests/reference.py."""
-    from warp_vortex.studies import ring_radius_for_gap
+    from warp_vortex.experiments.studies import ring_radius_for_gap
 
     from . import reference as ref
 

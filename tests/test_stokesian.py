@@ -1,4 +1,4 @@
-"""Stokesian-dynamics mobility (warp_vortex.stokesian) against independent yardsticks.
+"""Stokesian-dynamics mobility (warp_vortex.model.stokesian) against independent yardsticks.
 
 Yardsticks: the exact two-sphere functions of ``twobody`` (N = 2 and the far-field
 series), multipole-converged three-sphere speeds and Stimson & Jeffery's doublet
@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex import stokesian as sd
-from warp_vortex import twobody as tb
+from warp_vortex.model import stokesian as sd
+from warp_vortex.model import twobody as tb
 
 from . import reference as ref
 

@@ -2,7 +2,7 @@
 
 Yardsticks: multipole-converged three-sphere speeds and the exact two-sphere
 functions (published values, from the brief), Stimson & Jeffery's doublet,
-the independent NumPy transcription :mod:`warp_vortex.stokesian` (itself
+the independent NumPy transcription :mod:`warp_vortex.model.stokesian` (itself
 checked against those in ``test_stokesian.py``), an RK4 written here in NumPy
 over that reference, and the paper's table of mode types.
 """
@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex import stokesian as sd
-from warp_vortex import stokesian_device
+from warp_vortex.model import stokesian as sd
+from warp_vortex.device import stokesian as stokesian_device
 
 from . import reference as ref
 from .shipped import assert_table_current

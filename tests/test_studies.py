@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-import warp_vortex.analysis  # noqa: F401
-import warp_vortex.runs  # noqa: F401
-from warp_vortex import revision, studies
+import warp_vortex.analysis.timeseries  # noqa: F401
+import warp_vortex.experiments.cycle_runs  # noqa: F401
+from warp_vortex import provenance as revision
+from warp_vortex.experiments import studies
 
 
 def test_pareto_front_by_hand():
@@ -35,16 +36,16 @@ def test_stability_map_steps_and_phase_errors_are_confirmed_by_direct_runs(tmp_p
     assert dt_bad == pytest.approx(2 * dt_ok) and result["fail_status"][0, 0, 0] == "OVERLAP"
     assert dt_accurate < dt_ok and np.log2(dt_ok / dt_accurate) == pytest.approx(round(np.log2(dt_ok / dt_accurate)))
     scene = wv.Scene(3, 10.0, 10.0, repulsion_strength=wv.default_repulsion_strength(gap=1e-3))
-    prep = wv.runs.limit_cycle_run(scene, cycle_window=40.0, rtol=1e-7, atol=1e-9)
+    prep = wv.experiments.cycle_runs.limit_cycle_run(scene, cycle_window=40.0, rtol=1e-7, atol=1e-9)
     start = prep.traj.positions[np.searchsorted(prep.traj.t, prep.start)]
     duration = result["probe_time"]
-    frame = wv.runs.RECORD_INTERVAL
+    frame = wv.experiments.cycle_runs.RECORD_INTERVAL
     assert abs(duration - 40.0) <= frame / 2 and duration / frame == pytest.approx(round(duration / frame))
 
     def run(dt):
         return wv.simulate(scene, start, duration, dt=dt, record_every=round(frame / dt))
 
-    fine = wv.analysis.angle(run(dt_accurate / 16))[-1, 0]
+    fine = wv.angle(run(dt_accurate / 16))[-1, 0]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", wv.EnsembleFailureWarning)
         assert not run(dt_bad).ok.all()
@@ -52,7 +53,7 @@ def test_stability_map_steps_and_phase_errors_are_confirmed_by_direct_runs(tmp_p
     for dt in dict.fromkeys((dt_ok, 2 * dt_accurate, dt_accurate)):  # 2 * dt_accurate may be dt_ok
         traj = run(dt)
         assert traj.ok.all()
-        errors[dt] = np.max(np.abs(wv.analysis.angle(traj)[-1, 0] - fine))
+        errors[dt] = np.max(np.abs(wv.angle(traj)[-1, 0] - fine))
     assert result["phase_error"][0, 0, 0] == pytest.approx(errors[dt_ok], abs=1e-8)
     assert result["accurate_error"][0, 0, 0] == pytest.approx(errors[dt_accurate], abs=1e-8)
     assert errors[dt_accurate] < 1e-6 / 10 and errors[2 * dt_accurate] > 10 * 1e-6
@@ -92,11 +93,11 @@ def test_a_stability_map_of_several_starts_is_the_fate_of_each_start_run_alone()
                      "starts": count, "start_spread": spread}}
     result = studies.stability_map(study, progress=None)
     scene = wv.Scene(3, 10.0, 10.0, repulsion_strength=wv.default_repulsion_strength(gap=1e-3))
-    prep = wv.runs.limit_cycle_run(scene, cycle_window=40.0, rtol=1e-7, atol=1e-9)
+    prep = wv.experiments.cycle_runs.limit_cycle_run(scene, cycle_window=40.0, rtol=1e-7, atol=1e-9)
     state = prep.traj.positions[np.searchsorted(prep.traj.t, prep.start), 0]
     noise = np.random.default_rng(0).standard_normal((count - 1, 3, 3))
     starts = [state] + [state + spread * np.concatenate([d[:, :2], np.zeros((3, 1))], axis=1) for d in noise]
-    frame, duration = wv.runs.RECORD_INTERVAL, result["probe_time"]
+    frame, duration = wv.experiments.cycle_runs.RECORD_INTERVAL, result["probe_time"]
 
     def run(start, dt):
         with warnings.catch_warnings():
@@ -113,7 +114,7 @@ def test_a_stability_map_of_several_starts_is_the_fate_of_each_start_run_alone()
     assert survivors[dt_ok] == count and all(survivors[dt] < count for dt in survivors if dt > dt_ok)
     assert survivors[dt_bad] < count and result["failing_survivors"][0, 0, 0] == survivors[dt_bad]
     assert result["fail_status"][0, 0, 0] == "OVERLAP" and result["starts"] == count
-    coarse, fine = (wv.analysis.angle(run(np.array(starts), dt))[-1] for dt in (dt_ok, dt_ok / 16))
+    coarse, fine = (wv.angle(run(np.array(starts), dt))[-1] for dt in (dt_ok, dt_ok / 16))
     error = np.max(np.abs(coarse - fine))
     assert result["phase_error"][0, 0, 0] == pytest.approx(error, abs=1e-8)
 
@@ -162,7 +163,7 @@ def test_bad_study_paths_and_files_are_refused_before_anything_runs(tmp_path, ca
     """Each mistake is a one-line error (exit code 2) before computing, and nothing is written."""
     import h5py
 
-    from warp_vortex import cli
+    from warp_vortex.cli import main as cli
 
     good = tmp_path / "ma.toml"
     good.write_text('[study]\nkind = "model_accuracy"\n[accuracy]\nmodels = ["none"]\n')
@@ -221,7 +222,7 @@ def test_an_interrupted_study_keeps_its_finished_cases_and_resumes_to_the_uninte
     never interrupted, written to another file."""
     import h5py
 
-    from warp_vortex.sweep_cli import show_lines
+    from warp_vortex.cli.sweeps import show_lines
 
     text = ('[study]\nkind = "stability_map"\n[scene]\nn = 3\nradius = 10.0\nstiffness = 10.0\n'
             '[map]\nmodels = ["rpy"]\nmethods = ["rk4", "ros2"]\ngaps = [1e-3, 1e-2]\nprobe_time = 20.0\n'
@@ -340,15 +341,15 @@ def test_speed_accuracy_rows_are_the_direct_runs_against_the_reference_and_survi
     calls = _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 0)
     rows = studies.run_study(str(spec), str(out), progress=None)["rows"]
     assert len(calls) == 2 and [r["value"] for r in rows] == [1e-4, 1e-6]
-    default_window = inspect.signature(wv.runs.limit_cycle_run).parameters["cycle_window"].default
+    default_window = inspect.signature(wv.experiments.cycle_runs.limit_cycle_run).parameters["cycle_window"].default
     (warm_scene,), warm = calls[0]
     (timed_scene,), timed = calls[1]
     assert warm_scene == timed_scene and warm.pop("t_end") < timed.pop("t_end") / 100
     assert warm.pop("cycle_window") < timed.pop("cycle_window", default_window) / 100 and warm == timed
     scene = wv.Scene(3, 10.0, 10.0)
-    ref = wv.runs.limit_cycle_run(scene, count=1, integrator="rk45", rtol=1e-8, atol=1e-10, threads=1)
+    ref = wv.experiments.cycle_runs.limit_cycle_run(scene, count=1, integrator="rk45", rtol=1e-8, atol=1e-10, threads=1)
     for row in rows:
-        run = wv.runs.limit_cycle_run(scene, count=1, t_end=ref.traj.t[-1], integrator="rk23",
+        run = wv.experiments.cycle_runs.limit_cycle_run(scene, count=1, t_end=ref.traj.t[-1], integrator="rk23",
                                       rtol=row["value"], atol=row["value"] * 1e-2, threads=1)
         assert row["ok"] and row["error_mean_frequency"] == abs(run.mean_frequency[0] - ref.mean_frequency[0])
         assert row["steps"] == run.traj.steps[0]

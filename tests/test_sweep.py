@@ -14,8 +14,10 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex import results, sweep, sweep_cli
-from warp_vortex.sweep import SweepError, parse_sweep, run_sweep
+from warp_vortex.io import results
+from warp_vortex.experiments import sweeps as sweep
+from warp_vortex.cli import sweeps as sweep_cli
+from warp_vortex.experiments.sweeps import SweepError, parse_sweep, run_sweep
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -221,8 +223,8 @@ def test_unavailable_device_is_refused_before_any_work(tmp_path, no_work):
 
 
 def test_missing_analysis_module_fails_only_the_analyses_that_need_it(monkeypatch):
-    monkeypatch.setitem(sys.modules, "warp_vortex.analysis", None)   # import now fails
-    with pytest.raises(SweepError, match="limit_cycle.*warp_vortex.analysis"):
+    monkeypatch.setitem(sys.modules, "warp_vortex.analysis.timeseries", None)   # import now fails
+    with pytest.raises(SweepError, match="limit_cycle.*warp_vortex.analysis.timeseries"):
         parse_sweep(sweep_text(analysis="compute = ['stability', 'limit_cycle']\n"))
     sw = parse_sweep(sweep_text(analysis="compute = ['stability']\n"))
     assert sw.analysis.compute == ("stability",)
@@ -231,7 +233,7 @@ def test_missing_analysis_module_fails_only_the_analyses_that_need_it(monkeypatc
 # --------------------------------------------------------------------------- round trip
 
 def test_sweep_round_trip(reference, sweep_file):
-    from warp_vortex import analysis
+    from warp_vortex.analysis import timeseries as analysis
 
     sw = sweep.load_sweep(sweep_file)
     with results.open_results(reference) as res:
@@ -321,7 +323,7 @@ def _sweep_process(sweep_file, out, **env):
     for key in (sweep.CRASH_AFTER_ENV, sweep.CRASH_MODE_ENV, sweep.DELAY_ENV):
         if key not in env:
             full.pop(key, None)
-    return subprocess.Popen([sys.executable, "-m", "warp_vortex.sweep_cli", "sweep", str(sweep_file), "-o", str(out),
+    return subprocess.Popen([sys.executable, "-m", "warp_vortex.cli.sweeps", "sweep", str(sweep_file), "-o", str(out),
                              "--quiet"], cwd=ROOT, env=full, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
@@ -463,11 +465,11 @@ def test_sweep_command_runs_and_reports(tmp_path, capsys, no_crash_hooks):
 
 
 def test_module_entry_point(reference):
-    res = subprocess.run([sys.executable, "-m", "warp_vortex.sweep_cli", "show", str(reference)], cwd=ROOT,
+    res = subprocess.run([sys.executable, "-m", "warp_vortex.cli.sweeps", "show", str(reference)], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert "positions" in res.stdout and "[a (sphere radius)]" in res.stdout
-    res = subprocess.run([sys.executable, "-m", "warp_vortex.sweep_cli", "sweep", "--help"], cwd=ROOT,
+    res = subprocess.run([sys.executable, "-m", "warp_vortex.cli.sweeps", "sweep", "--help"], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0 and "resumes" in res.stdout
 
@@ -502,7 +504,7 @@ def test_a_point_interrupted_between_checkpoints_resumes_and_ends_as_the_uninter
     point 1's run so far in OUT.h5.point-1.unfinished; the same call again finishes, removes it, and stores
     the trajectories of an uninterrupted checkpointed sweep bit for bit, and those of a sweep in one go to
     rounding."""
-    from warp_vortex import segments
+    from warp_vortex.io import checkpoints as segments
 
     text = CHECKPOINTED + "checkpoint_every = 2.0\n"
     run_sweep(text, tmp_path / "whole.h5", progress=False)
@@ -566,7 +568,7 @@ def test_record_from_stores_the_last_frames_of_the_full_sweep_in_one_go_and_in_c
 def test_a_trajectory_read_from_a_results_file_continues_as_the_longer_run(tmp_path):
     """An adaptive point stores next_step: continued from the file's last frame for 50 more frames, it matches
     a sweep of the run twice as long (100 frames) to rounding, with the same step counts."""
-    from warp_vortex.segments import continued, join
+    from warp_vortex.io.checkpoints import continued, join
 
     short = (CHECKPOINTED.replace("radius = [10.0, 12.0]", "radius = 10.0")
              .replace("t_end = 6.0", "t_end = 3.0\ndt = 0.02"))  # whole frames of 0.06: one grid for both

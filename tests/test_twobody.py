@@ -1,4 +1,4 @@
-"""Two-sphere mobility functions (warp_vortex.twobody) against independent yardsticks.
+"""Two-sphere mobility functions (warp_vortex.model.twobody) against independent yardsticks.
 
 Every check compares with something the code does not produce itself: published
 values, coefficients derivable by hand (Rotne-Prager, lubrication theory), a
@@ -12,7 +12,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from warp_vortex import twobody as tb
+from warp_vortex.model import twobody as tb
 
 from . import reference as ref
 

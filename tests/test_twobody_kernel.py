@@ -1,10 +1,11 @@
-"""The exact two-sphere model on the device, against the host reference of warp_vortex.twobody."""
+"""The exact two-sphere model on the device, against the host reference of warp_vortex.model.twobody."""
 
 import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex import twobody, twobody_device
+from warp_vortex.model import twobody
+from warp_vortex.device import twobody as twobody_device
 
 from . import reference as ref
 from .shipped import assert_table_current

@@ -12,7 +12,7 @@ For the pair term of sphere j acting on sphere 0,
 derivatives with respect to (rho_0, phi_0, rho_j, phi_j) at rest, each
 multiplied by X = |p0 - pj| = 2 R sin(Phi / 2), in terms of c = cos Phi and
 s = sin Phi.  These are the coefficients implemented in
-warp_vortex.linear.oseen_jacobian.
+warp_vortex.analysis.stability.oseen_jacobian.
 """
 
 import sympy as sp

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 
 import warp_vortex as wv
-from warp_vortex import linear
+from warp_vortex.analysis import stability as linear
 
 sys.path.insert(0, ".")
 from tests import reference as ref  # noqa: E402

@@ -11,7 +11,7 @@ import numpy as np
 from scipy.optimize import curve_fit
 
 import warp_vortex as wv
-from warp_vortex import linear
+from warp_vortex.analysis import stability as linear
 
 scene = wv.Scene(4, 10.0, 10.0)
 res = wv.stability(scene)

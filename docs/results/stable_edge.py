@@ -10,9 +10,9 @@ import warnings
 import numpy as np
 
 import warp_vortex as wv
-from warp_vortex.analysis import angle
-from warp_vortex.runs import RECORD_INTERVAL, limit_cycle_run
-from warp_vortex.studies import probe_starts
+from warp_vortex.analysis.timeseries import angle
+from warp_vortex.experiments.cycle_runs import RECORD_INTERVAL, limit_cycle_run
+from warp_vortex.experiments.studies import probe_starts
 
 scene = wv.Scene(3, 10.0, 10.0, repulsion_strength=wv.default_repulsion_strength(gap=1e-3))
 prep = limit_cycle_run(scene, cycle_window=40.0, rtol=1e-7, atol=1e-9)

@@ -1,0 +1,31 @@
+"""Running a parsed command: errors as one line and an exit code, as every command of the CLI does."""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import warnings
+
+
+def dispatch(parser: argparse.ArgumentParser, argv=None) -> int:
+    """Parse ``argv`` and run the chosen command; a ValueError becomes a one-line error and exit code 2,
+    Ctrl-C a one-line note and exit code 130 (``sweep`` keeps its finished points and says so itself);
+    warnings print as one line, without the source line that raised them."""
+    args = parser.parse_args(argv)
+    args.command_line = shlex.join([parser.prog, *(sys.argv[1:] if argv is None else argv)])
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    saved = warnings.formatwarning
+    warnings.formatwarning = lambda message, category, *_, **__: f"{parser.prog}: {category.__name__}: {message}\n"
+    try:
+        return args.func(args)
+    except ValueError as err:
+        print(f"{parser.prog}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"\n{parser.prog}: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        warnings.formatwarning = saved

@@ -1,0 +1,131 @@
+"""One-shot evaluations through the device kernels: velocities, mobility matrices, Omega_N."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import warp as wp
+
+from . import runtime as _warp
+from . import stokesian as stokesian_device
+from .kernels import kernels
+from ..model.mobility import MODELS
+from .physics import TABLE_LOADERS
+from ..model.scene import Scene, min_pair_distance, regular_cluster
+
+
+def distinct_centres(p: np.ndarray) -> None:
+    """ValueError naming the first pair of spheres that share a centre in positions (..., N, D) (units a):
+    every model divides by the centre distance."""
+    shared = min_pair_distance(p) == 0.0
+    if np.any(shared):
+        where = tuple(int(i) for i in np.argwhere(shared)[0]) if shared.ndim else ()
+        q = p[where]
+        d = np.linalg.norm(q[:, None] - q[None, :], axis=-1) + np.diag(np.full(len(q), np.inf))
+        i, j = np.argwhere(d == 0.0)[0]
+        raise ValueError(f"spheres {i} and {j} share a centre" + (f" in configuration {where}" if where else "")
+                         + ": their pair mobility and repulsion are undefined")
+
+
+def planar(positions, n: int | None = None) -> np.ndarray:
+    """Validate positions (..., N, 3) (units a) in the plane z = 0 and return their (x, y) part (..., N, 2)."""
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim < 2 or p.shape[-1] != 3 or (n is not None and p.shape[-2] != n):
+        want = f"(E, {n}, 3)" if n is not None else "(..., N, 3)"
+        raise ValueError(f"positions have shape {p.shape}; expected {want}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("positions contain non-finite values")
+    if np.any(p[..., 2] != 0.0):
+        raise ValueError("positions must lie in the ring plane z = 0 (found z != 0)")
+    return p[..., :2]
+
+
+@functools.cache
+def model_table(model: str, precision: str, device_name: str):
+    """The model's coefficient table on the device (a one-element dummy for models without one)."""
+    if model not in MODELS:
+        raise ValueError(f"model = {model!r} is unknown; allowed: {', '.join(MODELS)}")
+    loader = TABLE_LOADERS[model]
+    data = loader() if loader is not None else np.zeros(1)
+    return wp.array(data.astype(_warp.numpy_dtype(precision)), dtype=_warp.scalar_type(precision),
+                    device=device_name)
+
+
+def scene_arguments(scene: Scene, k, dev) -> list:
+    """Kernel arguments (R, K_r, W, m, table) of a scene in the kernel's scalar type."""
+    return [k.scalar(scene.radius), k.scalar(scene.trap_constant),
+            k.scalar(scene.repulsion_strength), int(scene.repulsion_exponent),
+            model_table(scene.mobility, scene.precision, str(dev))]
+
+
+def scene_kernels(scene: Scene):
+    """The cached kernel family of ``scene``'s precision, mobility model and repulsion (on or off)."""
+    return kernels(scene.precision, scene.mobility, scene.repulsion_strength > 0.0)
+
+
+def velocities(scene: Scene, positions, device=None) -> np.ndarray:
+    """Velocities ``dr_i/dt`` of E ensembles, (E, N, 3), for positions (E, N, 3) in units of ``a``.
+
+    Units: ``mu_t F_phi`` (a lone sphere on the ring moves at speed 1);
+    divide the tangential part by ``R`` for angular velocity in ``Omega_1``.
+    A single configuration (N, 3) is accepted and gives (N, 3).
+    """
+    p = np.asarray(positions, dtype=np.float64)
+    single = p.ndim == 2
+    if p.ndim not in (2, 3):
+        raise ValueError(f"positions have shape {p.shape}; expected (E, {scene.n}, 3) or ({scene.n}, 3)")
+    xy = planar(p, scene.n)
+    xy = xy[None] if single else xy
+    distinct_centres(xy)
+    dev = _warp.device(device)
+    k = scene_kernels(scene)
+    e, n = xy.shape[:2]
+    q = wp.array(xy.astype(_warp.numpy_dtype(scene.precision)), dtype=k.vec2, device=dev)
+    force = wp.empty((e, k.force_columns(n)), dtype=k.vec2, device=dev)
+    out = wp.empty((1, e, n), dtype=k.vec2, device=dev)
+    wp.launch(k.velocity, dim=e, inputs=[q, force, out, *scene_arguments(scene, k, dev)], device=dev)
+    v = np.zeros((e, n, 3))
+    v[..., :2] = out.numpy()[0]
+    return v[0] if single else v
+
+
+def mobility_matrix(positions, model: str, precision: str = "float64", device=None) -> np.ndarray:
+    """The (3N, 3N) translational mobility matrix of N spheres at positions (N, 3) (units ``a``).
+
+    Block ``(i, j)`` is ``mu_ij`` in units of ``mu_t``; any 3D configuration
+    is accepted.  ``model`` is one of :func:`warp_vortex.mobility_models`;
+    ``"stokesian"`` runs the 3D layout of :mod:`warp_vortex.device.stokesian`
+    (one thread, ``(11N)^2`` scalars of scratch).
+    """
+    if model not in MODELS:
+        raise ValueError(f"model = {model!r} is unknown; allowed: {', '.join(MODELS)}")
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3 or not np.all(np.isfinite(p)):
+        raise ValueError(f"positions must be a finite (N, 3) array, got shape {p.shape}")
+    distinct_centres(p)
+    n = p.shape[0]
+    dev = _warp.device(device)
+    table = model_table(model, precision, str(dev))
+    if MODELS[model].manybody:
+        fn = stokesian_device.functions(precision, "3d")
+        pw = wp.array(p[None].astype(_warp.numpy_dtype(precision)), dtype=fn.vec3, device=dev)
+        work = wp.empty((1, stokesian_device.scratch_columns(n, "3d")), dtype=fn.vec2, device=dev)
+        out = wp.empty((3 * n, 3 * n), dtype=fn.scalar, device=dev)
+        wp.launch(fn.mobility, dim=1, inputs=[pw, work, table, out], device=dev)
+        return out.numpy().astype(np.float64)
+    k = kernels(precision, model, False)
+    pw = wp.array(p.astype(_warp.numpy_dtype(precision)), dtype=k.vec3, device=dev)
+    out = wp.empty((n, n), dtype=k.mat33, device=dev)
+    wp.launch(k.mobility_blocks, dim=(n, n), inputs=[pw, out, table], device=dev)
+    return out.numpy().transpose(0, 2, 1, 3).reshape(3 * n, 3 * n).astype(np.float64)
+
+
+def regular_frequency(scene: Scene, device=None) -> float:
+    """``Omega_N / Omega_1`` of the regular cluster, from one velocity evaluation.
+
+    The tangential speed of sphere 0 of the regular cluster, in units of the
+    lone-sphere speed ``mu_t F_phi``, is exactly ``Omega_N / Omega_1``.
+    """
+    v = velocities(scene, regular_cluster(scene), device=device)
+    return float(v[0, 1])  # sphere 0 sits at phi = 0, where e_phi = +y

@@ -1,0 +1,301 @@
+"""The simulation driver: E ensembles integrated on the device, sampled frames back on the host."""
+
+from __future__ import annotations
+
+import concurrent.futures
+import math
+import os
+import sys
+import time
+import warnings
+
+import numpy as np
+
+from ..checks import positive_integer, positive_real
+from ..device import runtime
+from ..device.evaluate import planar
+from ..model.scene import Scene
+from ..provenance import run_provenance
+from .stepper import DEFAULT_DT, Stepper, host_slices, host_threads
+from .tableaus import tableau
+from .trajectory import EnsembleFailureWarning, Status, Trajectory
+
+KERNEL_LAYOUTS = ("auto", "arrays", "lanes")
+"""Values of ``simulate(kernel_layout=...)``."""
+
+
+def step_plan(t_end: float, dt: float | None, record_every: int) -> tuple[int, float]:
+    """(frames after the first, reduced step): whole frames of ``record_every`` steps end at ``t_end``.
+
+    A ``t_end`` that is a whole number of frames to rounding (1e-12) keeps ``dt`` exactly, so that a run
+    continued for whole frames steps as one longer run would."""
+    t_end = positive_real("t_end", t_end, "must be a finite reduced time > 0")
+    dt = positive_real("dt", DEFAULT_DT if dt is None else dt, "must be a finite reduced step > 0")
+    record_every = positive_integer("record_every", record_every)
+    ratio = t_end / (dt * record_every)
+    if ratio >= 0.5 and abs(ratio - round(ratio)) <= 1e-12 * ratio:
+        return round(ratio), dt
+    frames = max(1, math.ceil(ratio - 1e-9))
+    return frames, t_end / (frames * record_every)
+
+
+def first_kept(record_from: float, frame: float, frames: int, t_end: float) -> int:
+    """Index of the first frame kept from ``record_from`` on, of the frames ``k * frame`` (k = 0 ..
+    ``frames``) of a run to ``t_end``: the last at or before it (to 1e-9 of a frame), so that the kept frames
+    cover ``[record_from, t_end]``.  A ValueError unless ``0 <= record_from <= t_end``."""
+    if isinstance(record_from, (bool, np.bool_)) or not isinstance(record_from, (int, float, np.integer, np.floating)) \
+            or not 0.0 <= record_from <= t_end:
+        raise ValueError(f"record_from = {record_from!r} is invalid: frames are kept from a reduced time in "
+                         f"[0, t_end = {t_end:g}]")
+    return min(frames, math.floor(record_from / frame + 1e-9))
+
+
+SHORTENED_STEP_WARNING = 0.1
+"""``simulate`` warns when whole frames shorten the step (or an adaptive method's frame interval) by more
+than this fraction."""
+
+
+def warn_shortened(dt, dtau: float, frames: int, record_every: int, t_end: float, adaptive: bool,
+                   stacklevel: int = 2) -> None:
+    """Warn where :func:`step_plan` shortened the asked ``dt`` (None: the default) to ``dtau`` by more than
+    :data:`SHORTENED_STEP_WARNING`."""
+    asked = DEFAULT_DT if dt is None else float(dt)
+    if dtau < (1.0 - SHORTENED_STEP_WARNING) * asked:
+        what = "frame interval record_every * dt" if adaptive else "step dt"
+        warnings.warn(f"the {what} is shortened from {asked * record_every:.6g} to {dtau * record_every:.6g} tau "
+                      f"(dt {asked:.6g} -> {dtau:.6g}) so that {frames} whole frames of record_every = "
+                      f"{record_every} steps end at t_end = {t_end:g}; a t_end that is a multiple of record_every * dt "
+                      "keeps dt", stacklevel=stacklevel)
+
+
+def _first_steps(first_step, ensembles: int) -> np.ndarray:
+    """``first_step`` (a number or (E,)) as (E,) reduced steps, or a ValueError naming it."""
+    steps = np.asarray(first_step, dtype=np.float64) if not isinstance(first_step, (bool, str)) else None
+    if steps is None or steps.shape not in ((), (ensembles,)) or not np.all(np.isfinite(steps) & (steps > 0)):
+        raise ValueError(f"first_step = {first_step!r} is invalid: the first trial steps must be finite reduced "
+                         f"steps > 0, a number or one per ensemble, shape ({ensembles},)")
+    return np.broadcast_to(steps, (ensembles,)).copy()
+
+
+def _physical_memory() -> int:
+    """Bytes of physical memory, 0 where unknown."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        return 0
+
+
+class _Progress:
+    """A one-line progress bar on stderr, redrawn at most every ``interval`` seconds."""
+
+    def __init__(self, total: int, enabled: bool, interval: float = 0.25):
+        self.total, self.enabled, self.interval = total, enabled, interval
+        self.start = self.last = time.perf_counter()
+        self.drawn = False
+
+    def update(self, done: int):
+        now = time.perf_counter()
+        if not self.enabled or (done < self.total and now - self.last < self.interval):
+            return
+        if done >= self.total and not self.drawn:
+            return
+        self.last, self.drawn = now, True
+        frac = done / self.total
+        bar = "#" * int(30 * frac)
+        elapsed = now - self.start
+        eta = elapsed / frac - elapsed if frac > 0 else float("nan")
+        sys.stderr.write(f"\r  [{bar:<30}] {100 * frac:5.1f}%  {elapsed:6.1f}s elapsed, ~{eta:5.1f}s left")
+        if done >= self.total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+def simulate(
+    scene: Scene,
+    initial,
+    t_end: float,
+    dt: float | None = None,
+    integrator: str = "rk4",
+    record_every: int = 1,
+    device=None,
+    threads: int | None = None,
+    progress: bool | None = None,
+    rtol: float | None = None,
+    atol: float | None = None,
+    h_min: float | None = None,
+    max_steps: int | None = None,
+    adaptive: bool | None = None,
+    kernel_layout: str = "auto",
+    first_step=None,
+    record_from: float = 0.0,
+) -> Trajectory:
+    """Integrate E independent ensembles of ``scene`` from ``initial`` to ``t_end``.
+
+    Parameters
+    ----------
+    scene : Scene
+    initial : (E, N, 3) or (N, 3) starting positions in units of ``a``, z = 0.
+    t_end : reduced end time ``tau = Omega_1 t``.
+    dt : reduced step; default :data:`DEFAULT_DT` (one degree of orbit).
+        It is shortened slightly where needed so that a whole number of
+        records of ``record_every`` steps ends exactly at ``t_end``.  For
+        adaptive methods ``dt`` is the first trial step and frames are
+        recorded every ``record_every * dt``.
+    integrator : a method of :mod:`warp_vortex.engine.tableaus`: fixed-step
+        ``"euler"``, ``"rk4"``; adaptive ``"rk23"``, ``"rk45"``, ``"ros2"``.
+    record_every : steps between recorded frames; frame 0 is ``initial``.
+    record_from : reduced time from which frames are kept (default 0: all).  The trajectory starts at the
+        last frame at or before it (:func:`first_kept`), so a window that begins at ``record_from`` is
+        whole; the earlier frames are computed but never copied to the host.  For long transients of
+        many ensembles, whose frames would not fit in memory.
+    device : Warp device name, ``"cpu"`` (default) or ``"cuda:0"``.
+    threads : on the CPU, ensembles are split over this many host threads
+        (default: the number of cores); ignored on CUDA devices.
+    progress : show a progress bar on stderr (default: when stderr is a tty).
+    rtol, atol : adaptive methods only: relative and absolute (units ``a``)
+        tolerances of the local error (default 1e-6 and 1e-9).
+    h_min : adaptive only: smallest reduced step before the ensemble fails
+        with ``STEP_TOO_SMALL`` (default ``1e-10 * dt``).
+    max_steps : adaptive only: attempted steps per ensemble before ``MAX_STEPS``
+        (default 2^31 - 1).
+    first_step : adaptive only: the first trial step, reduced, a number or (E,) per ensemble (default
+        ``dt``); ``traj.next_step`` of a run that ended at ``initial`` continues it step for step.  These
+        five are refused for a fixed step (``"euler"``, ``"rk4"``, or ``adaptive=False``), which would
+        ignore them.
+    adaptive : ``False`` runs an adaptive method (``rk23``, ``rk45``, ``ros2``)
+        at the fixed step ``dt`` instead; default: adaptive where the method
+        has an error estimate.
+    kernel_layout : ``"auto"`` (default) runs RK4 with a pairwise model
+        in the lane-parallel kernel of :mod:`warp_vortex.device.layouts.lanes` on CUDA
+        where it is faster (:func:`lanes_preferred`: N > 8, or E <= 1e4 with
+        3 <= N <= 8 in float64 and N = 8 in float32), else with N <= 16 in the register-resident
+        kernel of :mod:`warp_vortex.device.layouts.registers`; on the CPU the models none, oseen and rpy
+        (:func:`cpu_packed_preferred`) run at every N in the packed kernel, several ensembles a thread
+        in SIMD lanes (:mod:`warp_vortex.device.layouts.packed`, the register kernel's results bit for bit), the
+        others in the register kernel to N = 16; ``"arrays"`` forces the general tableau
+        kernel, ``"lanes"`` the lane kernel (one thread per sphere; on CUDA a
+        batch too small to fill the card gives each sphere several,
+        :func:`warp_vortex.device.layouts.lanes.split_for`).  Same result to rounding.
+
+    Returns
+    -------
+    Trajectory
+        Ensembles that overlap, go non-finite or (adaptive) exhaust their
+        step budget are frozen at their last valid state with a
+        :class:`Status` code; an :class:`EnsembleFailureWarning` gives the counts.
+    """
+    method = tableau(integrator)
+    if adaptive and not method.adaptive:
+        raise ValueError(f"adaptive = True is invalid for integrator {integrator!r}: it has no error estimate")
+    if adaptive is not None and not isinstance(adaptive, (bool, np.bool_)):
+        raise ValueError(f"adaptive = {adaptive!r} is invalid: must be True, False or None (the method's default)")
+    adaptive = None if adaptive is None else bool(adaptive)
+    fixed = method.adaptive and adaptive is False
+    controls = [name for name, value in (("rtol", rtol), ("atol", atol), ("h_min", h_min), ("max_steps", max_steps),
+                                         ("first_step", first_step)) if value is not None]
+    if controls and not (method.adaptive and not fixed):
+        raise ValueError(f"{', '.join(controls)} {'is' if len(controls) == 1 else 'are'} only for adaptive steps; "
+                         f"integrator {integrator!r} "
+                         + ("runs at the fixed step dt here (adaptive = False)" if fixed else "has a fixed step"))
+    rtol = 1e-6 if rtol is None else rtol
+    atol = 1e-9 if atol is None else atol
+    max_steps = 2**31 - 1 if max_steps is None else positive_integer("max_steps", max_steps)
+    if h_min is not None:
+        h_min = positive_real("h_min", h_min, "the smallest reduced step must be a finite number > 0")
+    if kernel_layout not in KERNEL_LAYOUTS:
+        raise ValueError(f"kernel_layout = {kernel_layout!r} is invalid: allowed are "
+                         + ", ".join(repr(k) for k in KERNEL_LAYOUTS))
+    p = np.asarray(initial, dtype=np.float64)
+    if p.ndim not in (2, 3) or p.shape[0] == 0:
+        raise ValueError(f"initial has shape {p.shape}; expected (E, {scene.n}, 3) with E >= 1, or ({scene.n}, 3)")
+    xy = planar(p, scene.n)
+    xy = xy[None] if p.ndim == 2 else xy
+    frames, dtau = step_plan(t_end, dt, record_every)
+    skipped = first_kept(record_from, dtau * record_every, frames, t_end)
+    first_step = np.full(xy.shape[0], dtau) if first_step is None else _first_steps(first_step, xy.shape[0])
+    for name, value in (("rtol", rtol), ("atol", atol)):
+        positive_real(name, value)
+    warn_shortened(dt, dtau, frames, record_every, t_end, method.adaptive and not fixed, stacklevel=3)
+    kept = frames + 1 - skipped
+    trajectory_bytes = kept * xy.shape[0] * scene.n * 3 * 8
+    memory = _physical_memory()
+    if memory and trajectory_bytes > memory:
+        raise ValueError(f"the trajectory would hold {kept} frames of {xy.shape[0]} ensembles "
+                         f"({trajectory_bytes / 2**30:.3g} GiB), more than this machine's {memory / 2**30:.3g} GiB; "
+                         f"raise record_every or dt, shorten t_end, or keep only the last frames (record_from)")
+    e_total, n = xy.shape[:2]
+    stepper_options = dict(fixed=fixed, rtol=rtol, atol=atol, h_min=h_min, max_steps=max_steps)
+    dev = runtime.device(device)
+    threads = host_threads(threads, e_total, dev)
+    pair_steps = max(1, n * n) * record_every * max(1, e_total // threads)
+    frames_per_launch = int(min(frames, max(1, 2.0e6 // pair_steps), max(1, math.ceil(frames / 100))))
+    slices = host_slices(e_total, threads, dev)
+    largest = max(s.stop - s.start for s in slices)
+    stepper = Stepper(scene, method, dev, kernel_layout, largest, **stepper_options)
+    spaces = [stepper.state(xy[s], frames_per_launch, first_step[s]) for s in slices]
+    for ws in spaces:
+        stepper.check(ws)
+
+    out = np.empty((kept, e_total, n, 3))
+    if skipped == 0:
+        out[0, ..., :2] = xy
+    out[..., 2] = 0.0
+    bar = _Progress(frames, sys.stderr.isatty() if progress is None else progress)
+    start = time.perf_counter()
+
+    def advance(ws, count: int, steps_done: int, wanted: slice) -> np.ndarray:
+        view = ws.frames[:count]
+        stepper.advance(ws, view, dtau, record_every, steps_done)
+        return view[wanted].numpy() if wanted.start < wanted.stop else None
+
+    stepper.preload(largest)
+    done = 0
+    with concurrent.futures.ThreadPoolExecutor(max_workers=threads) as pool:
+        while done < frames:
+            count = min(frames_per_launch, frames - done)
+            wanted = slice(min(count, max(0, skipped - 1 - done)), count)  # frames 1 + done + k, k in wanted
+            results = pool.map(lambda ws, w=wanted: advance(ws, count, done * record_every, w), spaces)
+            for s, chunk in zip(slices, results):
+                if chunk is not None:
+                    out[1 + done + wanted.start - skipped:1 + done + count - skipped, s, :, :2] = chunk
+            done += count
+            bar.update(done)
+    wall = time.perf_counter() - start
+
+    def gather(name, dtype=None):
+        arr = np.concatenate([getattr(ws, name).numpy() for ws in spaces])
+        return arr if dtype is None else arr.astype(dtype)
+
+    status = gather("status")
+    time_scale = scene.radius  # physical time per unit tau
+    fail_time = np.where(status != Status.OK, gather("fail_time", np.float64) / time_scale, np.nan)
+    if method.adaptive and not fixed:
+        steps, rejected = gather("accepted", np.int64), gather("rejected", np.int64)
+    else:
+        steps = np.where(status == Status.OK, frames * record_every,
+                         np.nan_to_num(np.round(fail_time / dtau), nan=0)).astype(np.int64)
+        rejected = np.zeros(e_total, dtype=np.int64)
+    traj = Trajectory(
+        scene=scene,
+        t=np.arange(skipped, frames + 1) * (dtau * record_every),
+        positions=out,
+        status=status,
+        fail_time=fail_time,
+        min_distance=gather("min_distance", np.float64),
+        dt=dtau,
+        integrator=method.name + (" (fixed step)" if fixed else ""),
+        provenance=run_provenance(dev, wall_time=wall, steps=int(steps.sum()), threads=threads,
+                                  kernel_layout=stepper.layout,
+                                  device_bytes_per_ensemble=sum(ws.nbytes for ws in spaces) / e_total,
+                                  rtol=rtol if method.adaptive and not fixed else None,
+                                  atol=atol if method.adaptive and not fixed else None),
+        steps=steps,
+        rejected=rejected,
+        next_step=gather("step", np.float64) / time_scale if method.adaptive and not fixed else None,
+    )
+    failed = traj.failures()
+    if failed:
+        summary = ", ".join(f"{count} {name}" for name, count in failed.items())
+        warnings.warn(f"{sum(failed.values())} of {e_total} ensembles failed and were frozen: {summary}",
+                      EnsembleFailureWarning, stacklevel=2)
+    return traj

@@ -1,0 +1,260 @@
+"""The public stepper: the device state of E ensembles and one method that advances it.
+
+A :class:`Stepper` is built for one (scene, method, kernel layout, device); it owns the compiled kernel, the
+tableau and the scene's arguments on the device.  An :class:`EnsembleState` holds the device arrays of some
+ensembles (positions, outcome, stage scratch and step-size control).  ``simulate``, the benchmark and the
+studies all step through these two::
+
+    stepper = Stepper(scene, "rk4", device="cpu", ensembles=len(xy))
+    state = stepper.state(xy)
+    stepper.check(state)
+    stepper.advance(state, state.frames, dt=DEFAULT_DT, steps_per_frame=10, steps_done=0)
+
+Times given to a stepper are reduced (``tau = Omega_1 t``); it converts them to the physical time of the
+kernels, ``t = R tau``, the one way every caller did before.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import os
+
+import numpy as np
+import warp as wp
+
+from ..checks import checked
+from ..device import runtime
+from ..device.evaluate import scene_arguments, scene_kernels
+from ..device.layouts.choice import choose
+from ..model.scene import Scene
+from .tableaus import Tableau, tableau
+
+DEFAULT_DT = math.pi / 180.0
+"""Default reduced step ``dtau``: one degree of a lone sphere's orbit per step (as in the paper)."""
+
+
+class EnsembleState:
+    """Device arrays of E ensembles of N spheres, allocated once per run.
+
+    Attributes
+    ----------
+    q : wp.array, (E, N) vec2
+        Positions in units of ``a`` (the plane z = 0).
+    status, fail_time, min_distance : wp.array, (E,)
+        :class:`~warp_vortex.engine.trajectory.Status` codes, physical time of a failed step, smallest
+        centre distance reached (units ``a``).
+    frames : wp.array, (F, E, N) vec2
+        The frames one launch records.
+    stage_q, force, k : wp.array or None
+        The stage arrays of the arrays layout and the adaptive kernels (12 N scalars per ensemble for RK4,
+        plus a many-body model's solver scratch); None for the register, packed and lane kernels, which keep
+        their stages on chip.
+    step, accepted, rejected, work, mat, piv : wp.array
+        Adaptive methods only: the next trial step (physical time), step counts and the Rosenbrock solver's
+        scratch.
+    """
+
+    def __init__(self, k, xy: np.ndarray, method: Tableau, frames_per_launch: int, dev, np_dtype, first_step=0.0,
+                 scratch: bool = True):
+        e, n = xy.shape[:2]
+        self.precision = np.dtype(np_dtype).name
+        self.q = wp.array(xy.astype(np_dtype), dtype=k.vec2, device=dev)
+        self.stage_q = self.force = self.k = None
+        if scratch or method.adaptive:
+            self.stage_q = wp.empty((e, n), dtype=k.vec2, device=dev)
+            self.force = wp.empty((e, k.force_columns(n)), dtype=k.vec2, device=dev)
+            self.k = wp.empty((method.stages, e, n), dtype=k.vec2, device=dev)
+        self.frames = wp.empty((frames_per_launch, e, n), dtype=k.vec2, device=dev)
+        self.status = wp.zeros(e, dtype=wp.int32, device=dev)
+        self.fail_time = wp.zeros(e, dtype=k.scalar, device=dev)
+        self.min_distance = wp.zeros(e, dtype=k.scalar, device=dev)
+        if method.adaptive:
+            implicit = method.family == "rosenbrock"
+            self.work = wp.empty((e, n), dtype=k.vec2, device=dev)
+            self.mat = wp.empty((e, 2 * n, 2 * n) if implicit else (1, 1, 1), dtype=k.scalar, device=dev)
+            self.piv = wp.empty((e, 2 * n) if implicit else (1, 1), dtype=wp.int32, device=dev)
+            self.step = wp.array(np.broadcast_to(first_step, (e,)).astype(np_dtype), dtype=k.scalar, device=dev)
+            self.accepted = wp.zeros(e, dtype=wp.int32, device=dev)
+            self.rejected = wp.zeros(e, dtype=wp.int32, device=dev)
+
+    @property
+    def ensembles(self) -> int:
+        """E, the ensembles of this state."""
+        return self.q.shape[0]
+
+    @property
+    def nbytes(self) -> int:
+        """Device bytes of every array of this state (all of them per ensemble: linear in E)."""
+        return sum(a.capacity for a in vars(self).values() if isinstance(a, wp.array))
+
+
+class Stepper:
+    """Advances ensembles of one scene with one method and kernel layout on one device.
+
+    Parameters
+    ----------
+    scene : Scene
+    integrator : str or Tableau
+        A method of :data:`warp_vortex.engine.tableaus.TABLEAUS` (default ``"rk4"``).
+    device : str or None
+        Warp device name (default ``"cpu"``).
+    kernel_layout : str
+        A fixed-step method's layout request (:func:`warp_vortex.device.layouts.choice.choose`); adaptive
+        methods run in their own kernels.
+    ensembles : int
+        The most ensembles one state will hold (picks the layout and the lanes' split).
+    fixed : bool
+        Run an adaptive method at a fixed step (no error control).
+    rtol, atol : float
+        Adaptive only: the relative and absolute (units ``a``) tolerance of the local error.
+    h_min : float or None
+        Adaptive only: smallest reduced step before ``STEP_TOO_SMALL`` (None: ``1e-10 dt``).
+    max_steps : int
+        Adaptive only: attempted steps per ensemble before ``MAX_STEPS``.
+
+    Attributes
+    ----------
+    method : Tableau
+    layout : str
+        The kernel layout that runs (``"arrays"`` for the adaptive kernels).
+    dev : warp.context.Device
+    family : namespace
+        The kernels of the scene's precision, model and repulsion (:func:`warp_vortex.device.kernels.kernels`).
+
+    Examples
+    --------
+    >>> from warp_vortex import Scene, perturbed_clusters
+    >>> scene = Scene(3, 10.0, 10.0)
+    >>> xy = perturbed_clusters(scene, 2, 0.01, seed=0)[..., :2]
+    >>> stepper = Stepper(scene, "rk4", ensembles=2)
+    >>> state = stepper.state(xy)
+    >>> stepper.check(state); stepper.advance(state, state.frames, DEFAULT_DT, 10, 0)
+    >>> state.frames.numpy().shape
+    (1, 2, 3, 2)
+    """
+
+    def __init__(self, scene: Scene, integrator: str | Tableau = "rk4", device=None, kernel_layout: str = "auto",
+                 ensembles: int = 1, fixed: bool = False, rtol: float = 1e-6, atol: float = 1e-9,
+                 h_min: float | None = None, max_steps: int = 2**31 - 1):
+        self.scene = scene
+        self.method = integrator if isinstance(integrator, Tableau) else tableau(integrator)
+        self.dev = runtime.device(device)
+        self.family = scene_kernels(scene)
+        self.fixed = bool(fixed)
+        self.adaptive = self.method.adaptive and not self.fixed
+        self.rtol, self.atol, self.h_min, self.max_steps = rtol, atol, h_min, max_steps
+        self.time_scale = scene.radius  # physical time per unit tau
+        k = self.family
+        self.np_dtype = runtime.numpy_dtype(scene.precision)
+        if self.method.adaptive:
+            from ..device.adaptive import adaptive_kernels
+
+            kernels = adaptive_kernels(scene.precision, scene.mobility, scene.repulsion_strength > 0.0)
+            self.kernel = kernels.ros2 if self.method.family == "rosenbrock" else kernels.explicit
+            self._layout = None
+            self.layout = "arrays"
+        else:
+            self._layout = choose(scene, self.method, scene.n, kernel_layout, self.dev, ensembles)
+            self.kernel = self._layout.build(scene, self.method, scene.n, self.dev, ensembles)
+            self.layout = self._layout.name
+        self.a = wp.array(self.method.a.astype(self.np_dtype), dtype=k.scalar, device=self.dev)
+        self.b = wp.array(self.method.b.astype(self.np_dtype), dtype=k.scalar, device=self.dev)
+        self.b_err = (wp.array(self.method.b_err.astype(self.np_dtype), dtype=k.scalar, device=self.dev)
+                      if self.method.adaptive else None)
+        self.args = scene_arguments(scene, k, self.dev)
+
+    @property
+    def scratch(self) -> bool:
+        """Whether states need the stage arrays (the arrays layout and the adaptive kernels)."""
+        return self._layout is None or self._layout.scratch
+
+    def state(self, xy: np.ndarray, frames_per_launch: int = 1, first_step=None,
+              scratch: bool | None = None) -> EnsembleState:
+        """A new state of the ensembles at positions ``xy`` (E, N, 2), units ``a``.
+
+        ``frames_per_launch``: frames one :meth:`advance` records; ``first_step`` (adaptive): the first
+        reduced trial step, a number or (E,); ``scratch``: allocate the stage arrays (None: where the kernel
+        needs them; True also for :meth:`velocities`)."""
+        first = 0.0 if first_step is None else np.asarray(first_step) * self.time_scale
+        return EnsembleState(self.family, xy, self.method, frames_per_launch, self.dev, self.np_dtype, first,
+                             scratch=self.scratch if scratch is None else scratch)
+
+    def check(self, state: EnsembleState) -> None:
+        """Flag the ensembles of ``state`` that start overlapping or non-finite, and set their smallest
+        distance."""
+        wp.launch(self.family.initial_check, dim=state.ensembles,
+                  inputs=[state.q, state.status, state.fail_time, state.min_distance], device=self.dev)
+
+    def preload(self, ensembles: int) -> None:
+        """Compile or load the kernel for launches over ``ensembles``, before host threads launch it."""
+        if self._layout is None:
+            wp.load_module(self.kernel.module, device=self.dev,
+                           block_dim=runtime.ensemble_block_dim(ensembles, self.dev))
+        else:
+            self._layout.preload(self.kernel, self.dev, ensembles)
+
+    def advance(self, state: EnsembleState, frames, dt: float, steps_per_frame: int, steps_done: int) -> None:
+        """Advance ``state`` by ``frames.shape[0]`` frames of ``steps_per_frame`` steps, writing each frame.
+
+        Parameters
+        ----------
+        state : EnsembleState
+        frames : wp.array, (F, E, N) vec2
+            Where the frames go (``state.frames`` or a view of its first F).
+        dt : float
+            Reduced step ``dtau`` (adaptive: the frame interval is ``steps_per_frame * dt``).
+        steps_per_frame : int
+        steps_done : int
+            Steps (adaptive: frame intervals times ``steps_per_frame``) before this launch, for the time
+            stamps of failures.
+        """
+        k, dev = self.family, self.dev
+        start = k.scalar(steps_done * dt * self.time_scale)
+        if self.method.adaptive:
+            m = self.method
+            h_min = k.scalar((1e-10 * dt if self.h_min is None else self.h_min) * self.time_scale)
+            frame_time = k.scalar(dt * steps_per_frame * self.time_scale)
+            e = state.ensembles
+            wp.launch(self.kernel, dim=e, device=dev, block_dim=runtime.ensemble_block_dim(e, dev), inputs=[
+                state.q, state.stage_q, state.force, state.k, state.work, state.mat, state.piv, self.a, self.b,
+                self.b_err, k.scalar(m.gamma), k.scalar(-1.0 / (m.error_order + 1)), frame_time, start,
+                state.step, frames, state.status, state.fail_time, state.min_distance, state.accepted,
+                state.rejected, k.scalar(self.rtol), k.scalar(self.atol), h_min,
+                int(min(self.max_steps, 2**31 - 1)), int(self.fixed), *self.args])
+        else:
+            self._layout.launch(self.kernel, state, self.a, self.b, k.scalar(dt * self.time_scale), steps_per_frame,
+                                start, frames, self.args, dev)
+
+    def velocities(self, state: EnsembleState) -> None:
+        """One velocity evaluation of every ensemble of ``state`` into ``state.k[0]`` (physical velocities,
+        units ``mu_t F_phi``); needs a state with stage arrays."""
+        wp.launch(self.family.velocity, dim=state.ensembles, device=self.dev,
+                  inputs=[state.q, state.force, state.k, *self.args])
+
+
+def _slices(count: int, parts: int) -> list[slice]:
+    """``count`` ensembles split into at most ``parts`` contiguous, non-empty slices."""
+    bounds = np.linspace(0, count, parts + 1).astype(int)
+    return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+SLICES_PER_HOST_THREAD = 4
+"""CPU: ensembles are cut into this many slices per host thread, which take the slices from a queue, so a
+core that runs slower than the others (a shared machine) finishes fewer slices instead of holding up the
+rest (one slice per thread gave 1.71-1.87x on 2 cores where two one-thread processes together reach
+1.91-2.26x, ``benchmarks/cpu_processes.py``)."""
+
+
+def host_threads(threads: int | None, ensembles: int, dev) -> int:
+    """Host threads that run ``ensembles`` ensembles on ``dev``: on the CPU ``threads`` (None: every core),
+    at most one an ensemble; one on CUDA.  Refuses a ``threads`` that is not an integer >= 1."""
+    if threads is not None:
+        checked("threads", threads, numbers.Integral, lambda v: v >= 1,
+                "host threads must be an integer >= 1 (None: all cores)")
+    return max(1, min(threads or os.cpu_count() or 1, ensembles)) if dev.is_cpu else 1
+
+
+def host_slices(count: int, threads: int, dev) -> list[slice]:
+    """The state slices of ``count`` ensembles run by ``threads`` host threads on ``dev`` (one on CUDA)."""
+    return _slices(count, threads * SLICES_PER_HOST_THREAD if dev.is_cpu else 1)

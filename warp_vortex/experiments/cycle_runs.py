@@ -1,0 +1,247 @@
+"""The runs of the paper's sections 4 and 5: limit cycles from perturbed regular clusters.
+
+Each function simulates, analyses and returns a :class:`CycleRun` (the
+trajectory plus per-ensemble numbers); the sweep files of ``sweeps/`` run the
+same physics declaratively.  Defaults are the measured cheapest settings
+that get the numbers right:
+
+* RPY with the default repulsion is stiff in contact: fixed-step RK4 at the
+  paper's one degree per step fails (``OVERLAP``) as soon as a drafting pair
+  forms, and needs 1/128 degree.  The default here is the point of the
+  speed-accuracy chart (``sweeps/speed_accuracy.toml``) on its Pareto front at
+  an error of ~4e-8 in <Omega> and ~1e-8 in omega*: adaptive Dormand-Prince
+  ``rk45`` at ``rtol = 1e-8`` (N = 3, R/a = 10, K = 10: 0.8 CPU s per ensemble
+  to tau = 985).  The Rosenbrock ``ros2`` is cheapest at loose tolerances
+  (3e-5 at 0.15 s with rtol = 1e-3) and the method of choice for stiffer
+  repulsions (see the stability map).
+* Frames every 6 degrees, 0.105 tau (:data:`RECORD_INTERVAL`; the analysis
+  interpolates Poincare crossings linearly between frames, which limits
+  <Omega> and omega* to ~2e-7 when two runs use different frame grids).
+* ``t_end``: by default the transition time estimated from the fastest
+  linear growth rate, ``1.5 ln(0.3 / amplitude) / max Re(lambda)``, plus
+  ``cycle_window`` (600 tau: ~18 periods at R/a = 10); the analysis starts
+  where that window begins.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+
+from ..analysis import timeseries as analysis
+from ..checks import positive_real
+from ..device.evaluate import regular_frequency
+from ..engine.tableaus import tableau
+from ..analysis.stability import stability
+from ..io.files import written_beside
+from ..model.scene import Scene, perturbed_clusters
+from ..io.checkpoints import compacted, extended, frames_done, kept_from, resumable, simulate_in_segments
+from ..engine.simulate import DEFAULT_DT, Trajectory, simulate, step_plan
+
+LIMIT_CYCLE_RUN = {"integrator": "rk45", "rtol": 1e-8, "atol": 1e-10}
+RECORD_INTERVAL = 6 * DEFAULT_DT
+"""Frames every 6 degrees of a lone sphere's orbit (0.105 tau): a whole number of steps for
+``dt = DEFAULT_DT / k``, so runs at different steps share one frame grid and the analysis
+(which interpolates between frames) compares like with like."""
+
+
+@dataclasses.dataclass
+class CycleRun:
+    """A limit-cycle run and its numbers, (E,) arrays unless noted (units Omega_1, tau)."""
+
+    traj: Trajectory
+    start: float
+    omega_n: float
+    periodic: np.ndarray
+    cycle_type: np.ndarray
+    mean_frequency: np.ndarray
+    period: np.ndarray
+    omega_star: np.ndarray
+    harmonic_ratios: np.ndarray        # (E, 2): |2nd| / |1st| and |3rd| / |1st|
+    transition_time: np.ndarray
+    velocity_range: np.ndarray         # (E, 2): min, max of the mean angular velocity in the cycle
+    wall_time: float
+    cpu_time: float                    # process CPU seconds: robust to other jobs on the machine
+
+    def write(self, path, note: str) -> None:
+        """Store the run and its numbers as a one-point results file at ``path`` (new; ``warp-vortex show``
+        and :func:`warp_vortex.open_results` read it).  ``note`` (e.g. the command line) takes the place of
+        the sweep text; the summaries carry the names and units of :data:`warp_vortex.io.results.SUMMARY_FIELDS`
+        (``cycle_frequency`` is the <Omega> printed here, over whole periods)."""
+        from ..io.results import Summary, create_results, write_point
+
+        scene, traj = self.traj.scene, self.traj
+        window = {"window": np.array([self.start, traj.t[-1]]), "analysis": "limit_cycle_run"}
+        summaries = {key: Summary(np.asarray(values), attrs=window) for key, values in (
+            ("limit_cycle", self.periodic), ("cycle_frequency", self.mean_frequency), ("period", self.period),
+            ("omega_star", self.omega_star), ("harmonic_ratio_2", self.harmonic_ratios[:, 0]),
+            ("harmonic_ratio_3", self.harmonic_ratios[:, 1]), ("transition_time", self.transition_time),
+            ("cycle_type", self.cycle_type))}
+        for k, which in enumerate(("min", "max")):
+            summaries[f"velocity_{which}"] = Summary(self.velocity_range[:, k], "Omega_1",
+                                                     f"{which} of the mean angular velocity dPhi/dtau in the cycle",
+                                                     window)
+        with written_beside(path) as partial:
+            create_results(partial, note, device=traj.provenance.get("device"), precision=scene.precision,
+                           integrator=traj.integrator, points_total=1)
+            write_point(partial, 0, scene, traj, summaries,
+                        attrs={"t_end": float(traj.t[-1]), "omega_n": self.omega_n, "cycle_start": self.start})
+
+    def table(self) -> list[str]:
+        """One line per ensemble."""
+        lines = []
+        for e in range(len(self.periodic)):
+            lines.append(
+                f"  ensemble {e}: {self.cycle_type[e]:9s} <Omega> = {self.mean_frequency[e]:.6f}  "
+                f"range [{self.velocity_range[e, 0]:.4f}, {self.velocity_range[e, 1]:.4f}]  "
+                f"period = {self.period[e]:.4f}  omega* = {self.omega_star[e]:.6f}  "
+                f"ratios 2nd/1st = {self.harmonic_ratios[e, 0]:.4f} 3rd/1st = {self.harmonic_ratios[e, 1]:.4f}  "
+                f"transition at tau = {self.transition_time[e]:.1f}")
+        return lines
+
+
+def transition_estimate(scene: Scene, amplitude: float) -> float:
+    """Reduced time by which perturbations of relative size ``amplitude`` reach ~0.3 (linear theory)."""
+    if not 0.0 < amplitude < 0.3:
+        raise ValueError(f"amplitude = {amplitude!r} is invalid for the transition estimate: the time for a "
+                         f"perturbation to grow to ~0.3 needs 0 < amplitude < 0.3 (or give t_end)")
+    result = stability(scene)
+    growth = float(np.max(result.eigenvalues.real))
+    if growth <= result.tolerance:
+        raise ValueError(f"the regular cluster of {scene} is linearly stable or marginal (largest growth rate "
+                         f"{growth:.3g} <= tolerance {result.tolerance:.3g}): no limit cycle to reach")
+    return 1.5 * math.log(0.3 / amplitude) / growth
+
+
+def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed: int = 0,
+                    t_end: float | None = None, cycle_window: float = 600.0, initial=None,
+                    device=None, progress: bool | None = None, extensions: int = 4, checkpoint=None,
+                    resume: Trajectory | None = None, keep_transient: bool = True, **run) -> CycleRun:
+    """Simulate ``count`` randomly perturbed regular clusters into the limit cycle and analyse it.
+
+    ``amplitude``: relative random displacement (:func:`perturbed_clusters`); ``t_end`` and
+    ``cycle_window``: reduced times tau.  ``run`` overrides :data:`LIMIT_CYCLE_RUN` (any :func:`simulate`
+    keyword); ``initial`` (E, N, 3) or (N, 3) positions in units a replace the random perturbation.  Without ``t_end`` the run
+    lasts :func:`transition_estimate` + ``cycle_window`` and is continued by
+    another ``cycle_window`` (up to ``extensions`` times; the adaptive controller
+    starts afresh, and failed ensembles are not simulated again) while some running
+    ensemble is not yet periodic over the last window (its periodic tail must
+    begin in the window's first quarter): random starts project
+    differently on the unstable modes, so some take longer than the estimate.
+    The analysis always uses the last ``cycle_window``.
+
+    ``checkpoint``: a callable that is given the trajectory so far after every segment: with it the run
+    to ``t_end`` goes in segments of about ``cycle_window``, each continued from the last frame with the
+    adaptive controller's next step (``Trajectory.next_step``), which agrees with one unsegmented run to
+    rounding (1e-14 in the positions).  ``resume``: such a trajectory, from a checkpoint of the same call;
+    the run goes on from it and ends as the uninterrupted checkpointed run would have, bit for bit.
+
+    ``keep_transient``: False keeps only the frames of the analysed window (from ``t_end - cycle_window`` on;
+    an extension drops the frames that leave it), for many ensembles with long transients whose frames
+    would not fit in memory.  The numbers are the same to rounding (measured: 4e-12 relative in
+    ``velocity_range``, 1e-13 in the others; the phases unwrap from another frame) but ``transition_time``
+    (NaN: the transition is not kept); ``traj.t`` starts at the last frame at or before the window's start.
+    """
+    cycle_window = positive_real("cycle_window", cycle_window, "the analysed window must be a finite reduced time > 0")
+    if t_end is not None:
+        t_end = positive_real("t_end", t_end, "must be a finite reduced time > 0")
+    if "dt" in run:
+        run["dt"] = positive_real("dt", run["dt"], "must be a finite reduced step > 0")
+    if t_end is not None and not t_end > cycle_window:
+        raise ValueError(f"t_end = {t_end!r} is invalid: the cycle is analysed over the last cycle_window = "
+                         f"{cycle_window:g} tau, so t_end must exceed it (or leave t_end out for the "
+                         f"estimated transition time + cycle_window)")
+    options = {**LIMIT_CYCLE_RUN, **run}
+    if not (tableau(options["integrator"]).adaptive and options.get("adaptive") in (None, True)):
+        for name in ("rtol", "atol"):  # the defaults' tolerances do not apply to a fixed step
+            if name not in run:
+                options.pop(name)
+    automatic = t_end is None
+    if automatic:
+        t_end = transition_estimate(scene, amplitude) + cycle_window
+    dt = options.pop("dt", DEFAULT_DT)
+    every = max(1, round(RECORD_INTERVAL / dt)) if "record_every" not in options else options.pop("record_every")
+    if cycle_window < 6 * every * dt:
+        raise ValueError(f"cycle_window = {cycle_window!r} is invalid: the analysis needs at least 6 frames and "
+                         f"frames come every {every * dt:.4g} tau, so cycle_window >= {6 * every * dt:.4g}")
+    x0 = perturbed_clusters(scene, count, amplitude, seed) if initial is None else initial
+    if not isinstance(keep_transient, (bool, np.bool_)):
+        raise ValueError(f"keep_transient = {keep_transient!r} is invalid: must be True (all frames) or False "
+                         "(only the analysed window's)")
+    clock, cpu = time.perf_counter(), time.process_time()
+    frames, dtau = step_plan(t_end, dt, every)
+    frame = every * dtau
+    segment = max(1, round(cycle_window / frame))  # frames of a checkpointed segment and of an extension
+    common = {"record_every": every, "device": device, "progress": progress, **options}
+    window = lambda end: 0.0 if keep_transient else max(0.0, end - cycle_window)  # record_from, run to end
+    if resume is not None and frames_done(resume, frame) > frames:  # interrupted in the extensions
+        traj = resumable(resume, x0, frames + (extensions if automatic else 0) * segment, frame)
+    elif checkpoint is None and resume is None:
+        traj = simulate(scene, x0, t_end, dt=dt, record_from=window(frames * frame), **common)
+    else:
+        traj = simulate_in_segments(scene, x0, t_end, cycle_window, checkpoint, resume, dt=dt,
+                                    record_from=window(frames * frame), **common)
+    omega_n = regular_frequency(scene)
+    lc = analysis.limit_cycle(traj, start=traj.t[-1] - cycle_window, omega_n=omega_n)
+    for _ in range(extensions - (frames_done(traj, frame) - frames) // segment if automatic else 0):
+        window_start = traj.t[-1] - cycle_window
+        settled = lc.periodic & (lc.onset <= window_start + 0.25 * cycle_window)
+        if not np.any(~settled & traj.ok):
+            break
+        traj = extended(scene, traj, segment * frame, frame / every,
+                        record_from=window((frames_done(traj, frame) + segment) * frame), **common)
+        if checkpoint is not None:
+            checkpoint(traj)
+        lc = analysis.limit_cycle(traj, start=traj.t[-1] - cycle_window, omega_n=omega_n)
+    traj = compacted(kept_from(traj, window(float(traj.t[-1]))))  # a resumed checkpoint may keep more
+    start = traj.t[-1] - cycle_window
+    return CycleRun(
+        traj=traj, start=start, omega_n=omega_n, periodic=lc.periodic,
+        cycle_type=analysis.cycle_type(traj, start=start),
+        mean_frequency=lc.mean_frequency, period=lc.period,
+        omega_star=analysis.characteristic_frequency(traj, start=start),
+        harmonic_ratios=analysis.harmonic_ratios(traj, start=start),
+        transition_time=lc.transition_time if keep_transient else np.full(len(lc.periodic), np.nan),
+        velocity_range=lc.velocity_range,
+        wall_time=time.perf_counter() - clock, cpu_time=time.process_time() - cpu,
+    )
+
+
+def dynamic_transition(stiffness: float, radius: float = 10.0, mobility: str = "rpy", **kwargs) -> CycleRun:
+    """N = 3 from a perturbed regular cluster into the limit cycle (the paper's Fig. 4: K = 10, 100).
+
+    ``stiffness``: K = K_r R / F_phi; ``radius``: R/a; ``kwargs`` go to :func:`limit_cycle_run`.
+    """
+    return limit_cycle_run(Scene(3, radius, stiffness, mobility=mobility), **kwargs)
+
+
+def omega_star_vs_radius(radii, stiffnesses, mobility: str = "rpy", **kwargs) -> np.ndarray:
+    """omega* (units Omega_1) of the N = 3 limit cycle, (len(stiffnesses), len(radii)), ensemble 0 of each run
+    (``radii`` R/a, ``stiffnesses`` K)."""
+    return np.array([[dynamic_transition(k, r, mobility, **kwargs).omega_star[0] for r in radii]
+                     for k in stiffnesses])
+
+
+def limit_cycle_velocity_vs_radius(radii, stiffnesses, mobility: str = "rpy", **kwargs) -> dict:
+    """<Omega> in the N = 3 limit cycle with its range, and Omega_3 of the regular cluster, vs R/a.
+
+    Returns ``mean_frequency`` (len(stiffnesses), len(radii)), ``velocity_range`` (len(stiffnesses),
+    len(radii), 2) (min and max of dPhi/dtau) and ``omega_3`` (len(radii),), all in Omega_1.
+    """
+    runs = [[dynamic_transition(k, r, mobility, **kwargs) for r in radii] for k in stiffnesses]
+    return {
+        "mean_frequency": np.array([[c.mean_frequency[0] for c in row] for row in runs]),
+        "velocity_range": np.array([[c.velocity_range[0] for c in row] for row in runs]),
+        "omega_3": np.array([regular_frequency(Scene(3, r, 10.0, mobility=mobility)) for r in radii]),
+    }
+
+
+def four_spheres(stiffness: float, radius: float = 10.0, **kwargs) -> CycleRun:
+    """N = 4 in weak (K ~ 1) and medium traps: compact rotating clusters, passing and worm cycles.
+
+    ``stiffness``: K; ``radius``: R/a; ``kwargs`` go to :func:`limit_cycle_run`.
+    """
+    return limit_cycle_run(Scene(4, radius, stiffness), **kwargs)

@@ -1,0 +1,825 @@
+"""Figures of Reichert & Stark (2004) drawn from sweep results files.
+
+Every figure is built from one HDF5 file written by :func:`warp_vortex.experiments.sweeps.run_sweep`
+(the sweep files ``sweeps/fig_*.toml`` make them; their headers give the commands)::
+
+    from warp_vortex.experiments.figures import plot
+    plot("/tmp/figs/spectrum.h5", "spectrum", "docs/figures/spectrum.png")
+
+or on the command line (:func:`add_commands` adds the sub-command)::
+
+    warp-vortex plot OUT.h5 --figure spectrum -o FIG.png [--size 1200x800 --dpi 100]
+
+Figures (:data:`FIGURES`; the paper's figures named by their LaTeX labels):
+
+``mode-table``            counts of the mode types (i)-(v) versus N next to the paper's table
+                          (tab:linear_modes); needs ``analysis.compute = ["stability"]``.
+``unstable-mode``         delta phi(tau) of one sphere started on an eigenmode versus the linear
+                          theory Re(c v exp(lambda tau)) (fig:unstable_mode); needs
+                          ``perturbation = "mode"`` and ``"stability"``.
+``dynamic-transition``    phi(tau) - Omega_N tau through the transition to the limit cycle and
+                          phi(tau) - <Omega> tau in the cycle (fig:dynamic_transition); needs
+                          ``"limit_cycle"``.
+``spectrum``              Fourier coefficients a(omega), b(omega) of phi - <Omega> tau with
+                          omega*, 2 omega*, 3 omega* (fig:fourier-spectrum); needs ``"spectrum"``
+                          (and ``"characteristic_frequency"`` for the markers).
+``omega-star``            omega* versus R/a, one curve per K (fig:characteristic_frequency); needs
+                          ``"characteristic_frequency"``.
+``cluster-frequencies``   Omega_N/Omega_1 of regular clusters versus N and versus N/(2 pi R)
+                          (fig:cluster-velocities); needs ``"mean_frequency"``.
+``limit-cycle-velocity``  <Omega>/Omega_1 in the limit cycle versus R/a per K, the range of
+                          dPhi/dtau as error bars, Omega_3/Omega_1 below (fig:limit-cycle-velocity);
+                          needs ``"limit_cycle"`` (the velocity range is recomputed from the stored
+                          trajectories over the analysis window).
+``four-spheres``          snapshots of N = 4 relative to the mean rotation over one period, one
+                          row per point (fig:worm-dynamics); uses ``"limit_cycle"`` if present.
+
+Units as everywhere in the package: lengths in ``a``, reduced time ``tau = Omega_1 t``,
+frequencies in ``Omega_1 = mu_t F_phi / R``.  matplotlib is imported only inside the
+functions, and only its Agg canvas is used (no pyplot, no global state).
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+import sys
+
+import numpy as np
+
+from ..checks import at_least
+from ..io.files import check_output
+
+TWO_PI = 2.0 * math.pi
+
+DEFAULT_SIZES = {
+    "mode-table": (1500, 1100),
+    "unstable-mode": (1100, 800),
+    "dynamic-transition": (1500, 1050),
+    "spectrum": (1100, 800),
+    "omega-star": (1300, 560),
+    "cluster-frequencies": (1400, 600),
+    "limit-cycle-velocity": (1000, 750),
+    "four-spheres": (1800, None),   # height: 300 px per row + 60
+}
+DEFAULT_DPI = 100
+
+
+class PlotError(ValueError):
+    """A figure that cannot be drawn from the given file (unknown name, missing analysis, ...)."""
+
+
+# --------------------------------------------------------------------------- helpers
+
+def _scene_label(scene, keys=("n", "radius", "stiffness", "mobility")) -> str:
+    names = {"n": "N", "radius": "R/a", "stiffness": "K", "mobility": ""}
+    parts = []
+    for k in keys:
+        v = getattr(scene, k)
+        if k == "mobility":
+            parts.append(str(v).upper())
+        else:
+            parts.append(f"{names[k]} = {v:g}")
+    return ", ".join(parts)
+
+
+def _points(res, need: str | None = None, figure: str = "") -> list[tuple[int, object, object]]:
+    """(index, Scene, h5py group) of every finished point; ``need``: an analysis the points must hold."""
+    out = []
+    for i in res.points():
+        g = res.group(i)
+        if need is not None:
+            analyses = [a.decode() if isinstance(a, bytes) else str(a) for a in g.attrs.get("analyses", [])]
+            if need not in analyses:
+                continue
+        out.append((i, res.scene(i), g))
+    if not out:
+        what = f" with the analysis {need!r}" if need else ""
+        raise PlotError(f"figure {figure!r} needs finished points{what} in {res.path}; "
+                        f"it holds {len(res.points())} finished points"
+                        + (f" (analyses: {_analyses(res)})" if res.points() else "")
+                        + (f"; add {need!r} to [analysis] compute of the sweep" if need else ""))
+    return out
+
+
+def _analyses(res) -> str:
+    names = set()
+    for i in res.points():
+        for a in res.group(i).attrs.get("analyses", []):
+            names.add(a.decode() if isinstance(a, bytes) else str(a))
+    return ", ".join(sorted(names)) or "none"
+
+
+def _summary(group, field: str):
+    if "summary" not in group or field not in group["summary"]:
+        return None
+    v = group["summary"][field][()]
+    if v.dtype.kind == "S":
+        v = np.char.decode(v, "utf-8")
+    return v
+
+
+def _window(group, field: str = "limit_cycle", t=None) -> tuple[float, float]:
+    """The analysis window [start, stop] stored with a summary field (else the whole run)."""
+    if "summary" in group and field in group["summary"] and "window" in group["summary"][field].attrs:
+        w = group["summary"][field].attrs["window"]
+        return float(w[0]), float(w[1])
+    t = group["t"][()] if t is None else t
+    return float(t[0]), float(t[-1])
+
+
+def _tolerance(group, field: str = "limit_cycle", default: float = 1e-3) -> float:
+    if "summary" in group and field in group["summary"]:
+        return float(group["summary"][field].attrs.get("tolerance", default))
+    return default
+
+
+def _attr(group, key, default=None):
+    v = group.attrs.get(key, default)
+    if isinstance(v, bytes):
+        return v.decode()
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def _pick_ensemble(group, earliest: bool = False) -> int:
+    """The first ensemble found periodic by limit_cycle (``earliest``: the periodic one with the earliest
+    transition_time); else the first one that did not fail, else 0."""
+    lc = _summary(group, "limit_cycle")
+    status = group["status"][()]
+    if lc is not None and np.any(lc):
+        tr = _summary(group, "transition_time")
+        if earliest and tr is not None and np.any(lc & np.isfinite(tr)):
+            return int(np.nanargmin(np.where(lc & np.isfinite(tr), tr, np.nan)))
+        return int(np.argmax(lc))
+    ok = np.nonzero(status == 0)[0]
+    return int(ok[0]) if ok.size else 0
+
+
+def _panel_letter(ax, letter: str) -> None:
+    """Prefix the axes title with "(letter)"; call after set_title."""
+    ax.set_title(f"({letter}) {ax.get_title()}", fontsize=ax.title.get_fontsize())
+
+
+# --------------------------------------------------------------------------- 1. mode table
+
+TYPES = ("i", "ii", "iii", "iv", "v")
+
+
+def paper_mode_counts(n: int) -> list[int]:
+    """Reichert & Stark's table: counts of types (i)-(v) for N spheres."""
+    return [1, 1, 0, n - 1, n - 1] if n % 2 else [1, 2, 1, n - 2, n - 2]
+
+
+def _fig_mode_table(res, fig):
+    pts = _points(res, "stability", "mode-table")
+    rows = {}
+    for i, scene, g in pts:
+        st = g["stability"]
+        counts = [int(st.attrs[f"count_{k}"]) for k in TYPES]
+        rows.setdefault((scene.mobility, scene.radius, scene.stiffness), {})[scene.n] = counts
+    ns = sorted({s.n for _, s, _ in pts})
+    keys = sorted(rows)
+    match = sum(rows[k][n] == paper_mode_counts(n) for k in keys for n in rows[k])
+    total = sum(len(rows[k]) for k in keys)
+
+    gs = fig.add_gridspec(2, 1, height_ratios=[1.0, max(1.2, 0.09 * len(keys) + 0.5)])
+    ax = fig.add_subplot(gs[0])
+    colors = {"i": "C0", "ii": "C1", "iii": "C2", "iv": "C3", "v": "C4"}
+    labels = {"i": r"(i) $\lambda = 0$", "ii": r"(ii) $\lambda \in \mathbb{R}_-$",
+              "iii": r"(iii) $\lambda \in \mathbb{R}_+$", "iv": r"(iv) Re $\lambda < 0$",
+              "v": r"(v) Re $\lambda > 0$"}
+    nn = np.arange(min(ns), max(ns) + 1)
+    offsets = np.linspace(-0.24, 0.24, len(TYPES))
+    for t_i, (kind, dx) in enumerate(zip(TYPES, offsets)):
+        paper = np.array([paper_mode_counts(int(n))[t_i] for n in nn])
+        ax.plot(nn + dx, paper, "-", color=colors[kind], lw=1.0, alpha=0.6)
+        xs, ys = [], []
+        for k in keys:
+            for n, c in rows[k].items():
+                xs.append(n + dx)
+                ys.append(c[t_i])
+        ax.plot(xs, ys, "o", ms=5, mfc="none", color=colors[kind], label=labels[kind])
+    ax.plot([], [], "-", color="0.4", label="paper's table (lines)")
+    ax.plot([], [], "o", mfc="none", color="0.4", label="this package, every scene (circles)")
+    ax.set_xlabel("number of spheres $N$")
+    ax.set_ylabel("number of eigenmodes")
+    ax.set_xticks(nn)
+    ax.set_ylim(-0.5, max(paper_mode_counts(int(nn[-1]))) + 1.0)
+    ax.grid(alpha=0.3)
+    ax.legend(ncol=4, fontsize=9, loc="upper left")
+    ax.set_title("Linear stability of regular clusters: eigenmodes by type vs $N$ "
+                 f"({match} of {total} scenes agree with the paper's table)")
+
+    ax2 = fig.add_subplot(gs[1])
+    ok = np.full((len(keys), len(ns)), np.nan)
+    for r, k in enumerate(keys):
+        for c, n in enumerate(ns):
+            if n in rows[k]:
+                ok[r, c] = float(rows[k][n] == paper_mode_counts(n))
+                txt = " ".join(str(v) for v in rows[k][n])
+                ax2.text(c, r, txt, ha="center", va="center", fontsize=7)
+    from matplotlib.colors import ListedColormap
+
+    ax2.imshow(ok, cmap=ListedColormap(["#f4a6a6", "#c9eac9"]), vmin=0, vmax=1, aspect="auto",
+               interpolation="nearest")
+    ax2.set_xticks(range(len(ns)))
+    ax2.set_xticklabels([str(n) for n in ns])
+    ax2.set_yticks(range(len(keys)))
+    ax2.set_yticklabels([f"{m.upper()}  R/a = {r:g}  K = {k:g}" for m, r, k in keys], fontsize=8)
+    ax2.set_xlabel("number of spheres $N$")
+    ax2.set_title("counts (i) (ii) (iii) (iv) (v) per scene; green: equal to the paper's table "
+                  "(odd N: 1 1 0 N-1 N-1, even N: 1 2 1 N-2 N-2), red: different", fontsize=10)
+    return fig
+
+
+# --------------------------------------------------------------------------- 2. unstable mode
+
+def mode_theory(scene, eigenvalue, mode_vector, amplitude: float, phase: float, t: np.ndarray) -> np.ndarray:
+    """Linear theory (T, 2N) of a run started by :func:`warp_vortex.mode_perturbation`.
+
+    The start is ``Re(exp(i phase) v) * amplitude / scale``; the linear solution is
+    ``Re(c v exp(lambda tau))`` with ``c = exp(i phase) amplitude / scale``.
+    """
+    n = scene.n
+    v = np.asarray(mode_vector, dtype=np.complex128)
+    d = np.real(np.exp(1j * phase) * v)
+    scale = np.max(np.abs(np.concatenate([d[:n], d[n:] / (TWO_PI / n)])))
+    c = np.exp(1j * phase) * amplitude / scale
+    return np.real(c * v[None, :] * np.exp(eigenvalue * np.asarray(t))[:, None])
+
+
+def _fig_unstable_mode(res, fig):
+    from ..analysis.stability import co_rotating_coordinates
+
+    pts = [p for p in _points(res, "stability", "unstable-mode") if _attr(p[2], "perturbation") == "mode"]
+    if not pts:
+        raise PlotError(f"figure 'unstable-mode' needs a point with perturbation = \"mode\" and the "
+                        f"'stability' analysis in {res.path}")
+    i, scene, g = pts[0]
+    mode = int(_attr(g, "mode"))
+    amplitude, phase = float(_attr(g, "amplitude")), float(_attr(g, "phase", 0.0))
+    st = res.stability(i)
+    lam = complex(st["eigenvalues"][mode])
+    kind = str(st["types"][mode])
+    t = g["t"][()]
+    pos = g["positions"][:, 0]
+    _, dphi = co_rotating_coordinates(scene, t, pos)
+    theory = mode_theory(scene, lam, st["modes"][:, mode], amplitude, phase, t)
+    n = scene.n
+    sphere = 0
+    sim, lin = dphi[:, sphere], theory[:, n + sphere]
+    z = complex(np.exp(1j * phase) * st["modes"][n + sphere, mode])
+    d0 = np.real(np.exp(1j * phase) * st["modes"][:, mode])
+    scale = np.max(np.abs(np.concatenate([d0[:n], d0[n:] / (TWO_PI / n)])))
+    amp0 = abs(z) * amplitude / scale
+    envelope = amp0 * np.exp(lam.real * t)
+    p = np.angle(z)
+
+    ax = fig.add_subplot(2, 1, 1)
+    ax2 = fig.add_subplot(2, 1, 2, sharex=ax)
+    dense = np.linspace(t[0], t[-1], 4000)
+    ax.plot(dense, amp0 * np.exp(lam.real * dense) * np.cos(lam.imag * dense + p), "-", color="C0", lw=1.2,
+            label=r"linear theory $A\,e^{\mathrm{Re}\lambda\,\tau}\cos(\mathrm{Im}\lambda\,\tau + p)$")
+    ax.plot(dense, amp0 * np.exp(lam.real * dense), "--", color="0.5", lw=0.8)
+    ax.plot(dense, -amp0 * np.exp(lam.real * dense), "--", color="0.5", lw=0.8,
+            label=r"envelope $\pm A\,e^{\mathrm{Re}\lambda\,\tau}$")
+    every = max(1, len(t) // 120)
+    ax.plot(t[::every], sim[::every], "o", ms=4, mfc="none", color="C3",
+            label=f"simulation (every {every}th frame)")
+    ax.set_ylabel(rf"$\delta\phi_{sphere}(\tau)$ (rad)")
+    ax.legend(fontsize=9, loc="upper left")
+    ax.grid(alpha=0.3)
+    ax.set_title(f"Unstable oscillating mode, {_scene_label(scene)}: mode {mode} (type {kind}), "
+                 f"$\\lambda$ = {lam.real:.6g} + {lam.imag:.6g} i $\\Omega_1$, start amplitude {amplitude:g}",
+                 fontsize=11)
+    ax.text(0.99, 0.03, f"A = {amp0:.3g} rad, p = {p:.3f}", transform=ax.transAxes, ha="right", va="bottom",
+            fontsize=9)
+    dev = (sim - lin) / envelope
+    ax2.plot(t, dev, "-", color="C3", lw=1.0)
+    ax2.set_xlabel(r"reduced time $\tau = \Omega_1 t$")
+    ax2.set_ylabel(r"(simulation $-$ theory) / $A\,e^{\mathrm{Re}\lambda\,\tau}$")
+    ax2.grid(alpha=0.3)
+    ax2.set_xlim(t[0], t[-1])
+    ax2.set_title(f"relative deviation: max {np.max(np.abs(dev)):.2e} (regular rotation removed with "
+                  r"$\Omega_N$ = warp_vortex.regular_frequency)", fontsize=10)
+    return fig
+
+
+# --------------------------------------------------------------------------- 3. dynamic transition
+
+def _transition_data(res, i, scene, g):
+    from ..analysis.timeseries import angle
+    from ..device.evaluate import regular_frequency
+
+    e = _pick_ensemble(g, earliest=True)
+    traj = res.trajectory(i).load()
+    t = traj.t
+    phi = angle(traj)[:, e, 0]
+    omega_n = regular_frequency(scene)
+    freq = _summary(g, "cycle_frequency")
+    freq = float(freq[e]) if freq is not None and np.isfinite(freq[e]) else float("nan")
+    if not np.isfinite(freq):
+        mf = _summary(g, "mean_frequency")
+        freq = float(mf[e]) if mf is not None else float("nan")
+    trans = _summary(g, "transition_time")
+    trans = float(trans[e]) if trans is not None else float("nan")
+    period = _summary(g, "period")
+    period = float(period[e]) if period is not None else float("nan")
+    periodic = bool(_summary(g, "limit_cycle")[e]) if _summary(g, "limit_cycle") is not None else False
+    lo, hi = _window(g, "limit_cycle", t)
+    onset = _summary(g, "onset")
+    if onset is not None and np.isfinite(onset[e]) and onset[e] < hi:
+        lo = max(lo, float(onset[e]))      # the periodic tail only
+    return dict(e=e, t=t, phi=phi, omega_n=omega_n, freq=freq, trans=trans, period=period, periodic=periodic,
+                window=(lo, hi), traj=traj)
+
+
+def _cycle_line(d):
+    """Intercept of the limit-cycle trend phi ~ c + <Omega> tau, fitted over the analysis window."""
+    t, phi = d["t"], d["phi"]
+    lo, hi = d["window"]
+    m = (t >= lo) & (t <= hi)
+    return float(np.mean(phi[m] - d["freq"] * t[m]))
+
+
+def _transition_panel(ax, d, scene, span, letter, dashed=True):
+    t, phi = d["t"], d["phi"]
+    y = phi - d["omega_n"] * t
+    m = (t >= span[0]) & (t <= span[1])
+    ax.plot(t[m], y[m], "-", color="C0", lw=1.0, label=rf"$\phi_0(\tau) - \Omega_N\tau$, ensemble {d['e']}")
+    if dashed and d["periodic"] and np.isfinite(d["freq"]):
+        c = _cycle_line(d)
+        t_from = d["trans"] - 0.2 * (span[1] - span[0]) if np.isfinite(d["trans"]) else span[0]
+        md = m & (t >= t_from)
+        ax.plot(t[md], c + (d["freq"] - d["omega_n"]) * t[md], "--", color="C3", lw=1.0,
+                label=rf"limit cycle, $\langle\Omega\rangle$ = {d['freq']:.5f} $\Omega_1$")
+    if np.isfinite(d["trans"]) and span[0] <= d["trans"] <= span[1]:
+        ax.axvline(d["trans"], color="0.5", ls=":", lw=1.0)
+        ax.text(d["trans"], 0.03, f" transition {d['trans']:.0f}", transform=ax.get_xaxis_transform(),
+                fontsize=8, color="0.3", ha="left")
+    ax.set_xlim(*span)
+    ax.set_xlabel(r"reduced time $\tau = \Omega_1 t$")
+    ax.set_ylabel(r"$\phi_0 - \Omega_N \tau$ (rad)")
+    ax.grid(alpha=0.3)
+    ax.set_title(f"{_scene_label(scene)}, ensemble {d['e']}: $\\Omega_N$ = {d['omega_n']:.5f} $\\Omega_1$",
+                 fontsize=10)
+    _panel_letter(ax, letter)
+
+
+def _fig_dynamic_transition(res, fig):
+    pts = _points(res, "limit_cycle", "dynamic-transition")
+    pts = sorted(pts, key=lambda p: (p[1].stiffness, p[0]))
+    weak, stiff = pts[0], pts[-1]
+    dw = _transition_data(res, *weak)
+    ds = _transition_data(res, *stiff) if stiff is not weak else dw
+    axes = fig.subplots(2, 2)
+    tw = dw["t"]
+    tr = dw["trans"] if np.isfinite(dw["trans"]) else 0.5 * tw[-1]
+    # (a): the whole linear regime and the start of the cycle
+    end_a = min(tw[-1], tr + max(300.0, 0.5 * tr))
+    _transition_panel(axes[0, 0], dw, weak[1], (tw[0], end_a), "a")
+    axes[0, 0].legend(fontsize=8, loc="lower right")
+    ins = axes[0, 0].inset_axes([0.07, 0.42, 0.45, 0.45])
+    early = (tw >= tw[0]) & (tw <= max(tw[0] + 1.0, tr - 0.15 * tr))
+    ins.plot(tw[early], (dw["phi"] - dw["omega_n"] * tw)[early], lw=0.6, color="C0")
+    ins.set_title(r"linear regime, $\phi_0 - \Omega_N\tau$", fontsize=8)
+    ins.tick_params(labelsize=7)
+    ins.grid(alpha=0.3)
+    # (b): the transition, weak trap
+    per = dw["period"] if np.isfinite(dw["period"]) else 30.0
+    _transition_panel(axes[0, 1], dw, weak[1], (max(tw[0], tr - 5 * per), min(tw[-1], tr + 4 * per)), "b")
+    axes[0, 1].legend(fontsize=8, loc="lower right")
+    # (c): phi - <Omega> tau in the cycle
+    ax = axes[1, 0]
+    lo, hi = dw["window"]
+    if np.isfinite(dw["freq"]):
+        m = (tw >= lo) & (tw <= min(hi, lo + 3 * per))
+        y = dw["phi"][m] - dw["freq"] * tw[m]
+        ax.plot(tw[m], y - y.mean(), "-", color="C2", lw=1.0)
+    ax.set_xlabel(r"reduced time $\tau = \Omega_1 t$")
+    ax.set_ylabel(r"$\phi_0 - \langle\Omega\rangle \tau$ (rad, mean removed)")
+    ax.grid(alpha=0.3)
+    ax.set_title(f"{_scene_label(weak[1])}: in the limit cycle, $\\langle\\Omega\\rangle$ = "
+                 f"{dw['freq']:.5f} $\\Omega_1$, labelled period {dw['period']:.3f} $\\tau$", fontsize=10)
+    _panel_letter(ax, "c")
+    # (d): transition of the stiffest trap
+    ts = ds["t"]
+    trs = ds["trans"] if np.isfinite(ds["trans"]) else 0.5 * ts[-1]
+    pers = ds["period"] if np.isfinite(ds["period"]) else 30.0
+    span = (max(ts[0], trs - max(20 * pers, 0.25 * trs)), min(ts[-1], trs + 10 * pers))
+    _transition_panel(axes[1, 1], ds, stiff[1], span, "d")
+    axes[1, 1].legend(fontsize=8, loc="upper left")
+    if stiff is weak:
+        axes[1, 1].set_title(axes[1, 1].get_title() + " (the file holds one stiffness only)", fontsize=10)
+    fig.suptitle("Dynamic transition from the unstable linear mode to the periodic limit cycle "
+                 f"(N = {weak[1].n}, sphere 0, random start amplitude {float(_attr(weak[2], 'amplitude')):g})",
+                 fontsize=12)
+    return fig
+
+
+# --------------------------------------------------------------------------- 4. spectrum
+
+def _fig_spectrum(res, fig):
+    pts = _points(res, "spectrum", "spectrum")
+    i, scene, g = pts[0]
+    sp = res.spectrum(i)
+    e = _pick_ensemble(g)
+    omega, a, b = sp["omega"], sp["a"][:, e], sp["b"][:, e]
+    ws = _summary(g, "omega_star")
+    wstar = float(ws[e]) if ws is not None else float("nan")
+    freq = _summary(g, "cycle_frequency")
+    if freq is None or not np.isfinite(freq[e]):
+        freq = _summary(g, "mean_frequency")
+    freq = float(freq[e]) if freq is not None else float("nan")
+    if np.isfinite(wstar):
+        hi = 4.5 * wstar
+    else:
+        amp = np.hypot(a, b)
+        hi = float(omega[min(len(omega) - 1, int(np.nonzero(amp > 1e-3 * np.nanmax(amp))[0].max()) + 5)])
+    m = omega <= hi
+    axes = fig.subplots(2, 1, sharex=True)
+    for ax, data, name, col in ((axes[0], a, "a", "C0"), (axes[1], b, "b", "C3")):
+        ax.plot(omega[m], data[m], "-", color=col, lw=1.0)
+        ax.axhline(0.0, color="0.3", lw=0.5)
+        ax.set_ylabel(rf"${name}(\omega)$ (rad)")
+        ax.grid(alpha=0.3)
+        if np.isfinite(wstar):
+            for h in (1, 2, 3):
+                ax.axvline(h * wstar, color="0.4", ls=":", lw=1.0)
+                if ax is axes[0]:
+                    ax.text(h * wstar, 0.97, f" {'' if h == 1 else h}$\\omega^*$", transform=ax.get_xaxis_transform(),
+                            va="top", ha="left", fontsize=11)
+    axes[0].set_xlim(0.0, hi)
+    axes[1].set_xlabel(r"$\omega / \Omega_1$ (frequency of $\phi_0 - \langle\Omega\rangle\tau$, i.e. relative "
+                       r"to the mean rotation $\langle\Omega\rangle$)")
+    w0, w1 = sp.get("window", [np.nan, np.nan])
+    r2, r3 = _summary(g, "harmonic_ratio_2"), _summary(g, "harmonic_ratio_3")
+    extra = f", |2nd|/|1st| = {r2[e]:.2f}, |3rd|/|1st| = {r3[e]:.2f}" if r2 is not None and r3 is not None else ""
+    axes[0].set_title(f"Fourier spectrum of the limit cycle, {_scene_label(scene)}, sphere "
+                      f"{int(sp.get('particle', 0))}, window [{w0:g}, {w1:g}] $\\tau$ ({sp.get('window_function', '')})"
+                      f"\n$\\langle\\Omega\\rangle$ = {freq:.5f} $\\Omega_1$, $\\omega^*$ = {wstar:.5f} "
+                      f"$\\Omega_1$ (harmonic fit){extra}", fontsize=10)
+    return fig
+
+
+# --------------------------------------------------------------------------- 5. omega*
+
+def _by_stiffness(pts, field):
+    out = {}
+    for i, scene, g in pts:
+        v = _summary(g, field)
+        lc = _summary(g, "limit_cycle")
+        ok = np.isfinite(v) if v is not None else np.zeros(0, bool)
+        if lc is not None:
+            ok &= lc.astype(bool)
+        out.setdefault(scene.stiffness, []).append((scene.radius, v[ok] if v is not None else np.zeros(0)))
+    return {k: sorted(v, key=lambda p: p[0]) for k, v in sorted(out.items())}
+
+
+def _fig_omega_star(res, fig):
+    pts = _points(res, "characteristic_frequency", "omega-star")
+    data = _by_stiffness(pts, "omega_star")
+    axes = fig.subplots(1, 2)
+    missing = []
+    for c, (k, rows) in enumerate(data.items()):
+        rs = np.array([r for r, v in rows if v.size])
+        mean = np.array([np.mean(v) for r, v in rows if v.size])
+        lo = np.array([np.mean(v) - np.min(v) for r, v in rows if v.size])
+        hi = np.array([np.max(v) - np.mean(v) for r, v in rows if v.size])
+        missing += [f"R/a = {r:g}, K = {k:g}" for r, v in rows if not v.size]
+        if not rs.size:
+            continue
+        for ax, f in ((axes[0], 1.0), (axes[1], 1.0 / rs)):
+            ax.errorbar(rs, mean * f, yerr=[lo * f, hi * f], fmt="o-", color=f"C{c}", capsize=3, ms=5,
+                        label=f"K = {k:g}")
+    axes[0].set_ylabel(r"$\omega^* / \Omega_1$")
+    axes[1].set_ylabel(r"$\omega^*\,a / (\mu_t F^\phi)$  (= $\omega^*/\Omega_1 \cdot a/R$)")
+    axes[0].set_title("in units of the lone-sphere frequency $\\Omega_1 = \\mu_t F^\\phi/R$", fontsize=10)
+    axes[1].set_title("in units of $\\mu_t F^\\phi / a$ (fixed drive and sphere size)", fontsize=10)
+    for ax, letter in zip(axes, "ab"):
+        ax.set_xlabel("ring radius $R/a$")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=9)
+        _panel_letter(ax, letter)
+    s0 = pts[0][1]
+    note = f"; no periodic cycle/omega* at {', '.join(missing)}" if missing else ""
+    fig.suptitle(f"Characteristic frequency $\\omega^*$ of the three-sphere limit cycle "
+                 f"(N = {s0.n}, {s0.mobility.upper()}; mean over periodic ensembles, bars: min-max){note}",
+                 fontsize=11)
+    return fig
+
+
+# --------------------------------------------------------------------------- 6. cluster frequencies
+
+def _fig_cluster_frequencies(res, fig):
+    from ..device.evaluate import regular_frequency
+
+    pts = _points(res, "mean_frequency", "cluster-frequencies")
+    by_r = {}
+    check = 0.0
+    for i, scene, g in pts:
+        w = float(np.nanmean(_summary(g, "mean_frequency")))
+        by_r.setdefault(scene.radius, []).append((scene.n, w))
+        check = max(check, abs(w - regular_frequency(scene)))
+    axes = fig.subplots(1, 2)
+    for c, (r, rows) in enumerate(sorted(by_r.items())):
+        rows.sort()
+        n = np.array([p[0] for p in rows], dtype=float)
+        w = np.array([p[1] for p in rows])
+        axes[0].plot(n, w, "o-", color=f"C{c}", ms=4, label=f"R/a = {r:g}")
+        axes[1].plot(n / (TWO_PI * r), w, "o-", color=f"C{c}", ms=4, label=f"R/a = {r:g}")
+    for ax, letter in zip(axes, "ab"):
+        ax.axhline(1.0, color="0.4", lw=0.8, ls="--")
+        ax.set_ylabel(r"$\Omega_N / \Omega_1$")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=9, loc="upper left")
+    axes[0].set_xlabel("number of spheres $N$")
+    axes[1].set_xlabel(r"line density $N / (2\pi R)$  (1/a)")
+    # arrow: direction of increasing ring radius at constant line density
+    rs = sorted(by_r)
+    if len(rs) > 1:
+        dens = min(max(p[0] for p in by_r[r]) / (TWO_PI * r) for r in rs) * 0.8
+        ys = []
+        for r in (rs[0], rs[-1]):
+            rows = sorted(by_r[r])
+            x = np.array([p[0] for p in rows]) / (TWO_PI * r)
+            ys.append(np.interp(dens, x, [p[1] for p in rows]))
+        axes[1].annotate("", xy=(dens, ys[1]), xytext=(dens, ys[0]),
+                         arrowprops=dict(arrowstyle="->", color="k", lw=1.2))
+        axes[1].text(dens, 0.5 * (ys[0] + ys[1]), "  increasing $R/a$", fontsize=9, va="center")
+    s0 = pts[0][1]
+    fig.suptitle(f"Circling frequencies of regular N-sphere clusters ({s0.mobility.upper()}, simulated: "
+                 "slope of the mean angle of the unperturbed cluster), in units of the lone-sphere "
+                 f"$\\Omega_1$\nlargest difference to warp_vortex.regular_frequency: {check:.1e}", fontsize=11)
+    axes[0].set_title("versus particle number", fontsize=10)
+    axes[1].set_title("versus line density (same data)", fontsize=10)
+    for ax, letter in zip(axes, "ab"):
+        _panel_letter(ax, letter)
+    return fig
+
+
+# --------------------------------------------------------------------------- 7. limit-cycle velocity
+
+def velocity_table(res, pts):
+    """Per point: (R, K, <Omega> mean, velocity min, velocity max, periodic ensembles) from the trajectories."""
+    from ..analysis.timeseries import limit_cycle
+
+    rows = []
+    for i, scene, g in pts:
+        traj = res.trajectory(i).load()
+        lo, hi = _window(g, "limit_cycle", traj.t)
+        lc = limit_cycle(traj, lo, hi, tolerance=_tolerance(g))
+        ok = lc.periodic
+        if ok.any():
+            rows.append((scene.radius, scene.stiffness, float(np.mean(lc.mean_frequency[ok])),
+                         float(np.min(lc.velocity_range[ok, 0])), float(np.max(lc.velocity_range[ok, 1])),
+                         int(ok.sum())))
+        else:
+            rows.append((scene.radius, scene.stiffness, np.nan, np.nan, np.nan, 0))
+    return rows
+
+
+def _fig_limit_cycle_velocity(res, fig):
+    from ..device.evaluate import regular_frequency
+    from ..model.scene import Scene
+
+    pts = _points(res, "limit_cycle", "limit-cycle-velocity")
+    rows = velocity_table(res, pts)
+    ks = sorted({r[1] for r in rows})
+    rs_all = sorted({r[0] for r in rows})
+    ax = fig.add_subplot(1, 1, 1)
+    span = (max(rs_all) - min(rs_all)) or 1.0
+    shift = np.linspace(-0.012, 0.012, len(ks)) * span if len(ks) > 1 else [0.0]
+    for c, (k, dx) in enumerate(zip(ks, shift)):
+        sel = sorted([r for r in rows if r[1] == k and np.isfinite(r[2])])
+        if not sel:
+            continue
+        r = np.array([s[0] for s in sel])
+        w = np.array([s[2] for s in sel])
+        lo = np.array([s[3] for s in sel])
+        hi = np.array([s[4] for s in sel])
+        ax.errorbar(r + dx, w, yerr=[w - lo, hi - w], fmt="o-", color=f"C{c}", capsize=4, ms=5,
+                    label=f"limit cycle, K = {k:g}")
+    s0 = pts[0][1]
+    dense = np.linspace(min(rs_all), max(rs_all), 40) if len(rs_all) > 1 else np.array(rs_all)
+    om3 = [regular_frequency(Scene(s0.n, float(r), 10.0, mobility=s0.mobility)) for r in dense]
+    ax.plot(dense, om3, "k-", lw=1.5, label=f"regular {s0.n}-sphere cluster $\\Omega_{s0.n}/\\Omega_1$")
+    ax.axhline(1.0, color="0.5", ls="--", lw=0.8, label=r"lone sphere $\Omega_1$")
+    ax.set_xlabel("ring radius $R/a$")
+    ax.set_ylabel(r"$\langle\Omega\rangle / \Omega_1$")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=9, loc="center right", bbox_to_anchor=(1.0, 0.3))
+    lo, hi = _window(pts[0][2], "limit_cycle")
+    ax.set_title(f"Mean circling frequency in the limit cycle (N = {s0.n}, {s0.mobility.upper()}, mean over periodic "
+                 f"ensembles); bars: range of $d\\Phi/d\\tau$\nover whole periods in [{lo:g}, {hi:g}] $\\tau$ "
+                 f"($\\Phi$: mean angle of the spheres); $\\Omega_{s0.n}$ of the regular cluster does not depend on K",
+                 fontsize=10)
+    return fig
+
+
+# --------------------------------------------------------------------------- 8. four spheres
+
+def _snapshots(res, i, scene, g, count):
+    from ..analysis.timeseries import angle, limit_cycle
+
+    traj = res.trajectory(i).load()
+    t = traj.t
+    e = _pick_ensemble(g)
+    lo, hi = _window(g, "limit_cycle", t)
+    lc = limit_cycle(traj, lo, hi, tolerance=_tolerance(g, default=1e-2))
+    periodic = bool(lc.periodic[e])
+    period = float(lc.period[e]) if periodic else min(30.0, 0.5 * (t[-1] - t[0]))
+    freq = float(lc.mean_frequency[e]) if periodic else float("nan")
+    phi = angle(traj)[:, e]
+    big = phi.mean(axis=-1)
+    if not np.isfinite(freq):
+        m = t >= t[-1] - period
+        freq = float(np.polyfit(t[m], big[m], 1)[0])
+    t0 = float(lc.span[e, 1]) - period if periodic else float(t[-1] - period)
+    t0 = max(t0, float(t[0]))
+    k0 = int(np.argmin(np.abs(t - t0)))
+    centre0 = float(np.angle(np.exp(1j * phi[k0]).sum()))
+    times = t0 + period * np.arange(count) / count
+    idx = np.clip(np.searchsorted(t, times), 0, len(t) - 1)
+    pos = traj.positions[:, e]
+    shots = []
+    for k in idx:
+        ref = centre0 + freq * (t[k] - t[k0])        # the mean rotation
+        rot = 0.5 * math.pi - ref                     # put it at the top: the centre of the ring is below
+        c, s = math.cos(rot), math.sin(rot)
+        x = c * pos[k, :, 0] - s * pos[k, :, 1]
+        y = s * pos[k, :, 0] + c * pos[k, :, 1]
+        shots.append((float(t[k]), x, y))
+    ctype = _summary(g, "cycle_type")
+    return dict(shots=shots, period=period, freq=freq, periodic=periodic, e=e,
+                ctype=str(ctype[e]) if ctype is not None else "", t0=t0)
+
+
+def _fig_four_spheres(res, fig, columns: int = 8):
+    from matplotlib.patches import Circle
+
+    pts = _points(res, None, "four-spheres")
+    pts = sorted(pts, key=lambda p: (p[1].radius, p[1].stiffness, p[0]))
+    subs = fig.subfigures(len(pts), 1, squeeze=False)[:, 0]
+    shades = ["#1f3b73", "#4f7cc4", "#9dbbe8", "#f2f5fb", "#f0c987", "#c8873a"]
+    for sub, (i, scene, g) in zip(subs, pts):
+        d = _snapshots(res, i, scene, g, columns)
+        axes = sub.subplots(1, columns, squeeze=False)[0]
+        xs = np.concatenate([s[1] for s in d["shots"]])
+        ys = np.concatenate([s[2] for s in d["shots"]])
+        spread = np.abs(np.arctan2(xs, ys)).max()          # angle from the reference direction (the top)
+        compact = spread * scene.radius < 0.6 * scene.radius + 6.0 and spread < 1.2
+        if compact:
+            half = max(3.5, np.abs(xs).max() + 1.5)
+            yc, hy = scene.radius, max(3.0, np.abs(ys - scene.radius).max() + 1.5)
+            th = np.linspace(0.5 * math.pi - 1.3 * half / scene.radius, 0.5 * math.pi + 1.3 * half / scene.radius,
+                             200)
+            xlim, ylim = (-half, half), (yc - hy, yc + hy)
+        else:                                               # spread over the ring: show all of it
+            lim = scene.radius + 2.0
+            th = np.linspace(0.0, TWO_PI, 400)
+            xlim, ylim = (-lim, lim), (-lim, lim)
+        for col, (ax, (tk, x, y)) in enumerate(zip(axes, d["shots"])):
+            ax.plot(scene.radius * np.cos(th), scene.radius * np.sin(th), ":", color="0.5", lw=0.8)
+            if not compact:
+                ax.plot([0.0], [0.0], "+", color="0.5")
+            for j in range(scene.n):
+                ax.add_patch(Circle((x[j], y[j]), 1.0, facecolor=shades[j % len(shades)], edgecolor="k", lw=0.8))
+                ax.text(x[j], y[j], str(j), ha="center", va="center", fontsize=8 if compact else 6,
+                        color="w" if j < 2 else "k")
+            ax.set_xlim(*xlim)
+            ax.set_ylim(*ylim)
+            ax.set_aspect("equal", adjustable="box")
+            ax.set_title(f"$\\tau_0$ + {col}/{columns} P", fontsize=9)
+            ax.tick_params(labelsize=7)
+            ax.set_xlabel("x / a", fontsize=8)
+            if col == 0:
+                ax.set_ylabel("y / a", fontsize=8)
+        what = f"periodic, labelled period P = {d['period']:.3f} $\\tau$" if d["periodic"] else \
+            f"not periodic in the window; P := {d['period']:.3g} $\\tau$ shown"
+        view = "" if compact else "; the spheres spread over the ring: whole ring shown"
+        sub.suptitle(f"{_scene_label(scene)}: {what}, $\\langle\\Omega\\rangle$ = {d['freq']:.4f} $\\Omega_1$"
+                     + (f", cycle type '{d['ctype']}'" if d["ctype"] else "")
+                     + f", $\\tau_0$ = {d['t0']:.1f}{view}", fontsize=10)
+    fig.suptitle("Four spheres in weak traps: snapshots in the frame rotating at $\\langle\\Omega\\rangle$ over one "
+                 "period (ring centre below, motion from right to left; dotted: the trap circle)", fontsize=12)
+    return fig
+
+
+# --------------------------------------------------------------------------- registry and API
+
+FIGURES = {
+    "mode-table": (_fig_mode_table, "mode counts (i)-(v) vs N against the paper's table"),
+    "unstable-mode": (_fig_unstable_mode, "delta phi(tau) on an unstable eigenmode vs linear theory (Fig. 3)"),
+    "dynamic-transition": (_fig_dynamic_transition, "phi - Omega_N tau through the transition (Fig. 4)"),
+    "spectrum": (_fig_spectrum, "Fourier spectrum a(omega), b(omega) of the limit cycle (Fig. 6)"),
+    "omega-star": (_fig_omega_star, "omega* vs R/a for several K (Fig. 7)"),
+    "cluster-frequencies": (_fig_cluster_frequencies, "Omega_N/Omega_1 vs N and vs N/(2 pi R) (Fig. 9)"),
+    "limit-cycle-velocity": (_fig_limit_cycle_velocity, "<Omega> in the limit cycle vs R/a (Fig. 10)"),
+    "four-spheres": (_fig_four_spheres, "N = 4 snapshots relative to the mean rotation (Fig. 8)"),
+}
+"""Figure name -> (builder, description)."""
+
+
+def _check_name(figure: str) -> None:
+    if figure not in FIGURES:
+        raise PlotError(f"unknown figure {figure!r}; allowed: {', '.join(FIGURES)}")
+
+
+def _size(figure: str, res, width, height) -> tuple[int, int]:
+    w, h = DEFAULT_SIZES[figure]
+    if figure == "four-spheres" and h is None:
+        h = 300 * max(1, len(res.points())) + 60
+    return int(width or w), int(height or h)
+
+
+def make_figure(results_path, figure: str, width: int | None = None, height: int | None = None,
+                dpi: int = DEFAULT_DPI):
+    """The matplotlib :class:`~matplotlib.figure.Figure` of ``figure`` drawn from ``results_path``.
+
+    ``width``, ``height``: pixels at ``dpi`` (defaults: :data:`DEFAULT_SIZES`).  Raises
+    :class:`PlotError` for an unknown name or a file that lacks what the figure needs.
+    """
+    _check_name(figure)
+    if not (isinstance(dpi, int) and dpi >= 1):
+        raise PlotError(f"dpi = {dpi!r} is invalid: dots per inch must be an integer >= 1")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from ..io.results import open_results
+
+    path = pathlib.Path(results_path)
+    if not path.exists():
+        raise PlotError(f"no results file {path}")
+    try:
+        res = open_results(path)
+    except (OSError, ValueError) as err:
+        raise PlotError(f"{path} is not a readable warp_vortex results file ({err})") from None
+    with res:
+        w, h = _size(figure, res, width, height)
+        fig = Figure(figsize=(w / dpi, h / dpi), dpi=dpi, layout="constrained")
+        FigureCanvasAgg(fig)
+        FIGURES[figure][0](res, fig)
+    fig.pixel_size = (w, h)
+    return fig
+
+
+def plot(results_path, figure: str, output_png, width: int | None = None, height: int | None = None,
+         dpi: int = DEFAULT_DPI):
+    """Draw ``figure`` (a name of :data:`FIGURES`) from ``results_path`` into ``output_png``.
+
+    The PNG is exactly ``width x height`` pixels (defaults per figure, :data:`DEFAULT_SIZES`).
+    Returns the :class:`~matplotlib.figure.Figure` (its axes can be inspected).
+    """
+    out = check_output(output_png, "output", suffix=".png", error=PlotError)
+    fig = make_figure(results_path, figure, width, height, dpi)
+    fig.savefig(out, dpi=dpi, format="png")
+    return fig
+
+
+# --------------------------------------------------------------------------- command line
+
+def _parse_size(text: str) -> tuple[int, int]:
+    import argparse
+
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+        if w < 1 or h < 1:
+            raise ValueError
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--size {text!r}: expected WIDTHxHEIGHT in pixels, e.g. 1200x800") from None
+    return w, h
+
+
+def _plot_command(args) -> int:
+    w, h = args.size if args.size else (None, None)
+    try:
+        plot(args.file, args.figure, args.output, width=w, height=h, dpi=args.dpi)
+    except PlotError as err:
+        print(f"warp-vortex: error: {err}", file=sys.stderr)
+        return 2
+    print(f"wrote {args.output} ({args.figure} from {args.file})")
+    return 0
+
+
+def add_commands(subparsers) -> None:
+    """Add ``plot OUT.h5 --figure NAME -o FIG.png`` to ``subparsers`` (``ArgumentParser.add_subparsers()``)."""
+    lines = "; ".join(f"{k}: {v[1]}" for k, v in FIGURES.items())
+    p = subparsers.add_parser(
+        "plot", help="draw a figure of the paper from a sweep results file",
+        description=f"Draw a named figure from an HDF5 file written by `sweep` (sweeps/fig_*.toml make the "
+                    f"inputs). Figures: {lines}.")
+    p.add_argument("file", metavar="OUT.h5", help="results file written by `sweep`")
+    p.add_argument("--figure", required=True, metavar="NAME",
+                   help=f"one of: {', '.join(FIGURES)}")
+    p.add_argument("-o", "--output", required=True, metavar="FIG.png", help="PNG file to write")
+    p.add_argument("--size", type=_parse_size, default=None, metavar="WxH",
+                   help="image size in pixels (default per figure)")
+    p.add_argument("--dpi", type=at_least(1), default=DEFAULT_DPI, help=f"dots per inch (default {DEFAULT_DPI})")
+    p.set_defaults(func=_plot_command)
+
+
+__all__ = ["DEFAULT_SIZES", "FIGURES", "PlotError", "add_commands", "make_figure", "mode_theory",
+           "paper_mode_counts", "plot", "velocity_table"]

@@ -1,0 +1,60 @@
+"""Provenance, the one builder for every record: which source produced it (the package version, the git
+revision of its source tree, a hash of its Python sources) and, for a run, on which device and when."""
+
+import datetime
+import functools
+import hashlib
+import os
+import pathlib
+import subprocess
+
+
+def git_revision() -> str:
+    """``git rev-parse HEAD`` of the repository holding this package's source; "" when unavailable."""
+    try:
+        env = dict(os.environ, GIT_OPTIONAL_LOCKS="0")
+        res = subprocess.run(["git", "rev-parse", "HEAD"], cwd=pathlib.Path(__file__).resolve().parent,
+                             capture_output=True, text=True, timeout=10, env=env)
+        return res.stdout.strip() if res.returncode == 0 else ""
+    except Exception:  # no git, not a repository, timeout: provenance only
+        return ""
+
+
+@functools.cache
+def source_sha256() -> str:
+    """SHA-256 over this package's ``*.py`` files, in sorted order of their paths relative to the package
+    folder, each as ``path NUL bytes NUL``: names the code that ran where there is no git (an installed
+    package), where the files carry uncommitted edits, or where git metadata lags a copied tree."""
+    root = pathlib.Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py"), key=lambda p: p.relative_to(root).as_posix()):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
+
+
+def source_provenance() -> dict:
+    """``warp_vortex_version``, ``warp_version``, ``numpy_version``, ``git_revision`` and ``source_sha256``
+    (plain str values)."""
+    import numpy as np
+    import warp as wp
+
+    from .version import __version__
+
+    return {"warp_vortex_version": __version__, "warp_version": wp.__version__, "numpy_version": np.__version__,
+            "git_revision": git_revision(), "source_sha256": source_sha256()}
+
+
+def run_provenance(dev, **extra) -> dict:
+    """Versions, device and date of a run, with ``extra`` (wall time, steps, kernel layout, ...)."""
+    import warp as wp
+
+    from .version import __version__
+
+    return {
+        "warp_vortex_version": __version__,
+        "warp_version": wp.__version__,
+        "device": str(dev),
+        "device_name": dev.name,
+        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        **extra,
+    }
