@@ -174,7 +174,7 @@ def test_source_hash_names_the_files_not_the_git_revision(tmp_path):
     assert copied_hash() == _sources_hash(copy) != revision.source_sha256()
 
 
-def test_unfinished_point_is_invisible_then_replaced_and_finished_one_never_rewritten(tmp_path):
+def test_unfinished_point_is_invisible_then_replaced_and_finished_one_never_rewritten(tmp_path, monkeypatch):
     path = tmp_path / "r.h5"
     new_file(path)
     traj = fake_trajectory()
@@ -182,8 +182,9 @@ def test_unfinished_point_is_invisible_then_replaced_and_finished_one_never_rewr
     def crash(file, group):
         raise RuntimeError("killed while writing")
 
-    with pytest.raises(RuntimeError):
-        results.write_point(path, 0, SCENE, traj, {}, _before_complete=crash)
+    with monkeypatch.context() as patch, pytest.raises(RuntimeError):
+        patch.setattr(results, "mark_complete", crash)
+        results.write_point(path, 0, SCENE, traj, {})
     with h5py.File(path, "r") as f:
         assert "000000" in f["points"] and "complete" not in f["points/000000"].attrs
     with results.open_results(path) as res:

@@ -19,6 +19,9 @@ from warp_vortex.experiments import sweeps as sweep
 from warp_vortex.cli import sweeps as sweep_cli
 from warp_vortex.experiments.sweeps import SweepError, parse_sweep, run_sweep
 
+from . import crashes
+from .crashes import InjectedCrash
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 REFERENCE = """\
@@ -104,12 +107,6 @@ def reference(sweep_file):
     report = run_sweep(sweep_file, out, progress=False)
     assert report.computed == [0, 1, 2] and report.skipped == 0
     return out
-
-
-@pytest.fixture
-def no_crash_hooks(monkeypatch):
-    for name in (sweep.CRASH_AFTER_ENV, sweep.CRASH_MODE_ENV, sweep.DELAY_ENV):
-        monkeypatch.delenv(name, raising=False)
 
 
 @pytest.fixture
@@ -272,7 +269,7 @@ def test_sweep_round_trip(reference, sweep_file):
         f.visititems(check)
 
 
-def test_mode_perturbation_ensembles_start_on_the_mode(tmp_path, no_crash_hooks):
+def test_mode_perturbation_ensembles_start_on_the_mode(tmp_path):
     out = tmp_path / "mode.h5"
     run_sweep(TINY, out, progress=False)
     scene = wv.Scene(3, 10.0, 10.0)
@@ -288,13 +285,13 @@ def test_mode_perturbation_ensembles_start_on_the_mode(tmp_path, no_crash_hooks)
 def test_resume_after_an_exception_skips_finished_points(tmp_path, sweep_file, reference, monkeypatch,
                                                          count_simulate):
     out = tmp_path / "out.h5"
-    monkeypatch.setenv(sweep.CRASH_AFTER_ENV, "1")
-    with pytest.raises(sweep.InjectedCrash):
-        run_sweep(sweep_file, out, progress=False)
+    with monkeypatch.context() as crash:
+        crashes.install(crash.setattr, 1, "raise")
+        with pytest.raises(InjectedCrash):
+            run_sweep(sweep_file, out, progress=False)
     assert complete_points(out) == [0] and len(count_simulate) == 1
     with results.open_results(out) as res:
         stamp = res.group(0).attrs["written_at"]
-    monkeypatch.delenv(sweep.CRASH_AFTER_ENV)
     report = run_sweep(sweep_file, out, progress=False)
     assert report.computed == [1, 2] and report.skipped == 1
     assert [s.radius for s in count_simulate] == [10.0, 15.0, 20.0]   # point 0 was not recomputed
@@ -306,30 +303,28 @@ def test_resume_after_an_exception_skips_finished_points(tmp_path, sweep_file, r
 
 def test_resume_redoes_a_point_left_unfinished_mid_write(tmp_path, sweep_file, reference, monkeypatch):
     out = tmp_path / "out.h5"
-    monkeypatch.setenv(sweep.CRASH_AFTER_ENV, "1")
-    monkeypatch.setenv(sweep.CRASH_MODE_ENV, "raise-mid-write")
-    with pytest.raises(sweep.InjectedCrash):
-        run_sweep(sweep_file, out, progress=False)
+    with monkeypatch.context() as crash:
+        crashes.install(crash.setattr, 1, "raise-mid-write")
+        with pytest.raises(InjectedCrash):
+            run_sweep(sweep_file, out, progress=False)
     with h5py.File(out, "r") as f:
         assert "positions" in f["points/000001"] and "complete" not in f["points/000001"].attrs
     assert complete_points(out) == [0]
-    monkeypatch.delenv(sweep.CRASH_AFTER_ENV)
     assert run_sweep(sweep_file, out, progress=False).computed == [1, 2]
     assert_same_contents(out, reference)
 
 
-def _sweep_process(sweep_file, out, **env):
-    full = dict(os.environ, **env)
-    for key in (sweep.CRASH_AFTER_ENV, sweep.CRASH_MODE_ENV, sweep.DELAY_ENV):
-        if key not in env:
-            full.pop(key, None)
-    return subprocess.Popen([sys.executable, "-m", "warp_vortex.cli.sweeps", "sweep", str(sweep_file), "-o", str(out),
-                             "--quiet"], cwd=ROOT, env=full, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+def _sweep_process(sweep_file, out, crash: str):
+    """The sweep command in a fresh process with the crash ``crash`` of :mod:`tests.crashes`."""
+    env = dict(os.environ, **{crashes.ENV: crash})
+    return subprocess.Popen([sys.executable, str(ROOT / "tests" / "crashes.py"), "sweep", str(sweep_file), "-o",
+                             str(out), "--quiet"], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
 
 
-def test_sigkill_while_writing_a_point_leaves_the_finished_ones(tmp_path, sweep_file, reference, no_crash_hooks):
+def test_sigkill_while_writing_a_point_leaves_the_finished_ones(tmp_path, sweep_file, reference):
     out = tmp_path / "out.h5"
-    proc = _sweep_process(sweep_file, out, **{sweep.CRASH_AFTER_ENV: "1", sweep.CRASH_MODE_ENV: "kill-mid-write"})
+    proc = _sweep_process(sweep_file, out, "1:kill-mid-write")
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == -9, err.decode()
     assert complete_points(out) == [0]
@@ -337,9 +332,9 @@ def test_sigkill_while_writing_a_point_leaves_the_finished_ones(tmp_path, sweep_
     assert_same_contents(out, reference)
 
 
-def test_sigkill_at_an_arbitrary_moment_then_resume(tmp_path, sweep_file, reference, no_crash_hooks):
+def test_sigkill_at_an_arbitrary_moment_then_resume(tmp_path, sweep_file, reference):
     out = tmp_path / "out.h5"
-    proc = _sweep_process(sweep_file, out, **{sweep.DELAY_ENV: "0.4"})
+    proc = _sweep_process(sweep_file, out, "delay:0.4")
     deadline = time.monotonic() + 120
     try:
         while time.monotonic() < deadline:
@@ -397,16 +392,16 @@ def test_an_output_that_is_not_a_sweep_file_is_refused(tmp_path, no_work):
 
 def test_a_browser_open_in_this_process_is_a_clear_error(tmp_path, monkeypatch, no_work):
     out = tmp_path / "out.h5"
-    monkeypatch.setenv(sweep.CRASH_AFTER_ENV, "0")      # create the file, then stop before any point
-    with pytest.raises(sweep.InjectedCrash):
-        run_sweep(sweep_text(), out, progress=False)
-    monkeypatch.delenv(sweep.CRASH_AFTER_ENV)
+    with monkeypatch.context() as crash:
+        crashes.install(crash.setattr, 0, "raise")      # create the file, then stop before any point
+        with pytest.raises(InjectedCrash):
+            run_sweep(sweep_text(), out, progress=False)
     with results.open_results(out):
         with pytest.raises(SweepError, match="close it"):
             run_sweep(sweep_text(), out, progress=False)
 
 
-def test_progress_is_one_line_redrawn_on_stderr(tmp_path, capsys, no_crash_hooks):
+def test_progress_is_one_line_redrawn_on_stderr(tmp_path, capsys):
     run_sweep(sweep_text(scene="n = 3\nradius = [10.0, 12.0]\nstiffness = 10.0\n"), tmp_path / "p.h5")
     err = capsys.readouterr().err
     assert err.count("\r") >= 2 and err.endswith("\n") and err.count("\n") == 1
@@ -451,7 +446,7 @@ def test_show_errors_are_exit_code_2(reference, tmp_path, capsys):
         assert exit_.value.code == 2 and f"'{value}' is invalid" in capsys.readouterr().err
 
 
-def test_sweep_command_runs_and_reports(tmp_path, capsys, no_crash_hooks):
+def test_sweep_command_runs_and_reports(tmp_path, capsys):
     src = tmp_path / "tiny.toml"
     src.write_text(TINY)
     out = tmp_path / "tiny.h5"
@@ -474,7 +469,7 @@ def test_module_entry_point(reference):
     assert res.returncode == 0 and "resumes" in res.stdout
 
 
-def test_a_real_mode_at_a_quarter_phase_is_refused_naming_the_ensemble(tmp_path, no_crash_hooks):
+def test_a_real_mode_at_a_quarter_phase_is_refused_naming_the_ensemble(tmp_path):
     """count = 4 puts ensemble 1 at phase pi/2, where a real mode has no real part (it gave scaled noise)."""
     scene = wv.Scene(3, 10.0, 10.0)
     real = int(np.flatnonzero(np.abs(wv.stability(scene).modes.imag).max(axis=0) == 0)[0])

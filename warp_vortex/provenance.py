@@ -9,6 +9,7 @@ import pathlib
 import subprocess
 
 
+@functools.cache
 def git_revision() -> str:
     """``git rev-parse HEAD`` of the repository holding this package's source; "" when unavailable."""
     try:
@@ -44,17 +45,27 @@ def source_provenance() -> dict:
             "git_revision": git_revision(), "source_sha256": source_sha256()}
 
 
-def run_provenance(dev, **extra) -> dict:
-    """Versions, device and date of a run, with ``extra`` (wall time, steps, kernel layout, ...)."""
-    import warp as wp
+def provenance(dev=None, *, stamp: str | None = "created", **extra) -> dict:
+    """The provenance of a record, the one builder every record of the package uses.
 
-    from .version import __version__
+    Parameters
+    ----------
+    dev : warp.context.Device or None
+        The device the record was computed on (``device``, ``device_name``); None leaves them out.
+    stamp : str or None
+        The key of the UTC date and time (ISO 8601, seconds); None leaves it out.
+    **extra
+        Keys the record adds (wall time, steps, host, versions of the libraries it wrote with).
 
-    return {
-        "warp_vortex_version": __version__,
-        "warp_version": wp.__version__,
-        "device": str(dev),
-        "device_name": dev.name,
-        "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        **extra,
-    }
+    Returns
+    -------
+    dict
+        :func:`source_provenance`, then the device, the date and ``extra``.
+    """
+    out = source_provenance()
+    if dev is not None:
+        out.update(device=str(dev), device_name=str(dev.name))
+    if stamp is not None:
+        out[stamp] = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    out.update(extra)
+    return out

@@ -10,7 +10,6 @@ same RK4 step on the same machine, after a check that both agree to
 from __future__ import annotations
 
 import concurrent.futures
-import datetime
 import json
 import os
 import platform
@@ -28,7 +27,7 @@ from ..engine.stepper import DEFAULT_DT, host_threads
 from ..engine.timing import TimedEnsembles, calibrated_times
 from ..io.files import written_beside
 from ..model.scene import Scene
-from ..provenance import source_provenance
+from ..provenance import provenance
 
 
 def bench_scene(n: int, model: str, precision: str) -> Scene:
@@ -240,14 +239,9 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
 
 def record_header(device, repeats: int) -> dict:
     """Where and when a record is measured: device, host, source provenance, date (UTC), repeats."""
-    dev = _warp.device(device)
-    return {
-        "device": str(dev), "device_name": dev.name, "platform": platform.platform(),
-        "processor": platform.processor() or platform.machine(), "cpu_count": os.cpu_count(),
-        **host_cpu(), **source_provenance(),
-        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-        "repeats": repeats,
-    }
+    return provenance(_warp.device(device), stamp="date", platform=platform.platform(),
+                      processor=platform.processor() or platform.machine(), cpu_count=os.cpu_count(), **host_cpu(),
+                      repeats=repeats)
 
 
 def peer_versions(jax_peer: bool, cupy_peer: bool) -> dict:

@@ -15,7 +15,7 @@ from ..checks import positive_integer, positive_real
 from ..device import runtime
 from ..device.evaluate import planar
 from ..model.scene import Scene
-from ..provenance import run_provenance
+from ..provenance import provenance
 from .stepper import DEFAULT_DT, Stepper, host_slices, host_threads
 from .tableaus import tableau
 from .trajectory import EnsembleFailureWarning, Status, Trajectory
@@ -284,7 +284,7 @@ def simulate(
         min_distance=gather("min_distance", np.float64),
         dt=dtau,
         integrator=method.name + (" (fixed step)" if fixed else ""),
-        provenance=run_provenance(dev, wall_time=wall, steps=int(steps.sum()), threads=threads,
+        provenance=provenance(dev, wall_time=wall, steps=int(steps.sum()), threads=threads,
                                   kernel_layout=stepper.layout,
                                   device_bytes_per_ensemble=sum(ws.nbytes for ws in spaces) / e_total,
                                   rtol=rtol if method.adaptive and not fixed else None,

@@ -47,6 +47,7 @@ import numpy as np
 
 from ..analysis import timeseries as analysis
 from ..checks import positive_integer, positive_real
+from ..io.attributes import annotate, plain
 from ..io.files import check_input, check_keys, check_output, load_toml, written_beside
 from .cycle_runs import RECORD_INTERVAL, limit_cycle_run
 from ..model.scene import Scene, default_repulsion_strength
@@ -116,7 +117,7 @@ class Cases:
 
     def case(self, key: str, compute):
         if key not in self.done:
-            text = json.dumps(_plain(compute()))
+            text = json.dumps(plain(compute()))
             if self.path is not None:
                 self._store(key, text)
             self.done[key] = json.loads(text)
@@ -125,12 +126,11 @@ class Cases:
     def _store(self, key: str, text: str) -> None:
         import h5py
 
-        from ..provenance import source_provenance
+        from ..provenance import provenance
 
         with h5py.File(self.path, "a") as f:
             if "cases" not in f:
-                f.attrs.update({"study": self.kind, "study_text": self.text, "complete": False,
-                                **source_provenance(), "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                f.attrs.update({"study": self.kind, "study_text": self.text, "complete": False, **provenance(),
                                 "unfinished": "the attributes of /cases are the finished cases (JSON each); run "
                                               "the same study file again with the same output to compute the rest"})
                 f.create_group("cases")
@@ -140,25 +140,6 @@ class Cases:
         """Remove the unfinished file (the final output has been written)."""
         if self.path is not None and os.path.exists(self.path):
             os.remove(self.path)
-
-
-def _plain(value):
-    """``value`` with NumPy arrays and scalars replaced by lists and Python numbers (for JSON)."""
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _plain(value.tolist())
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
-def _annotate(ds, units, description):
-    ds.attrs["units"] = units
-    ds.attrs["description"] = description
-    return ds
 
 
 def _scene(spec: dict, **changes) -> Scene:
@@ -480,42 +461,41 @@ def write(result: dict, kind: str, study_text: str, path: str, cases: dict | Non
     """
     import h5py
 
-    from ..provenance import source_provenance
+    from ..provenance import provenance
 
     with written_beside(path) as partial, h5py.File(partial, "w") as f:
-        f.attrs.update({"study": kind, "study_text": study_text, "complete": True, **source_provenance(),
-                        "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+        f.attrs.update({"study": kind, "study_text": study_text, "complete": True, **provenance()})
         if cases:
             f.create_group("cases").attrs.update({k: json.dumps(v) for k, v in cases.items()})
         if kind == "stability_map":
             f.attrs["models"] = result["models"]
             f.attrs["methods"] = result["methods"]
-            _annotate(f.create_dataset("contact_gap", data=result["gaps"]), "a",
+            annotate(f.create_dataset("contact_gap", data=result["gaps"]), "a",
                       "gap at which the repulsion balances a contact force F_phi (sets W)")
-            _annotate(f.create_dataset("largest_stable_dt", data=result["largest"]), "tau",
+            annotate(f.create_dataset("largest_stable_dt", data=result["largest"]), "tau",
                       ("largest fixed step (models x methods x gaps) that ran probe_time from the cycle with status OK "
                        "from every start"))
-            _annotate(f.create_dataset("failing_dt", data=result["failing"]), "tau",
+            annotate(f.create_dataset("failing_dt", data=result["failing"]), "tau",
                       "the next larger step tried, which failed (NaN: none failed)")
             f.attrs["starts"], f.attrs["start_spread"] = result["starts"], result["start_spread"]
-            _annotate(f.create_dataset("failing_survivors", data=result["failing_survivors"]), "none",
+            annotate(f.create_dataset("failing_survivors", data=result["failing_survivors"]), "none",
                       "how many of the starts (attribute starts, spread start_spread in a) survived the failing "
                       "step (NaN: none failed)")
-            _annotate(f.create_dataset("phase_error", data=result["phase_error"]), "rad",
+            annotate(f.create_dataset("phase_error", data=result["phase_error"]), "rad",
                       "largest |phi_i - phi_i,ref| over the spheres and starts at the probe's end at the largest "
                       f"stable step, against adaptive rk45 at rtol {REFERENCE_RTOL:g} from the same starts")
             if result["phase_tolerance"] is not None:
                 f.attrs["phase_tolerance"] = result["phase_tolerance"]
-                _annotate(f.create_dataset("largest_accurate_dt", data=result["accurate"]), "tau",
+                annotate(f.create_dataset("largest_accurate_dt", data=result["accurate"]), "tau",
                           "largest step of the ladder stable with phase error <= phase_tolerance (NaN: none)")
-                _annotate(f.create_dataset("accurate_phase_error", data=result["accurate_error"]), "rad",
+                annotate(f.create_dataset("accurate_phase_error", data=result["accurate_error"]), "rad",
                           "phase error at largest_accurate_dt")
-            _annotate(f.create_dataset("fail_status", data=np.char.encode(result["fail_status"], "ascii")), "none",
+            annotate(f.create_dataset("fail_status", data=np.char.encode(result["fail_status"], "ascii")), "none",
                       "status name of the failing step ('model: ...' when the reference run itself failed)")
-            _annotate(f.create_dataset("reference_phase_error", data=result["reference_error"]), "rad",
+            annotate(f.create_dataset("reference_phase_error", data=result["reference_error"]), "rad",
                       f"the reference's own phase error: rtol {REFERENCE_RTOL:g} against {REFERENCE_RTOL / 10:g} "
                       "(models x gaps)")
-            _annotate(f.create_dataset("min_gap", data=result["min_gap"]), "a",
+            annotate(f.create_dataset("min_gap", data=result["min_gap"]), "a",
                       "smallest gap reached in the converged reference run (models x gaps)")
             f.attrs["probe_time"] = result["probe_time"]
         elif kind == "model_accuracy":
@@ -523,30 +503,30 @@ def write(result: dict, kind: str, study_text: str, path: str, cases: dict | Non
             f.attrs["models"] = [r["model"] for r in rows]
             f.attrs["devices"] = result["devices"]
             f.attrs["device_names"] = result["device_names"]
-            _annotate(f.create_dataset("triplet_gap", data=result["gaps"]), "a", "equal gaps of the triplet")
-            _annotate(f.create_dataset("triplet_reference", data=np.array([TRIPLET_REFERENCE[g] for g in result["gaps"]])),
+            annotate(f.create_dataset("triplet_gap", data=result["gaps"]), "a", "equal gaps of the triplet")
+            annotate(f.create_dataset("triplet_reference", data=np.array([TRIPLET_REFERENCE[g] for g in result["gaps"]])),
                       "mu_t F", "multipole-converged speeds (front, middle) of the pushed triplet")
-            _annotate(f.create_dataset("triplet_speed", data=np.array([r["triplet"] for r in rows])), "mu_t F",
+            annotate(f.create_dataset("triplet_speed", data=np.array([r["triplet"] for r in rows])), "mu_t F",
                       "speeds of the three spheres (models x gaps x spheres)")
-            _annotate(f.create_dataset("triplet_error", data=np.array([r["error_triplet"] for r in rows])), "1",
+            annotate(f.create_dataset("triplet_error", data=np.array([r["error_triplet"] for r in rows])), "1",
                       "relative error of front and middle speeds (models x gaps x 2)")
-            _annotate(f.create_dataset("doublet_speed", data=np.array([r["doublet"] for r in rows])), "mu_t F",
+            annotate(f.create_dataset("doublet_speed", data=np.array([r["doublet"] for r in rows])), "mu_t F",
                       "speed of the pushed touching doublet (gap 1e-6)")
-            _annotate(f.create_dataset("doublet_error", data=np.array([r["error_doublet"] for r in rows])), "1",
+            annotate(f.create_dataset("doublet_error", data=np.array([r["error_doublet"] for r in rows])), "1",
                       "relative error against Stimson & Jeffery, 1/0.645141")
-            _annotate(f.create_dataset("ring_n", data=result["ring_n"]), "none", "N of the regular ring clusters")
-            _annotate(f.create_dataset("ring_frequency", data=np.array([r["ring"] for r in rows])), "Omega_1",
+            annotate(f.create_dataset("ring_n", data=result["ring_n"]), "none", "N of the regular ring clusters")
+            annotate(f.create_dataset("ring_frequency", data=np.array([r["ring"] for r in rows])), "Omega_1",
                       f"Omega_N of the regular cluster with neighbour gap {result['ring_gap']:g} a (models x ring_n)")
-            _annotate(f.create_dataset("ring_error", data=np.array([r["error_ring"] for r in rows])), "1",
+            annotate(f.create_dataset("ring_error", data=np.array([r["error_ring"] for r in rows])), "1",
                       f"relative deviation of Omega_N from the {result['ring_reference']} model (models x ring_n)")
             f.attrs["ring_gap"] = result["ring_gap"]
             f.attrs["ring_reference"] = result["ring_reference"]
             ns = sorted(next(iter(rows[0]["cost"].values()), {}))
-            _annotate(f.create_dataset("cost_n", data=np.array(ns)), "none", "N of the cost measurements")
-            _annotate(f.create_dataset("cost_ensembles", data=np.array(result["cost_ensembles"])), "none",
+            annotate(f.create_dataset("cost_n", data=np.array(ns)), "none", "N of the cost measurements")
+            annotate(f.create_dataset("cost_ensembles", data=np.array(result["cost_ensembles"])), "none",
                       "ensembles per timed launch, per device")
             cost = np.array([[[r["cost"][d][n] for n in ns] for d in result["devices"]] for r in rows])
-            _annotate(f.create_dataset("cost", data=cost), "s",
+            annotate(f.create_dataset("cost", data=cost), "s",
                       "wall time of one velocity evaluation per ensemble (models x devices x cost_n; "
                       "CPU: one thread), median of 5 synchronised repetitions")
         else:
@@ -557,11 +537,11 @@ def write(result: dict, kind: str, study_text: str, path: str, cases: dict | Non
                                      ("error_mean_frequency", "Omega_1", "|<Omega> - reference|, max over ensembles with a value"),
                                      ("error_omega_star", "Omega_1", "|omega* - reference|, max over ensembles with a value (omega* is NaN where the fit did not converge in the window)"),
                                      ("steps", "none", "mean accepted steps per ensemble")):
-                _annotate(f.create_dataset(key, data=np.array([r[key] for r in rows], dtype=float)), units, desc)
+                annotate(f.create_dataset(key, data=np.array([r[key] for r in rows], dtype=float)), units, desc)
             for key in ("mobility", "integrator", "mode", "precision", "label"):
-                _annotate(f.create_dataset(key, data=np.array([r[key] for r in rows], dtype="S32")), "none", key)
-            _annotate(f.create_dataset("ok", data=np.array([r["ok"] for r in rows])), "none", "run ended with status OK")
-            _annotate(f.create_dataset("reference_error", data=np.array([r["reference_error"] for r in rows])),
+                annotate(f.create_dataset(key, data=np.array([r[key] for r in rows], dtype="S32")), "none", key)
+            annotate(f.create_dataset("ok", data=np.array([r["ok"] for r in rows])), "none", "run ended with status OK")
+            annotate(f.create_dataset("reference_error", data=np.array([r["reference_error"] for r in rows])),
                       "Omega_1", "reference (rtol_ref) minus a run at rtol_ref/10: <Omega>, omega*")
             f.attrs["rtol_ref"] = result["rtol_ref"]
 

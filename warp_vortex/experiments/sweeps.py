@@ -73,16 +73,6 @@ so is a file that is not a results file.  Two runs of the same sweep on
 one output at the same time waste work but stay correct: HDF5 file locks
 serialise the writes and a point found finished is not written again.
 A progress line over the grid points is redrawn on stderr.
-
-Test hooks (for the test suite, not a user feature)
----------------------------------------------------
-``WARP_VORTEX_SWEEP_CRASH_AFTER=k`` makes :func:`run_sweep` stop after it
-has written ``k`` points in this call; ``WARP_VORTEX_SWEEP_CRASH_MODE``
-says how: ``raise`` (default; raises :class:`InjectedCrash`), ``kill``
-(SIGKILL to itself), ``raise-mid-write`` / ``kill-mid-write`` (the same,
-while writing the next point: after its datasets, before ``complete``).
-``WARP_VORTEX_SWEEP_DELAY=seconds`` sleeps before each point (to kill a
-run from outside at an arbitrary moment).
 """
 
 from __future__ import annotations
@@ -92,9 +82,7 @@ import difflib
 import inspect
 import itertools
 import math
-import os
 import pathlib
-import signal
 import sys
 import time
 import tomllib
@@ -107,9 +95,6 @@ from ..io.files import check_keys
 from ..model.scene import Scene, perturbed_clusters
 from ..engine.simulate import Status, simulate
 
-CRASH_AFTER_ENV = "WARP_VORTEX_SWEEP_CRASH_AFTER"
-CRASH_MODE_ENV = "WARP_VORTEX_SWEEP_CRASH_MODE"
-DELAY_ENV = "WARP_VORTEX_SWEEP_DELAY"
 
 
 class SweepError(ValueError):
@@ -118,10 +103,6 @@ class SweepError(ValueError):
 
 class OtherSweepError(SweepError):
     """The output was made by a different sweep text: it is neither resumed nor overwritten."""
-
-
-class InjectedCrash(RuntimeError):
-    """Raised by the test hook ``WARP_VORTEX_SWEEP_CRASH_AFTER`` (never in normal use)."""
 
 
 # --------------------------------------------------------------------------- schema
@@ -721,22 +702,6 @@ def _open_for_write(output, wait_s: float = 60.0):
             time.sleep(0.2)
 
 
-def _crash_hook():
-    raw = os.environ.get(CRASH_AFTER_ENV)
-    if raw is None or raw == "":
-        return None, "raise"
-    mode = os.environ.get(CRASH_MODE_ENV, "raise")
-    if mode not in ("raise", "kill", "raise-mid-write", "kill-mid-write"):
-        raise SweepError(f"{CRASH_MODE_ENV} = {mode!r} is unknown")
-    return int(raw), mode
-
-
-def _crash(mode: str, k: int):
-    if mode.startswith("kill"):
-        os.kill(os.getpid(), signal.SIGKILL)
-    raise InjectedCrash(f"test hook {CRASH_AFTER_ENV}={k} ({mode})")
-
-
 def run_sweep(path_or_text, output, device: str | None = None, progress: bool = True) -> SweepReport:
     """Run (or resume) a sweep into the HDF5 file ``output``.
 
@@ -759,8 +724,6 @@ def run_sweep(path_or_text, output, device: str | None = None, progress: bool = 
     except ValueError as err:
         raise SweepError(f"[run] device: {err}") from None
     output = pathlib.Path(output)
-    crash_after, crash_mode = _crash_hook()
-    delay = float(os.environ.get(DELAY_ENV, "0") or 0)
 
     done = _check_existing(output, sweep) if output.exists() else None
     total = len(sweep)
@@ -780,15 +743,10 @@ def run_sweep(path_or_text, output, device: str | None = None, progress: bool = 
         append_session(f, todo[0], dev)
 
     bar = _Bar(total, skipped, progress)
-    written = 0   # points written by this call (the crash hook counts these)
     finished = skipped
     try:
         for i in todo:
-            if crash_after is not None and written >= crash_after and crash_mode in ("raise", "kill"):
-                _crash(crash_mode, crash_after)
             bar.draw(finished, "running " + _point_label(sweep, i))
-            if delay:
-                time.sleep(delay)
             scene = sweep.scenes[i]
             t0 = time.perf_counter()
             initial = sweep.ensembles.initial(scene)
@@ -811,21 +769,15 @@ def run_sweep(path_or_text, output, device: str | None = None, progress: bool = 
                      **({"record_from": sweep.run.record_from} if sweep.run.record_from else {}),
                      "analyses": str_array(sweep.analysis.compute), **dict(sweep.run.engine_options),
                      **sweep.ensembles.attrs()}
-            hook = None
-            if crash_after is not None and written >= crash_after and crash_mode.endswith("mid-write"):
-                def hook(file, group, _mode=crash_mode):
-                    file.flush()
-                    _crash(_mode, crash_after)
             with _open_for_write(output) as f:
                 grp = f.get(f"points/{point_name(i)}")
                 if grp is not None and grp.attrs.get("complete", False):
                     skipped += 1  # finished meanwhile by another run of the same sweep
                 else:
                     write_point(f, i, scene, traj, summaries, stab, spectrum=spec, attrs=attrs,
-                                grid_index=sweep.grid_indices[i], _before_complete=hook)
+                                grid_index=sweep.grid_indices[i])
                     report.computed.append(i)
                     report.failed_ensembles += int(np.sum(traj.status != Status.OK))
-                    written += 1
             if sweep.run.checkpoint_every is not None:
                 from ..io.checkpoints import remove_checkpoint
 
@@ -875,6 +827,6 @@ def _failure_warning():
     return EnsembleFailureWarning
 
 
-__all__ = ["ANALYSES", "Analysis", "Ensembles", "InjectedCrash", "RunSettings", "AnalysisSettings",
+__all__ = ["ANALYSES", "Analysis", "Ensembles", "RunSettings", "AnalysisSettings",
            "Sweep", "SweepError", "SweepReport", "analyse_point", "load_sweep", "parse_sweep", "register_analysis",
            "run_sweep"]

@@ -118,7 +118,8 @@ import h5py
 import numpy as np
 
 from ..checks import checked
-from ..provenance import source_provenance
+from ..provenance import provenance
+from .attributes import annotate, plain
 
 LAYOUT_VERSION = 1
 CREATOR = "warp_vortex.io.results"
@@ -194,14 +195,8 @@ def session_provenance(device: str | None = None) -> dict:
     """Versions, device and revision of the running session (plain str values)."""
     from ..device import runtime as _warp
 
-    dev = _warp.device(device)
-    return {
-        **source_provenance(),
-        "h5py_version": h5py.version.version,
-        "hdf5_version": h5py.version.hdf5_version,
-        "device": str(dev),
-        "device_name": str(dev.name),
-    }
+    return provenance(_warp.device(device), stamp=None, h5py_version=h5py.version.version,
+                      hdf5_version=h5py.version.hdf5_version)
 
 
 # --------------------------------------------------------------------------- writing
@@ -240,17 +235,9 @@ def _summary_values(key: str, item, ensembles: int):
     return values, units, desc, item.attrs
 
 
-def _annotate(ds, units: str, description: str, **attrs):
-    ds.attrs["units"] = units
-    ds.attrs["description"] = description
-    for key, value in attrs.items():
-        ds.attrs[key] = value
-    return ds
-
-
 def _dataset(g, name: str, data, units: str, description: str, attrs=None, **kwargs):
     """Create dataset ``name`` in ``g`` (attribute order kept) with its ``units`` and ``description``."""
-    return _annotate(g.create_dataset(name, data=data, track_order=True, **kwargs), units, description,
+    return annotate(g.create_dataset(name, data=data, track_order=True, **kwargs), units, description,
                      **(attrs or {}))
 
 
@@ -304,8 +291,7 @@ def _positions_chunks(shape, itemsize: int = 8, target: int = 1 << 19) -> tuple:
 
 
 def write_point(file, index: int, scene, traj, summaries: dict, stability=None, *, spectrum=None,
-                attrs: dict | None = None, grid_index=(), compression: str = "gzip",
-                _before_complete=None) -> str:
+                attrs: dict | None = None, grid_index=(), compression: str = "gzip") -> str:
     """Write one finished grid point as ``/points/<index>`` and flush; ``complete = True`` goes last.
 
     Parameters
@@ -328,7 +314,7 @@ def write_point(file, index: int, scene, traj, summaries: dict, stability=None, 
     if not isinstance(file, h5py.File):
         with h5py.File(file, "a") as f:
             return write_point(f, index, scene, traj, summaries, stability, spectrum=spectrum, attrs=attrs,
-                               grid_index=grid_index, compression=compression, _before_complete=_before_complete)
+                               grid_index=grid_index, compression=compression)
     from ..engine.simulate import Status
 
     name = point_name(index)
@@ -423,13 +409,17 @@ def write_point(file, index: int, scene, traj, summaries: dict, stability=None, 
         _write_stability(g, stability)
     if spectrum is not None:
         _write_spectrum(g, *spectrum)
-    if _before_complete is not None:
-        _before_complete(file, g)
-    file.flush()
-    g.attrs["written_at"] = _now()
-    g.attrs["complete"] = True
-    file.flush()
+    mark_complete(file, g)
     return name
+
+
+def mark_complete(file, group) -> None:
+    """Flush what a point's group holds, then stamp it ``written_at`` and ``complete = True`` and flush again:
+    a point is complete only once everything else of it is on disk."""
+    file.flush()
+    group.attrs["written_at"] = _now()
+    group.attrs["complete"] = True
+    file.flush()
 
 
 def _write_stability(g, res) -> None:
@@ -478,17 +468,6 @@ def _write_spectrum(g, omega, a, b, attrs=None) -> None:
 
 # --------------------------------------------------------------------------- reading
 
-def _plain(value):
-    """An attribute value as plain Python (str, int, float, bool, list)."""
-    if isinstance(value, bytes):
-        return value.decode()
-    if isinstance(value, np.ndarray):
-        return [_plain(v) for v in value.tolist()]
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
 def read_scene(group):
     """The Scene stored in a point group's attributes."""
     from ..model.scene import Scene
@@ -496,7 +475,7 @@ def read_scene(group):
     kwargs = {}
     for f in dataclasses.fields(Scene):
         if f.name in group.attrs:   # files written before a Scene field existed get its default
-            v = _plain(group.attrs[f.name])
+            v = plain(group.attrs[f.name])
             kwargs[f.name] = None if v == "None" else v
     return Scene(**kwargs)
 
@@ -552,7 +531,7 @@ class LazyTrajectory:
 def read_trajectory(group, lazy: bool = True):
     """The trajectory of a point group: a :class:`LazyTrajectory`, or (``lazy=False``) a Trajectory: t (T,) in
     tau, positions (T, E, N, 3) in a, status / fail_time (tau) / min_distance (a), each (E,)."""
-    attrs = {k: _plain(v) for k, v in group.attrs.items()}
+    attrs = {k: plain(v) for k, v in group.attrs.items()}
     prov = {k: attrs[k] for k in ("device", "device_name", "warp_vortex_version", "warp_version", "steps_total",
                                   "threads", "rtol", "atol", "simulated_at", "wall_time_s") if k in attrs}
     lt = LazyTrajectory(scene=read_scene(group), t=group["t"], positions=group["positions"], status=group["status"],
@@ -582,7 +561,7 @@ def read_stability(group) -> dict | None:
     if "stability" not in group:
         return None
     g = group["stability"]
-    out = {k: _plain(v) for k, v in g.attrs.items() if k != "description"}
+    out = {k: plain(v) for k, v in g.attrs.items() if k != "description"}
     out.update(eigenvalues=g["eigenvalues"][()], types=np.char.decode(g["types"][()], "utf-8"),
                modes=g["modes"][()], jacobian=g["jacobian"][()])
     return out
@@ -594,7 +573,7 @@ def read_spectrum(group) -> dict | None:
     if "spectrum" not in group:
         return None
     g = group["spectrum"]
-    out = {k: _plain(v) for k, v in g.attrs.items() if k != "description"}
+    out = {k: plain(v) for k, v in g.attrs.items() if k != "description"}
     out.update(omega=g["omega"][()], a=g["a"][()], b=g["b"][()])
     return out
 
@@ -634,7 +613,7 @@ class Results:
     @property
     def provenance(self) -> dict:
         """Root attributes as plain Python values (``grid_axes`` and ``sessions`` parsed from JSON)."""
-        out = {k: _plain(v) for k, v in self.file.attrs.items()}
+        out = {k: plain(v) for k, v in self.file.attrs.items()}
         for key in ("grid_axes", "sessions"):
             if key in out:
                 out[key] = json.loads(out[key])
@@ -643,7 +622,7 @@ class Results:
     @property
     def sweep_text(self) -> str:
         """The full text of the sweep file that made this file."""
-        return _plain(self.file.attrs["sweep_text"])
+        return plain(self.file.attrs["sweep_text"])
 
     @property
     def points_total(self) -> int:
@@ -711,7 +690,7 @@ class Results:
         units.update(radius="a", mobility="none", precision="none", repulsion_strength="F_phi a")
         for i in self.points()[:1]:
             for key, ds in self.group(i).get("summary", {}).items():
-                units[key] = _plain(ds.attrs["units"])
+                units[key] = plain(ds.attrs["units"])
         return units
 
     def summary(self) -> np.ndarray:
@@ -790,7 +769,7 @@ def open_results(path) -> Results:
 
 def describe_attribute(value) -> str:
     """A short one-line rendering of an attribute value (for listings)."""
-    v = _plain(value)
+    v = plain(value)
     if isinstance(v, float):
         return f"{v:.6g}"
     if isinstance(v, str):
