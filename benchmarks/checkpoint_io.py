@@ -1,4 +1,4 @@
-"""Checkpoint I/O of a run kept in S segments: part files (``segments.save_checkpoint``) against rewriting
+"""Checkpoint I/O of a run kept in S segments: part files (``checkpoints.save_checkpoint``) against rewriting
 the whole trajectory so far into one file at each checkpoint (what it did before 8c98697).
 
 Run: python benchmarks/checkpoint_io.py [SEGMENTS FRAMES ENSEMBLES N]   (defaults 40 2000 16 3)
@@ -14,13 +14,13 @@ import h5py
 import numpy as np
 
 import warp_vortex as wv
-from warp_vortex.io import checkpoints as segments
+from warp_vortex.io import checkpoints
 
 
 def rewrite_whole(path, traj, identity):
     with h5py.File(path, "w") as f:
         f.attrs["checkpoint_of"] = identity
-        for name in ("t", "positions", *segments.CHECKPOINT_FIELDS):
+        for name in ("t", "positions", *checkpoints.CHECKPOINT_FIELDS):
             f.create_dataset(name, data=getattr(traj, name))
 
 
@@ -39,7 +39,7 @@ def main(s=40, frames_each=2000, ensembles=16, n=3):
                          min_distance=np.full(ensembles, 3.0), dt=0.01, integrator="rk45", provenance={},
                          steps=np.zeros(ensembles, np.int64), rejected=np.zeros(ensembles, np.int64),
                          next_step=np.full(ensembles, 0.01))
-    for name, save in (("whole trajectory rewritten", rewrite_whole), ("part files", segments.save_checkpoint)):
+    for name, save in (("whole trajectory rewritten", rewrite_whole), ("part files", checkpoints.save_checkpoint)):
         folder = tempfile.mkdtemp()
         path = os.path.join(folder, "run.unfinished")
         wall, written = 0.0, 0
@@ -51,8 +51,8 @@ def main(s=40, frames_each=2000, ensembles=16, n=3):
             wall += time.perf_counter() - start
             written += sum(size for key, size in _files(folder).items() if key not in before)
         size = sum(os.path.getsize(os.path.join(folder, f)) for f in os.listdir(folder))
-        if save is segments.save_checkpoint:
-            assert np.array_equal(segments.load_checkpoint(path, "the run", scene).positions, full.positions)
+        if save is checkpoints.save_checkpoint:
+            assert np.array_equal(checkpoints.load_checkpoint(path, "the run", scene).positions, full.positions)
         print(f"{name}: {s} checkpoints of {frames_each} frames x {ensembles} ensembles x N = {n}: {wall:.2f} s, "
               f"{written / 1e6:.0f} MB written, files of {size / 1e6:.0f} MB at the end")
 

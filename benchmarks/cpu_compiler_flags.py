@@ -23,9 +23,9 @@ import sys
 
 import warp
 
+from warp_vortex.bench.harness import BENCH_LAYOUTS, host_cpu, run_bench
 from warp_vortex.device import runtime as _warp
 from warp_vortex.device.layouts import registers as fast
-from warp_vortex.bench.harness import BENCH_LAYOUTS, host_cpu, run_bench
 from warp_vortex.model.scene import MOBILITY_MODELS
 
 VARIANTS = ("capped", "uncapped")
@@ -80,7 +80,7 @@ def main(argv=None) -> int:
                                     "--variant", variant], capture_output=True, text=True, check=True)
             rows += [{**row, "round": r} for row in json.loads(child.stdout.strip().splitlines()[-1])]
     with open(a.out, "w") as fh:
-        json.dump({"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        json.dump({"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
                    "command": " ".join(sys.argv), **host_cpu(), "cpu_count": os.cpu_count(),
                    "warp_version": warp.__version__, "warp_cpu_compiler_flags": warp.config.cpu_compiler_flags,
                    "uncapped_flags": _warp.cpu_flags_without_slp_cap(), "rows": rows}, fh, indent=1)

@@ -20,8 +20,8 @@ import numpy as np
 
 
 def _runner(n: int, e: int):
-    from warp_vortex.device import runtime as _warp
     from warp_vortex.bench.harness import _Runner, bench_scene
+    from warp_vortex.device import runtime as _warp
 
     run = _Runner(bench_scene(n, "rpy", "float64"), e, _warp.device("cpu"), 1)
     run.rk4(1)

@@ -21,8 +21,8 @@ import time
 
 import numpy as np
 
-from warp_vortex.device import runtime as _warp
 from warp_vortex.bench.harness import _Runner, bench_scene, host_cpu
+from warp_vortex.device import runtime as _warp
 from warp_vortex.provenance import source_provenance
 
 
@@ -74,7 +74,7 @@ def main(argv=None) -> int:
         print(f"N={n:3d} E={a.ensembles}: {a.threads}/1 threads = {row['ratio_median']:.2f} "
               f"[{row['ratio_min']:.2f}, {row['ratio_max']:.2f}] over {a.rounds} rounds; 1 thread "
               f"{np.median(row['rates_1']):.3g} ens-steps/s", flush=True)
-    record = {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+    record = {"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
               "platform": platform.platform(), "processor": platform.processor() or platform.machine(),
               "cpu_count": os.cpu_count(), **host_cpu(), "load_average": os.getloadavg(), **source_provenance(),
               "command": " ".join(sys.argv), "rows": rows}

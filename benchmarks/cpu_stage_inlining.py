@@ -17,8 +17,8 @@ import sys
 
 import warp
 
-from warp_vortex.device.layouts import registers as fast
 from warp_vortex.bench.harness import run_bench
+from warp_vortex.device.layouts import registers as fast
 
 
 def _variant(inline: bool, ns, e: int, threads: int) -> list[dict]:
@@ -54,7 +54,7 @@ def main(argv=None) -> int:
                                capture_output=True, text=True, check=True)
         rows += json.loads(child.stdout.strip().splitlines()[-1])
     with open(a.out, "w") as fh:
-        json.dump({"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        json.dump({"date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
                    "command": " ".join(sys.argv), "machine": platform.machine(), "cpu_count": os.cpu_count(),
                    "warp_version": warp.__version__, "rows": rows}, fh, indent=1)
     for n in ns:

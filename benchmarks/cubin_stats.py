@@ -76,8 +76,8 @@ def kernel_stats(kernel) -> dict:
 
 if __name__ == "__main__":
     wp.config.quiet = True
-    from warp_vortex.device.layouts.registers import register_rk4
     from warp_vortex.device.layouts.lanes import lanes_rk4
+    from warp_vortex.device.layouts.registers import register_rk4
 
     args = sys.argv[1:]
     lanes = "--lanes" in args

@@ -29,9 +29,9 @@ import time
 import numpy as np
 
 import warp_vortex as wv
+from warp_vortex.bench.harness import bench_scene, peer_versions, record_header, run_bench
 from warp_vortex.model import reference as peers
 from warp_vortex.model import stokesian
-from warp_vortex.bench.harness import bench_scene, peer_versions, record_header, run_bench
 
 os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")  # JAX would hold 75 % of the card, CuPy runs out
 DEVICE = os.environ.get("GPU_SESSION_DEVICE", "cuda:0")
@@ -102,7 +102,7 @@ def bench(out: str, ns: str, es: str, precisions: str, layouts: str, models: str
     stamp = record_header(DEVICE, repeats)
 
     def save(row):  # each row as soon as it is measured: a timeout or crash mid-call keeps those measured
-        date = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+        date = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
         with open(f"{out}/bench_rows.jsonl", "a") as fh:
             fh.write(json.dumps({**row, **stamp, **peer_versions(True, cupy), "date": date}) + "\n")
 
@@ -169,8 +169,8 @@ def split(out: str, ns: str, es: str, precisions: str, splits: str = "") -> None
     :func:`warp_vortex.device.layouts.lanes.split_cap`, or those of ``splits`` within it); rows to OUTDIR/split_rows.jsonl."""
     import warp as wp
 
-    from warp_vortex.device.layouts import lanes
     from warp_vortex.bench.harness import format_row
+    from warp_vortex.device.layouts import lanes
 
     chosen = lanes.split_for
     for precision in precisions.split(","):

@@ -33,8 +33,8 @@ def _states(n: int, e: int) -> np.ndarray:
 def rates(a) -> None:
     import jax
 
-    from warp_vortex.model import reference as peers
     from warp_vortex.bench.peers_jax import make_rk4
+    from warp_vortex.model import reference as peers
 
     for n in a.n:
         for e in a.ensembles:

@@ -1,4 +1,4 @@
-"""Cost of joining a run's segments (segments.join, as simulate_in_segments and the limit-cycle
+"""Cost of joining a run's segments (continuation.join, as simulate_in_segments and the limit-cycle
 extensions do): S segments of F frames of E ensembles of N spheres, joined one after another.
 
     python benchmarks/join_cost.py [S] [F] [E] [N]      (defaults 9 5730 200 3: a 5400-tau run,
@@ -12,9 +12,9 @@ import time
 
 import numpy as np
 
-from warp_vortex.model.scene import Scene
-from warp_vortex.io.checkpoints import join
+from warp_vortex.engine.continuation import join
 from warp_vortex.engine.simulate import Trajectory
+from warp_vortex.model.scene import Scene
 
 
 def segment(frames: int, ensembles: int, n: int, scene: Scene) -> Trajectory:

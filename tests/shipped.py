@@ -2,7 +2,6 @@
 
 import numpy as np
 
-
 CONTACT_TO_FAR = 2.0 + np.geomspace(1e-7, 200.0, 400)
 """Centre distances (units a) from a gap of 1e-7 a, below every table's closed-form tail, to 202 a."""
 

@@ -1,4 +1,4 @@
-"""Host-side analysis (warp_vortex.analysis.timeseries) against hand-made trajectories with known answers.
+"""Host-side analysis (warp_vortex.analysis) against hand-made trajectories with known answers.
 
 The synthetic trajectories are built here from closed-form angles
 ``phi_i(tau)`` and radii ``r_i(tau)``; every expected value (frequencies,
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex.analysis import timeseries as an
+import warp_vortex.analysis as an
 
 R = 10.0
 OMEGA = 1.0213  # mean orbital frequency of the synthetic signals, units Omega_1
@@ -149,7 +149,7 @@ def test_angle_keeps_a_cluster_across_the_branch_cut_contiguous():
 
 
 def test_angles_are_the_same_whatever_block_of_frames_they_are_unwrapped_in(monkeypatch):
-    """angle() and radial_displacement() go through a run in blocks of an.BLOCK_ELEMENTS: with blocks of
+    """angle() and radial_displacement() go through a run in blocks of an.frames.BLOCK_ELEMENTS: with blocks of
     1 frame, 7 frames and the whole run the results agree bit for bit (so an ensemble's numbers do not
     depend on the batch, whose size sets the blocks); the angles are the generating ones (random turns of
     up to 3 rad per frame, forwards and backwards) plus a constant whole number of turns (1e-9 rad), and
@@ -161,7 +161,7 @@ def test_angles_are_the_same_whatever_block_of_frames_they_are_unwrapped_in(monk
     traj = make_traj(t, phi, r)
     got = {}
     for block in (1, 7 * 15, 10**9):
-        monkeypatch.setattr(an, "BLOCK_ELEMENTS", block)
+        monkeypatch.setattr(an.frames, "BLOCK_ELEMENTS", block)
         got[block] = an.angle(traj), an.radial_displacement(traj)
     for block in (1, 7 * 15):
         np.testing.assert_array_equal(got[block][0], got[10**9][0])
@@ -344,7 +344,7 @@ def test_transition_time_of_a_ramp_from_omega_n(monkeypatch):
     assert abs(lc.mean_frequency[0] - (om_n + d_om)) < 1e-9
     assert lc.onset[0] > tau_c
     assert abs(lc.transition_time[0] - tau_c) < 1e-3
-    monkeypatch.setattr(an, "BLOCK_ELEMENTS", 7)  # the sliding mean in blocks of 7 frames: the same crossing
+    monkeypatch.setattr(an.frames, "BLOCK_ELEMENTS", 7)  # the sliding mean in blocks of 7 frames: the same crossing
     assert an.limit_cycle(traj).transition_time[0] == lc.transition_time[0]
 
 

@@ -70,8 +70,8 @@ def test_cycle_output_holds_the_printed_numbers_and_the_trajectory_they_come_fro
 
     import numpy as np
 
+    import warp_vortex.analysis as analysis
     from warp_vortex import open_results
-    from warp_vortex.analysis import timeseries as analysis
 
     out = tmp_path / "cycle.h5"
     assert cli.main(["cycle", "--rtol", "1e-6", "--quiet", "-o", str(out)]) == 0
@@ -141,18 +141,18 @@ def test_an_interrupted_cycle_output_goes_on_from_its_checkpoint(tmp_path, capsy
     import numpy as np
 
     from warp_vortex import open_results
-    from warp_vortex.io import checkpoints as segments
+    from warp_vortex.io import checkpoints
 
     command = ["cycle", "--rtol", "1e-6", "--quiet", "--ensembles", "2", "-o"]
     assert cli.main(command + [str(tmp_path / "whole.h5")]) == 0
     out = tmp_path / "cycle.h5"
-    save = segments.save_checkpoint
+    save = checkpoints.save_checkpoint
 
     def save_then_stop(path, traj, identity):
         save(path, traj, identity)
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(segments, "save_checkpoint", save_then_stop)
+    monkeypatch.setattr(checkpoints, "save_checkpoint", save_then_stop)
     assert cli.main(command + [str(out)]) == 130
     assert "cycle.h5.unfinished keeps the run so far" in capsys.readouterr().err
     assert not out.exists() and (tmp_path / "cycle.h5.unfinished").exists()
@@ -161,7 +161,7 @@ def test_an_interrupted_cycle_output_goes_on_from_its_checkpoint(tmp_path, capsy
     assert "unfinished run" in shown and "frames in 1 part files" in shown
     tau, frames = re.search(r"tau 0\.\.(\S+) in (\d+) frames, 2 ensembles of N = 3", shown).groups()
     assert frames == "5731" and float(tau) == pytest.approx(600.0, abs=0.06)  # 600 tau of frames every 6 degrees
-    monkeypatch.setattr(segments, "save_checkpoint", save)
+    monkeypatch.setattr(checkpoints, "save_checkpoint", save)
     assert cli.main(["cycle", "--rtol", "1e-6", "--quiet", "--ensembles", "2", "--seed", "1", "-o", str(out)]) == 2
     assert "holds the unfinished run of other options" in capsys.readouterr().err
     assert cli.main(command + [str(out)]) == 0
@@ -307,9 +307,9 @@ def test_subcommand_help(command):
 
 def test_bench_help_names_every_layout_and_the_cpu_choice():
     """The --layout help states the layouts a bench accepts and the CPU limits ``auto`` applies."""
-    from warp_vortex.device.layouts import registers as fast
-    from warp_vortex.device.layouts import packed
     from warp_vortex.bench.harness import BENCH_LAYOUTS
+    from warp_vortex.device.layouts import packed
+    from warp_vortex.device.layouts import registers as fast
 
     res = subprocess.run([sys.executable, "-m", "warp_vortex", "bench", "--help"], capture_output=True, text=True,
                          env=os.environ | {"COLUMNS": "1000"})
@@ -356,8 +356,8 @@ def test_cpu_reference_kernel_does_the_multiply_adds_it_is_credited_with(precisi
     (summed here in NumPy), for every chain count tried."""
     import warp as wp
 
-    from warp_vortex.device import runtime as _warp
     from warp_vortex.bench import cpu_reference
+    from warp_vortex.device import runtime as _warp
 
     for chains in cpu_reference.CHAINS:
         out = wp.zeros(5, dtype=_warp.scalar_type(precision), device="cpu")
@@ -472,8 +472,8 @@ def test_bench_flags_rows_whose_ensembles_froze():
     import numpy as np
 
     import warp_vortex as wv
-    from warp_vortex.device import runtime as _warp
     from warp_vortex.bench.harness import format_row
+    from warp_vortex.device import runtime as _warp
     from warp_vortex.engine.timing import TimedEnsembles
 
     scene = wv.Scene(3, 10.0, 10.0)
@@ -533,10 +533,10 @@ def test_array_module_peer_runs_the_numpy_code_on_another_module():
     import numpy as np
 
     import warp_vortex as wv
-    from warp_vortex.device import runtime as _warp
-    from warp_vortex.model import reference as peers
     from warp_vortex.bench.harness import _array_peer_rate
+    from warp_vortex.device import runtime as _warp
     from warp_vortex.engine.timing import TimedEnsembles
+    from warp_vortex.model import reference as peers
 
     scene = wv.Scene(3, 10.0, 10.0)
     run = TimedEnsembles(scene, 8, _warp.device("cpu"), 1)
@@ -580,10 +580,10 @@ def test_a_peer_out_of_device_memory_is_recorded_not_fatal(monkeypatch):
     import pytest
 
     import warp_vortex as wv
-    from warp_vortex.device import runtime as _warp  # peers_jax imports JAX only in make_rk4
     from warp_vortex.bench import harness as bench
-    from warp_vortex.model import reference as peers
     from warp_vortex.bench import peers_jax
+    from warp_vortex.device import runtime as _warp  # peers_jax imports JAX only in make_rk4
+    from warp_vortex.model import reference as peers
 
     def fake_make_rk4(n, model, precision, radius, k, w, m, batch="leading", **options):
         def call(q, dt, steps):
@@ -616,8 +616,8 @@ def test_the_jax_peer_in_each_layout_follows_the_numpy_peer():
     import pytest
 
     pytest.importorskip("jax")
-    from warp_vortex.model import reference as peers
     from warp_vortex.bench.peers_jax import BATCH_AXES, make_rk4
+    from warp_vortex.model import reference as peers
 
     rng = np.random.default_rng(3)
     phi = np.linspace(0.0, 2.0 * np.pi, 5, endpoint=False)

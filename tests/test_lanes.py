@@ -14,14 +14,13 @@ import warp as wp
 
 import warp_vortex as wv
 from warp_vortex.device import runtime as _warp
-from warp_vortex.device.layouts import lanes
 from warp_vortex.device.evaluate import scene_arguments, scene_kernels
+from warp_vortex.device.layouts import lanes, registers
 from warp_vortex.device.layouts.registers import register_rk4
-from warp_vortex.engine.tableaus import tableau
-from warp_vortex.model.scene import perturbed_clusters
-from warp_vortex.device.layouts import registers
 from warp_vortex.engine.stepper import EnsembleState
+from warp_vortex.engine.tableaus import tableau
 from warp_vortex.engine.trajectory import Status
+from warp_vortex.model.scene import perturbed_clusters
 
 E = 9  # a multiple of no G below (G = 16, 10, 6, 4, 7 for N = 2, 3, 5, 8, 17): the last block is partly masked
 DTAU = 0.02

@@ -9,11 +9,10 @@ import pytest
 
 import warp_vortex as wv
 from warp_vortex.device import runtime as _warp
-from warp_vortex.device.layouts import packed
 from warp_vortex.device.evaluate import scene_arguments, scene_kernels
+from warp_vortex.device.layouts import choice, packed
 from warp_vortex.device.layouts.registers import register_rk4
 from warp_vortex.engine.tableaus import tableau
-from warp_vortex.device.layouts import choice
 from warp_vortex.engine.trajectory import Status
 
 from .test_lanes import result, workspace

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex.io import results
 from warp_vortex.engine.simulate import Status, Trajectory
+from warp_vortex.io import results
 
 SCENE = wv.Scene(3, 10.0, 10.0)
 

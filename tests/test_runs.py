@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex.experiments import cycle_runs as runs
-from warp_vortex.io import checkpoints as segments
 from warp_vortex.cli.sweeps import show_lines
+from warp_vortex.engine import continuation
+from warp_vortex.experiments import cycle_runs as runs
+from warp_vortex.io import checkpoints
 
 SCENE = wv.Scene(3, 10.0, 10.0)
 T_END = 900.0
@@ -97,7 +98,7 @@ def test_joined_trajectory_keeps_failed_ensembles_frozen():
         first = wv.simulate(scene, x0, 5.0, record_every=10)
     with pytest.warns(wv.EnsembleFailureWarning):  # the frozen pair overlaps again at once
         more = wv.simulate(scene, first.positions[-1], 5.0, record_every=10)
-    joined = segments.join(first, more)
+    joined = continuation.join(first, more)
     assert joined.status[1] == wv.Status.OVERLAP and joined.fail_time[1] == first.fail_time[1]
     np.testing.assert_array_equal(joined.positions[-1, 1], first.positions[-1, 1])
     np.testing.assert_allclose(joined.t[-1], 10.0, rtol=1e-12)
@@ -115,7 +116,7 @@ def test_joins_grow_one_buffer_and_leave_earlier_trajectories_as_they_were():
         pieces.append(run(pieces[-1].positions[-1], frames))
     chain = [pieces[0]]
     for more in pieces[1:]:
-        chain.append(segments.join(chain[-1], more))
+        chain.append(continuation.join(chain[-1], more))
     concatenated = np.concatenate([pieces[0].positions] + [p.positions[1:] for p in pieces[1:]])
     for k, traj in enumerate(chain):
         np.testing.assert_array_equal(traj.positions, concatenated[:len(traj.t)])
@@ -124,7 +125,7 @@ def test_joins_grow_one_buffer_and_leave_earlier_trajectories_as_they_were():
     assert np.shares_memory(chain[3].positions, chain[1].positions)  # grown in place, not copied
     start, left, right = chain[1], run(chain[1].positions[-1], 2), run(chain[1].positions[-1] * 1.01, 3)
     kept = start.positions.copy()
-    a, b = segments.join(start, left), segments.join(start, right)
+    a, b = continuation.join(start, left), continuation.join(start, right)
     np.testing.assert_array_equal(a.positions[len(start.t):], left.positions[1:])
     np.testing.assert_array_equal(b.positions[len(start.t):], right.positions[1:])
     np.testing.assert_array_equal(start.positions, kept)
@@ -142,11 +143,11 @@ def test_a_run_in_segments_does_not_simulate_its_failed_ensembles_again(integrat
     options = {"integrator": integrator, "record_every": 10, **({"rtol": 1e-8} if integrator == "rk45" else {})}
     with pytest.warns(wv.EnsembleFailureWarning):
         whole = wv.simulate(scene, x0, 8.0, **options)
-    counts, simulate = [], segments.simulate
-    monkeypatch.setattr(segments, "simulate",
+    counts, simulate = [], continuation.simulate
+    monkeypatch.setattr(continuation, "simulate",
                         lambda sc, x, *a, **k: (counts.append(len(x)), simulate(sc, x, *a, **k))[1])
     with pytest.warns(wv.EnsembleFailureWarning) as caught:
-        parts = segments.simulate_in_segments(scene, x0, 8.0, 2.0, **options)
+        parts = continuation.simulate_in_segments(scene, x0, 8.0, 2.0, **options)
     assert counts == [2, 1, 1, 1] and len(caught) == 1
     np.testing.assert_array_equal(parts.status, whole.status)
     np.testing.assert_array_equal(parts.fail_time, whole.fail_time)
@@ -155,7 +156,7 @@ def test_a_run_in_segments_does_not_simulate_its_failed_ensembles_again(integrat
     np.testing.assert_allclose(parts.positions[:, 0], whole.positions[:, 0], rtol=0, atol=1e-12)
     counts.clear()
     with pytest.warns(wv.EnsembleFailureWarning):
-        dead = segments.simulate_in_segments(scene, collide[None], 8.0, 2.0, **options)
+        dead = continuation.simulate_in_segments(scene, collide[None], 8.0, 2.0, **options)
     assert counts == [1] and dead.positions.shape[0] == whole.positions.shape[0]
     np.testing.assert_array_equal(dead.positions[:, 0], whole.positions[:, 1])
     assert dead.fail_time[0] == whole.fail_time[1] and dead.steps[0] == whole.steps[1]
@@ -167,7 +168,7 @@ def test_a_run_continued_from_its_last_frame_with_next_step_is_the_longer_run(in
     """Twelve frames, then eighteen more from the last frame with the controller's next step, against one
     run of thirty frames: same frames to rounding (the step goes through reduced units and back), same step
     counts."""
-    from warp_vortex.io.checkpoints import continued, join
+    from warp_vortex.engine.continuation import continued, join
 
     x0 = wv.perturbed_clusters(SCENE, 5, 0.05, seed=1)
     dt, every = (0.01, 10) if integrator == "rk4" else (0.05, 2)
@@ -201,12 +202,12 @@ def test_a_checkpointed_limit_cycle_run_resumed_after_an_interruption_ends_as_th
         pass
 
     def stop_after_first(traj):
-        segments.save_checkpoint(path, traj, "the run")
+        checkpoints.save_checkpoint(path, traj, "the run")
         raise Stop
 
     with pytest.raises(Stop):
         runs.limit_cycle_run(SCENE, checkpoint=stop_after_first, **kwargs)
-    kept = segments.load_checkpoint(path, "the run", SCENE)
+    kept = checkpoints.load_checkpoint(path, "the run", SCENE)
     assert kept.t[-1] == pytest.approx(40.0, rel=1e-3)
     resumed = runs.limit_cycle_run(SCENE, resume=kept, checkpoint=seen.append, **kwargs)
     np.testing.assert_array_equal(resumed.traj.positions, whole.traj.positions)
@@ -215,7 +216,7 @@ def test_a_checkpointed_limit_cycle_run_resumed_after_an_interruption_ends_as_th
     with pytest.raises(ValueError, match="does not start where this run starts"):
         runs.limit_cycle_run(SCENE, resume=kept, **{**kwargs, "seed": 5})
     with pytest.raises(ValueError, match="holds the unfinished run of other options"):
-        segments.load_checkpoint(path, "another run", SCENE)
+        checkpoints.load_checkpoint(path, "another run", SCENE)
     with pytest.raises(ValueError, match="max_steps is invalid for a run in segments"):
         runs.limit_cycle_run(SCENE, checkpoint=seen.append, max_steps=10, **kwargs)
 
@@ -247,7 +248,7 @@ def test_a_limit_cycle_run_that_keeps_only_its_window_has_the_same_numbers_and_r
         pass
 
     def save(traj, stop_at=None):
-        segments.save_checkpoint(path, traj, "the run")
+        checkpoints.save_checkpoint(path, traj, "the run")
         saves.append((len(traj.t), sorted(p.name for p in tmp_path.iterdir())))
         if len(saves) == stop_at:
             raise Stop
@@ -256,7 +257,7 @@ def test_a_limit_cycle_run_that_keeps_only_its_window_has_the_same_numbers_and_r
         runs.limit_cycle_run(scene, keep_transient=False, checkpoint=lambda traj: save(traj, 2), **kwargs)
     assert saves[0][0] == saves[1][0] == 1  # 0..300 and 300..600 tau: only the segments' last frames are kept
     assert saves[1][1] == ["cycle.h5.unfinished", "cycle.h5.unfinished.frames-1"]  # frames-0 dropped, deleted
-    kept = segments.load_checkpoint(path, "the run", scene)
+    kept = checkpoints.load_checkpoint(path, "the run", scene)
     resumed = runs.limit_cycle_run(scene, keep_transient=False, resume=kept, checkpoint=save, **kwargs)
     seen = []
     whole = runs.limit_cycle_run(scene, keep_transient=False, checkpoint=seen.append, **kwargs)
@@ -268,7 +269,7 @@ def test_a_limit_cycle_run_that_keeps_only_its_window_has_the_same_numbers_and_r
     assert max(len(t.t) for t in seen) <= len(window.traj.t) + 1  # never more than the window's frames
     for frames in (whole.traj.positions, resumed.traj.positions):  # nor holds the frames it dropped
         assert frames.base is None or frames.ctypes.data == frames.base.ctypes.data
-    final = segments.load_checkpoint(path, "the run", scene)
+    final = checkpoints.load_checkpoint(path, "the run", scene)
     frame = whole.traj.t[1] - whole.traj.t[0]
     assert final.t[0] > whole.traj.t[0] - 300.0 - frame and final.t[-1] == whole.traj.t[-1]  # one segment more
 
@@ -281,35 +282,35 @@ def test_a_checkpoint_writes_each_frame_once_and_survives_an_interruption_betwee
     whole = wv.simulate(SCENE, x0, 1.1, dt=0.01, record_every=10)
     upto = lambda k: dataclasses.replace(whole, t=whole.t[:k], positions=whole.positions[:k])
     path = str(tmp_path / "run.unfinished")
-    segments.save_checkpoint(path, upto(5), "the run")
+    checkpoints.save_checkpoint(path, upto(5), "the run")
     first_part = tmp_path / "run.unfinished.frames-0"
     inode = first_part.stat().st_ino
-    segments.save_checkpoint(path, upto(9), "the run")
+    checkpoints.save_checkpoint(path, upto(9), "the run")
 
     def stop_at_main_file(target):
         if target == path:
             raise KeyboardInterrupt
         return original(target)
 
-    original = segments.written_beside
-    monkeypatch.setattr(segments, "written_beside", stop_at_main_file)
+    original = checkpoints.written_beside
+    monkeypatch.setattr(checkpoints, "written_beside", stop_at_main_file)
     with pytest.raises(KeyboardInterrupt):
-        segments.save_checkpoint(path, upto(12), "the run")
-    monkeypatch.setattr(segments, "written_beside", original)
-    kept = segments.load_checkpoint(path, "the run", SCENE)
+        checkpoints.save_checkpoint(path, upto(12), "the run")
+    monkeypatch.setattr(checkpoints, "written_beside", original)
+    kept = checkpoints.load_checkpoint(path, "the run", SCENE)
     np.testing.assert_array_equal(kept.positions, whole.positions[:9])
     np.testing.assert_array_equal(kept.t, whole.t[:9])
-    segments.save_checkpoint(path, upto(12), "the run")
+    checkpoints.save_checkpoint(path, upto(12), "the run")
     counts = []
     for k in range(3):
         with h5py.File(tmp_path / f"run.unfinished.frames-{k}", "r") as part:
             counts.append(len(part["t"]))
     assert counts == [5, 4, 3] and first_part.stat().st_ino == inode
-    np.testing.assert_array_equal(segments.load_checkpoint(path, "the run", SCENE).positions, whole.positions)
+    np.testing.assert_array_equal(checkpoints.load_checkpoint(path, "the run", SCENE).positions, whole.positions)
     (tmp_path / "run.unfinished.frames-1").unlink()
     with pytest.raises(ValueError, match="frames-1, which is missing"):
-        segments.load_checkpoint(path, "the run", SCENE)
-    segments.remove_checkpoint(path)
+        checkpoints.load_checkpoint(path, "the run", SCENE)
+    checkpoints.remove_checkpoint(path)
     assert list(tmp_path.iterdir()) == []
     with h5py.File(path, "w") as f:  # a checkpoint of the one-file layout (before part files)
         f.attrs.update({"checkpoint_of": "the run", "dt": whole.dt, "integrator": whole.integrator,
@@ -317,11 +318,11 @@ def test_a_checkpoint_writes_each_frame_once_and_survives_an_interruption_betwee
         for name in ("t", "positions", "status", "fail_time", "min_distance", "steps"):
             f.create_dataset(name, data=getattr(upto(9), name))
     with pytest.warns(UserWarning, match="other code wrote it"):
-        np.testing.assert_array_equal(segments.load_checkpoint(path, "the run", SCENE).positions, whole.positions[:9])
+        np.testing.assert_array_equal(checkpoints.load_checkpoint(path, "the run", SCENE).positions, whole.positions[:9])
     shown = show_lines(path)
     assert f"tau 0..{whole.t[8]:g} in 9 frames, 2 ensembles of N = 3" in shown[1] and "one-file" in shown[2]
-    segments.save_checkpoint(path, upto(12), "the run")
-    np.testing.assert_array_equal(segments.load_checkpoint(path, "the run", SCENE).positions, whole.positions)
+    checkpoints.save_checkpoint(path, upto(12), "the run")
+    np.testing.assert_array_equal(checkpoints.load_checkpoint(path, "the run", SCENE).positions, whole.positions)
     shown = show_lines(path)
     assert f"tau 0..{whole.t[11]:g} in 12 frames" in shown[1] and "in 1 part files" in shown[2]
 
@@ -336,17 +337,17 @@ def test_a_checkpoint_of_a_run_that_dropped_its_first_frames_starts_afresh_and_s
     whole = wv.simulate(SCENE, x0, 1.1, dt=0.01, record_every=10)
     frames = lambda a, b: dataclasses.replace(whole, t=whole.t[a:b], positions=whole.positions[a:b])
     path = str(tmp_path / "run.unfinished")
-    segments.save_checkpoint(path, frames(0, 5), "the run")
-    original = segments.written_beside
-    monkeypatch.setattr(segments, "written_beside",
+    checkpoints.save_checkpoint(path, frames(0, 5), "the run")
+    original = checkpoints.written_beside
+    monkeypatch.setattr(checkpoints, "written_beside",
                         lambda target: (_ for _ in ()).throw(KeyboardInterrupt) if target == path else original(target))
     with pytest.raises(KeyboardInterrupt):
-        segments.save_checkpoint(path, frames(7, 12), "the run")
-    monkeypatch.setattr(segments, "written_beside", original)
-    np.testing.assert_array_equal(segments.load_checkpoint(path, "the run", SCENE).positions, whole.positions[:5])
-    segments.save_checkpoint(path, frames(7, 12), "the run")
+        checkpoints.save_checkpoint(path, frames(7, 12), "the run")
+    monkeypatch.setattr(checkpoints, "written_beside", original)
+    np.testing.assert_array_equal(checkpoints.load_checkpoint(path, "the run", SCENE).positions, whole.positions[:5])
+    checkpoints.save_checkpoint(path, frames(7, 12), "the run")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.unfinished", "run.unfinished.frames-1"]
-    kept = segments.load_checkpoint(path, "the run", SCENE)
+    kept = checkpoints.load_checkpoint(path, "the run", SCENE)
     np.testing.assert_array_equal(kept.positions, whole.positions[7:12])
     np.testing.assert_array_equal(kept.t, whole.t[7:12])
     assert f"tau {whole.t[7]:g}..{whole.t[11]:g} in 5 frames" in show_lines(path)[1]

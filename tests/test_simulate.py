@@ -252,8 +252,8 @@ def test_cpu_kernels_with_the_exponent_compiled_in_match_the_numpy_peer(exponent
     """Neighbours 0.26 a apart, so that the repulsion (x^(m-1) unrolled at compile time) matters: the
     register kernel and the packed one (what auto runs on the CPU at N = 4) agree with the NumPy peer
     to 1e-12 after 50 RK4 steps of 8 ensembles."""
-    from warp_vortex.model import reference as peers
     from warp_vortex.bench.harness import DEFAULT_DT, check_against_numpy
+    from warp_vortex.model import reference as peers
 
     scene = wv.Scene(4, 1.6, 10.0, repulsion_strength=1e-3, repulsion_exponent=exponent)
     x0 = wv.perturbed_clusters(scene, 8, 0.01, seed=0)[..., :2]  # the states the check starts from

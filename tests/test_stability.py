@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex.analysis import stability as st
+from warp_vortex.analysis import linear_stability as st
 
 
 def paper_table(n):

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex.model import stokesian as sd
 from warp_vortex.device import stokesian as stokesian_device
+from warp_vortex.model import stokesian as sd
 
 from . import reference as ref
 from .shipped import assert_table_current

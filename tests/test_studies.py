@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-import warp_vortex.analysis.timeseries  # noqa: F401
+import warp_vortex.analysis  # noqa: F401
 import warp_vortex.experiments.cycle_runs  # noqa: F401
 from warp_vortex import provenance as revision
 from warp_vortex.experiments import studies

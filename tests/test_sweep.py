@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex.io import results
-from warp_vortex.experiments import sweeps as sweep
 from warp_vortex.cli import sweeps as sweep_cli
+from warp_vortex.experiments import sweeps as sweep
 from warp_vortex.experiments.sweeps import SweepError, parse_sweep, run_sweep
+from warp_vortex.io import results
 
 from . import crashes
 from .crashes import InjectedCrash
@@ -220,8 +220,8 @@ def test_unavailable_device_is_refused_before_any_work(tmp_path, no_work):
 
 
 def test_missing_analysis_module_fails_only_the_analyses_that_need_it(monkeypatch):
-    monkeypatch.setitem(sys.modules, "warp_vortex.analysis.timeseries", None)   # import now fails
-    with pytest.raises(SweepError, match="limit_cycle.*warp_vortex.analysis.timeseries"):
+    monkeypatch.setitem(sys.modules, "warp_vortex.analysis", None)   # import now fails
+    with pytest.raises(SweepError, match="limit_cycle.*warp_vortex.analysis"):
         parse_sweep(sweep_text(analysis="compute = ['stability', 'limit_cycle']\n"))
     sw = parse_sweep(sweep_text(analysis="compute = ['stability']\n"))
     assert sw.analysis.compute == ("stability",)
@@ -230,7 +230,7 @@ def test_missing_analysis_module_fails_only_the_analyses_that_need_it(monkeypatc
 # --------------------------------------------------------------------------- round trip
 
 def test_sweep_round_trip(reference, sweep_file):
-    from warp_vortex.analysis import timeseries as analysis
+    import warp_vortex.analysis as analysis
 
     sw = sweep.load_sweep(sweep_file)
     with results.open_results(reference) as res:
@@ -499,12 +499,12 @@ def test_a_point_interrupted_between_checkpoints_resumes_and_ends_as_the_uninter
     point 1's run so far in OUT.h5.point-1.unfinished; the same call again finishes, removes it, and stores
     the trajectories of an uninterrupted checkpointed sweep bit for bit, and those of a sweep in one go to
     rounding."""
-    from warp_vortex.io import checkpoints as segments
+    from warp_vortex.io import checkpoints
 
     text = CHECKPOINTED + "checkpoint_every = 2.0\n"
     run_sweep(text, tmp_path / "whole.h5", progress=False)
     run_sweep(CHECKPOINTED, tmp_path / "plain.h5", progress=False)
-    save, calls = segments.save_checkpoint, []
+    save, calls = checkpoints.save_checkpoint, []
 
     def save_then_stop(path, traj, identity):
         save(path, traj, identity)
@@ -512,7 +512,7 @@ def test_a_point_interrupted_between_checkpoints_resumes_and_ends_as_the_uninter
         if path.endswith("point-1.unfinished"):
             raise KeyboardInterrupt
 
-    monkeypatch.setattr(segments, "save_checkpoint", save_then_stop)
+    monkeypatch.setattr(checkpoints, "save_checkpoint", save_then_stop)
     out = tmp_path / "out.h5"
     with pytest.raises(KeyboardInterrupt):
         run_sweep(text, out, progress=False)
@@ -523,7 +523,7 @@ def test_a_point_interrupted_between_checkpoints_resumes_and_ends_as_the_uninter
     assert shown[1].startswith(f"  running when interrupted: {calls[-1]} keeps tau 0..{38 * 6.0 / 115:g} ")
     assert not (tmp_path / "out.h5.point-0.unfinished").exists()
     again = []
-    monkeypatch.setattr(segments, "save_checkpoint", lambda *args: (save(*args), again.append(args[0])))
+    monkeypatch.setattr(checkpoints, "save_checkpoint", lambda *args: (save(*args), again.append(args[0])))
     report = run_sweep(text, out, progress=False)
     assert report.computed == [1] and again == [calls[-1]] * 3  # goes on from the first segment
     assert not list(tmp_path.glob("out.h5.point-*"))  # nor any of its part files
@@ -542,10 +542,10 @@ def test_record_from_stores_the_last_frames_of_the_full_sweep_in_one_go_and_in_c
     window = "[analysis]\ncompute = ['mean_frequency']\nstart = 4.5\n"
     run_sweep(CHECKPOINTED + window, tmp_path / "full.h5", progress=False)
     run_sweep(CHECKPOINTED + "record_from = 4.0\n" + window, tmp_path / "kept.h5", progress=False)
-    run_sweep(CHECKPOINTED + "record_from = 4.0\ncheckpoint_every = 2.0\n" + window, tmp_path / "segments.h5",
+    run_sweep(CHECKPOINTED + "record_from = 4.0\ncheckpoint_every = 2.0\n" + window, tmp_path / "continuation.h5",
               progress=False)
     with results.open_results(tmp_path / "full.h5") as full, results.open_results(tmp_path / "kept.h5") as kept, \
-            results.open_results(tmp_path / "segments.h5") as parts:
+            results.open_results(tmp_path / "continuation.h5") as parts:
         for i in (0, 1):
             whole, tail, pieces = (f.trajectory(i).load() for f in (full, kept, parts))
             first = len(whole.t) - len(tail.t)
@@ -557,13 +557,13 @@ def test_record_from_stores_the_last_frames_of_the_full_sweep_in_one_go_and_in_c
                 np.testing.assert_allclose(f.point_summary(i)["mean_frequency"],
                                            full.point_summary(i)["mean_frequency"], rtol=1e-12)
                 assert f.group(i).attrs["record_from"] == 4.0
-    assert not list(tmp_path.glob("segments.h5.point-*"))
+    assert not list(tmp_path.glob("continuation.h5.point-*"))
 
 
 def test_a_trajectory_read_from_a_results_file_continues_as_the_longer_run(tmp_path):
     """An adaptive point stores next_step: continued from the file's last frame for 50 more frames, it matches
     a sweep of the run twice as long (100 frames) to rounding, with the same step counts."""
-    from warp_vortex.io.checkpoints import continued, join
+    from warp_vortex.engine.continuation import continued, join
 
     short = (CHECKPOINTED.replace("radius = [10.0, 12.0]", "radius = 10.0")
              .replace("t_end = 6.0", "t_end = 3.0\ndt = 0.02"))  # whole frames of 0.06: one grid for both

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex.model import twobody
 from warp_vortex.device import twobody as twobody_device
+from warp_vortex.model import twobody
 
 from . import reference as ref
 from .shipped import assert_table_current

@@ -6,21 +6,33 @@ Units: sphere radius ``a = 1``, Stokes mobility ``mu_t = 1``, drive
 ``F_phi = 1``; reduced time ``tau = Omega_1 t = t / R``.
 """
 
-from .version import __version__
-
+from .analysis import (
+    Stability,
+    angle,
+    angular_velocity,
+    characteristic_frequency,
+    cycle_type,
+    fit_harmonics,
+    harmonic_ratios,
+    limit_cycle,
+    mean_frequency,
+    mode_perturbation,
+    passings,
+    spectrum,
+    stability,
+    stability_many,
+)
 from .device import runtime as _warp  # noqa: F401  (configures Warp before any kernel is defined)
 from .device.evaluate import mobility_matrix, regular_frequency, velocities
+from .engine.simulate import DEFAULT_DT, EnsembleFailureWarning, Status, Trajectory, simulate
 from .engine.tableaus import TABLEAUS, Tableau
+from .experiments.cycle_runs import CycleRun, limit_cycle_run
 from .model.mobility import mobility_models
 from .model.scene import Scene, TwoBodyWarning, default_repulsion_strength, perturbed_clusters, regular_cluster
-from .analysis.timeseries import (angle, angular_velocity, characteristic_frequency, cycle_type, fit_harmonics,
-                       harmonic_ratios, limit_cycle, mean_frequency, passings, spectrum)
-from .analysis.stability import Stability, mode_perturbation, stability, stability_many
-from .engine.simulate import DEFAULT_DT, EnsembleFailureWarning, Status, Trajectory, simulate
-from .experiments import cycle_runs as runs  # noqa: E402  (limit-cycle runs; needs the names above)
+from .version import __version__
 
 __all__ = [
-    "DEFAULT_DT", "EnsembleFailureWarning", "Scene", "TwoBodyWarning", "Status", "TABLEAUS", "Tableau", "Trajectory",
+    "__version__", "CycleRun", "limit_cycle_run", "DEFAULT_DT", "EnsembleFailureWarning", "Scene", "TwoBodyWarning", "Status", "TABLEAUS", "Tableau", "Trajectory",
     "default_repulsion_strength", "mobility_matrix", "mobility_models", "perturbed_clusters",
     "regular_cluster", "regular_frequency", "simulate", "velocities",
     "Stability", "mode_perturbation", "stability", "stability_many",

@@ -66,6 +66,6 @@ def provenance(dev=None, *, stamp: str | None = "created", **extra) -> dict:
     if dev is not None:
         out.update(device=str(dev), device_name=str(dev.name))
     if stamp is not None:
-        out[stamp] = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+        out[stamp] = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
     out.update(extra)
     return out

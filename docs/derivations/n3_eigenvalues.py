@@ -2,7 +2,7 @@
 
 Run: python docs/derivations/n3_eigenvalues.py
 
-Uses the linearised equations of warp_vortex.analysis.stability (derived by hand and
+Uses the linearised equations of warp_vortex.analysis.linear_stability (derived by hand and
 checked against the numeric Jacobian of the Warp velocity field): each pair
 term is (3 / 4X) times a function of Phi = Phi_ij, with X = 2 R sin(Phi/2).
 For N = 3 the Jacobian is block-circulant; the Fourier mode q = 0, 1, 2

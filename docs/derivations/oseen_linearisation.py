@@ -12,7 +12,7 @@ For the pair term of sphere j acting on sphere 0,
 derivatives with respect to (rho_0, phi_0, rho_j, phi_j) at rest, each
 multiplied by X = |p0 - pj| = 2 R sin(Phi / 2), in terms of c = cos Phi and
 s = sin Phi.  These are the coefficients implemented in
-warp_vortex.analysis.stability.oseen_jacobian.
+warp_vortex.analysis.linear_stability.oseen_jacobian.
 """
 
 import sympy as sp
@@ -42,7 +42,7 @@ X = 2 * R * sp.sin(Phi / 2)
 c, s = sp.symbols("c s")
 
 for name, g in (("g_rho", g_rho), ("g_phi", g_phi)):
-    print(f"{name} at rest * X:", sp.simplify(sp.trigsimp((g.subs(rest) * X))))
+    print(f"{name} at rest * X:", sp.simplify(sp.trigsimp(g.subs(rest) * X)))
     for var in (r0, f0, rj, fj):
         expr = sp.simplify(sp.diff(g, var).subs(rest) * X)
         expr = sp.simplify(expr.rewrite(sp.cos))

@@ -10,7 +10,7 @@ import warnings
 import numpy as np
 
 import warp_vortex as wv
-from warp_vortex.analysis.timeseries import angle
+from warp_vortex.analysis import angle
 from warp_vortex.experiments.cycle_runs import RECORD_INTERVAL, limit_cycle_run
 from warp_vortex.experiments.studies import probe_starts
 

@@ -9,7 +9,6 @@ same RK4 step on the same machine, after a check that both agree to
 
 from __future__ import annotations
 
-import concurrent.futures
 import json
 import os
 import platform
@@ -17,17 +16,16 @@ import sys
 import time
 
 import numpy as np
-import warp as wp
 
 from ..device import runtime as _warp
-from . import cpu_reference
-from ..model import reference as peers
 from ..engine.simulate import KERNEL_LAYOUTS
 from ..engine.stepper import DEFAULT_DT, host_threads
 from ..engine.timing import TimedEnsembles, calibrated_times
-from ..io.files import written_beside
+from ..io.resumable import written_beside
+from ..model import reference as peers
 from ..model.scene import Scene
 from ..provenance import provenance
+from . import cpu_reference
 
 
 def bench_scene(n: int, model: str, precision: str) -> Scene:

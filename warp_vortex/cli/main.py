@@ -12,8 +12,8 @@ import time
 import numpy as np
 
 from ..checks import at_least, positive_real
-from .dispatch import dispatch
 from ..io.files import check_keys, check_output
+from .dispatch import dispatch
 
 
 def _add_scene_arguments(p: argparse.ArgumentParser, n=3, radius=10.0, stiffness=10.0, precision=True):
@@ -77,7 +77,7 @@ def _run_as_sweep(args, scene, tolerances: dict) -> str:
               "ensembles": {"count": args.ensembles, "perturbation": "random", "amplitude": args.amplitude,
                             "seed": args.seed},
               "run": run, "analysis": {"compute": ["mean_frequency"], "start": 0.5 * args.t_end}}
-    from ..analysis.timeseries import frames_in_window
+    from ..analysis import frames_in_window
     from ..engine.simulate import step_plan
 
     frames, dtau = step_plan(args.t_end, args.dt, args.record_every)
@@ -95,7 +95,7 @@ def _say_kept(checkpoint: str) -> None:
 
 
 def _run(args) -> int:
-    from ..analysis.timeseries import frames_in_window, mean_frequency
+    from ..analysis import frames_in_window, mean_frequency
     from ..device.evaluate import regular_frequency
     from ..engine.simulate import simulate
     from ..engine.trajectory import Status
@@ -115,8 +115,8 @@ def _run(args) -> int:
     print(f"ensembles: {args.ensembles} regular clusters perturbed by {args.amplitude:g} (seed {args.seed})")
     start = time.perf_counter()
     if args.output:
-        from ..io.results import open_results
         from ..experiments.sweeps import OtherSweepError, run_sweep
+        from ..io.results import open_results
 
         check_output(args.output, "-o")
         try:
@@ -165,7 +165,7 @@ def _run(args) -> int:
 
 
 def _stability(args) -> int:
-    from ..analysis.stability import METHODS, TYPES, stability_many
+    from ..analysis.linear_stability import METHODS, TYPES, stability_many
 
     if args.method not in METHODS:
         raise ValueError(f"method = {args.method!r} is unknown; allowed: {', '.join(METHODS)}")
@@ -201,8 +201,8 @@ CYCLE_IDENTITY = ("n", "radius", "stiffness", "mobility", "repulsion_strength", 
 
 
 def _cycle(args) -> int:
-    from ..io import checkpoints as segments
     from ..experiments.cycle_runs import limit_cycle_run
+    from ..io import checkpoints
 
     scene = _scene(args)
     tolerances = _tolerances(args)
@@ -215,10 +215,10 @@ def _cycle(args) -> int:
         unfinished = f"{args.output}.unfinished"
         identity = json.dumps({name: getattr(args, name) for name in CYCLE_IDENTITY}
                               | ({"window_only": True} if args.window_only else {}))
-        resume = segments.load_checkpoint(unfinished, identity, scene)
+        resume = checkpoints.load_checkpoint(unfinished, identity, scene)
         if resume is not None:
             print(f"resuming {unfinished}: tau 0..{resume.t[-1]:g} already computed")
-        checkpoint = lambda traj: segments.save_checkpoint(unfinished, traj, identity)
+        checkpoint = lambda traj: checkpoints.save_checkpoint(unfinished, traj, identity)
     try:
         result = limit_cycle_run(scene, count=args.ensembles, amplitude=args.amplitude, seed=args.seed,
                                  t_end=args.t_end, device=args.device, progress=not args.quiet,
@@ -239,7 +239,7 @@ def _cycle(args) -> int:
     print("\n".join(result.table()))
     if args.output:
         result.write(args.output, f"# written by: {args.command_line}\n# (a limit-cycle run, not a sweep file)\n")
-        segments.remove_checkpoint(unfinished)
+        checkpoints.remove_checkpoint(unfinished)
         print(f"wrote {args.output} (warp-vortex show {args.output})")
     return 0 if traj.ok.all() else 1
 

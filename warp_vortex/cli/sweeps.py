@@ -220,8 +220,8 @@ def show_lines(path, group: str | None = None, points: int = 1, rows: int = 40, 
         n_done, total = len(res.points()), res.points_total
         out.append(f"{path}: warp_vortex results, layout_version {prov.get('layout_version')}, "
                    f"{n_done} of {total} points complete")
-        from ..io.checkpoints import checkpoint_extent
         from ..experiments.sweeps import unfinished_points
+        from ..io.checkpoints import checkpoint_extent
 
         for partial in unfinished_points(path):
             with h5py.File(partial, "r") as kept:

@@ -34,7 +34,8 @@ import functools
 import warp as wp
 
 from . import physics
-from .kernels import (STATUS_MAX_STEPS, STATUS_OK, STATUS_STEP_TOO_SMALL, kernels)
+from .kernels import STATUS_MAX_STEPS, STATUS_OK, STATUS_STEP_TOO_SMALL, kernels
+
 
 @functools.cache
 def adaptive_kernels(precision: str, model: str, repulsion: bool):

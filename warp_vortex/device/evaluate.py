@@ -7,12 +7,12 @@ import functools
 import numpy as np
 import warp as wp
 
+from ..model.mobility import MODELS
+from ..model.scene import Scene, min_pair_distance, regular_cluster
 from . import runtime as _warp
 from . import stokesian as stokesian_device
 from .kernels import kernels
-from ..model.mobility import MODELS
 from .physics import TABLE_LOADERS
-from ..model.scene import Scene, min_pair_distance, regular_cluster
 
 
 def distinct_centres(p: np.ndarray) -> None:

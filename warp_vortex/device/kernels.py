@@ -1,4 +1,5 @@
-"""Cached factories for the device kernels of one (precision, model, repulsion) choice.
+"""The device functions every kernel layout shares, and the one-shot kernels, of one (precision, model,
+repulsion) choice.
 
 The state of E ensembles of N spheres lives in ``wp.array2d(dtype=vec2)`` of
 shape (E, N): the motion stays in the plane z = 0, so only (x, y) is stored
@@ -15,9 +16,9 @@ import functools
 
 import warp as wp
 
+from ..model.mobility import MODELS
 from . import physics
 from . import stokesian as stokesian_device
-from ..model.mobility import MODELS
 from .runtime import scalar_type
 
 STATUS_OK = 0
@@ -33,11 +34,11 @@ def kernels(precision: str, model: str, repulsion: bool):
 
     Returns a namespace with the kernels ``velocity`` (one evaluation for E
     ensembles), ``velocity_varying`` (the same with scene parameters per
-    ensemble), ``explicit_rk`` (fused explicit Runge-Kutta steps driven by a
-    Butcher tableau, recording frames), ``initial_check`` and
+    ensemble), ``initial_check`` and
     ``mobility_blocks`` (3x3 blocks of the mobility matrix of one 3D
     configuration); the device functions shared with :mod:`warp_vortex.device.layouts.registers`
-    and :mod:`warp_vortex.device.adaptive` (``velocity_into``, ``rk_stages``,
+    and :mod:`warp_vortex.device.adaptive` and the tableau kernel of :mod:`warp_vortex.device.layouts.arrays`
+    (``velocity_into``, ``rk_stages``,
     ``check_state``, ``pair_mobility(r, inv_r, table)``,
     ``pair_repulsion(d, W, m)``,
     ``pair_velocities(d, r, inv_r, f_i, f_j, table)``,
@@ -184,58 +185,6 @@ def kernels(precision: str, model: str, repulsion: bool):
         velocity_into(q, force, out, 0, e, p[0], p[1], p[2], exponent, table)
 
     @wp.kernel(enable_backward=False, module="unique")
-    def explicit_rk(
-        q: wp.array2d(dtype=vec2),
-        stage_q: wp.array2d(dtype=vec2),
-        force: wp.array2d(dtype=vec2),
-        k: wp.array3d(dtype=vec2),
-        a: wp.array2d(dtype=scalar),
-        b: wp.array(dtype=scalar),
-        dt: scalar,
-        steps_per_frame: int,
-        start_time: scalar,
-        frames: wp.array3d(dtype=vec2),
-        status: wp.array(dtype=wp.int32),
-        fail_time: wp.array(dtype=scalar),
-        min_distance: wp.array(dtype=scalar),
-        ring_radius: scalar,
-        trap_constant: scalar,
-        strength: scalar,
-        exponent: int,
-        table: wp.array(dtype=scalar),
-    ):
-        """Advance ensemble e by frames.shape[0] * steps_per_frame steps of size dt.
-
-        Writes the state after each ``steps_per_frame`` steps to ``frames``.
-        A step whose result overlaps or is not finite is not taken: the
-        ensemble keeps its last valid state, its status and the (physical)
-        time of the failing step are set, and it stays frozen.
-        """
-        e = wp.tid()
-        n = q.shape[1]
-        stages = b.shape[0]
-        for frame in range(frames.shape[0]):
-            if status[e] == STATUS_OK:
-                for s in range(steps_per_frame):
-                    rk_stages(q, stage_q, force, k, a, dt, stages, e, ring_radius, trap_constant, strength,
-                              exponent, table)
-                    for i in range(n):
-                        x = q[e, i]
-                        for l in range(stages):
-                            x = x + (dt * b[l]) * k[l, e, i]
-                        stage_q[e, i] = x
-                    code, r_min = check_state(stage_q, e)
-                    if code != STATUS_OK:
-                        status[e] = code
-                        fail_time[e] = start_time + scalar(frame * steps_per_frame + s) * dt
-                        break
-                    min_distance[e] = wp.min(min_distance[e], r_min)
-                    for i in range(n):
-                        q[e, i] = stage_q[e, i]
-            for i in range(n):
-                frames[frame, e, i] = q[e, i]
-
-    @wp.kernel(enable_backward=False, module="unique")
     def initial_check(
         q: wp.array2d(dtype=vec2),
         status: wp.array(dtype=wp.int32),
@@ -278,6 +227,6 @@ def kernels(precision: str, model: str, repulsion: bool):
     ns.velocity_into, ns.check_state, ns.pair_mobility = velocity_into, check_state, pair_mobility
     ns.pair_repulsion, ns.pair_velocities, ns.rk_stages = pair_repulsion, pair_velocities, rk_stages
     ns.hydro, ns.manybody, ns.force_columns = hydro, manybody, force_columns
-    ns.velocity, ns.velocity_varying, ns.explicit_rk, ns.initial_check, ns.mobility_blocks = (
-        velocity, velocity_varying, explicit_rk, initial_check, mobility_blocks)
+    ns.velocity, ns.velocity_varying, ns.initial_check, ns.mobility_blocks = (
+        velocity, velocity_varying, initial_check, mobility_blocks)
     return ns

@@ -22,14 +22,14 @@ constant leaks into a float64 kernel.
 
 
 import functools
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import warp as wp
 
 from . import stokesian as stokesian_device
 from .twobody import packed_table, twobody_pair
-
 
 _INVERSE_SQRT = """#if defined(__CUDA_ARCH__)
 return rsqrt(x);

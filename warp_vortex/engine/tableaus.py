@@ -1,7 +1,7 @@
 """Integration methods as data (Butcher tableaus), as in scipy's ``_ivp/rk.py``.
 
 One device kernel per family turns any tableau into a fused step: fixed-step
-explicit methods (:mod:`warp_vortex.device.kernels`, ``explicit_rk``), adaptive
+explicit methods (:func:`warp_vortex.device.layouts.arrays.tableau_kernel`), adaptive
 embedded pairs (:mod:`warp_vortex.device.adaptive`, ``explicit``) and the
 linearly implicit Rosenbrock method ``ros2`` (:mod:`warp_vortex.device.adaptive`).
 """

@@ -31,15 +31,15 @@ import time
 
 import numpy as np
 
-from ..analysis import timeseries as analysis
+from .. import analysis
+from ..analysis.linear_stability import stability
 from ..checks import positive_real
 from ..device.evaluate import regular_frequency
-from ..engine.tableaus import tableau
-from ..analysis.stability import stability
-from ..io.files import written_beside
-from ..model.scene import Scene, perturbed_clusters
-from ..io.checkpoints import compacted, extended, frames_done, kept_from, resumable, simulate_in_segments
+from ..engine.continuation import compacted, extended, frames_done, kept_from, resumable, simulate_in_segments
 from ..engine.simulate import DEFAULT_DT, Trajectory, simulate, step_plan
+from ..engine.tableaus import tableau
+from ..io.resumable import written_beside
+from ..model.scene import Scene, perturbed_clusters
 
 LIMIT_CYCLE_RUN = {"integrator": "rk45", "rtol": 1e-8, "atol": 1e-10}
 RECORD_INTERVAL = 6 * DEFAULT_DT

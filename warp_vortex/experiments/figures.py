@@ -251,7 +251,7 @@ def mode_theory(scene, eigenvalue, mode_vector, amplitude: float, phase: float, 
 
 
 def _fig_unstable_mode(res, fig):
-    from ..analysis.stability import co_rotating_coordinates
+    from ..analysis.linear_stability import co_rotating_coordinates
 
     pts = [p for p in _points(res, "stability", "unstable-mode") if _attr(p[2], "perturbation") == "mode"]
     if not pts:
@@ -310,7 +310,7 @@ def _fig_unstable_mode(res, fig):
 # --------------------------------------------------------------------------- 3. dynamic transition
 
 def _transition_data(res, i, scene, g):
-    from ..analysis.timeseries import angle
+    from ..analysis import angle
     from ..device.evaluate import regular_frequency
 
     e = _pick_ensemble(g, earliest=True)
@@ -564,7 +564,7 @@ def _fig_cluster_frequencies(res, fig):
 
 def velocity_table(res, pts):
     """Per point: (R, K, <Omega> mean, velocity min, velocity max, periodic ensembles) from the trajectories."""
-    from ..analysis.timeseries import limit_cycle
+    from ..analysis import limit_cycle
 
     rows = []
     for i, scene, g in pts:
@@ -622,7 +622,7 @@ def _fig_limit_cycle_velocity(res, fig):
 # --------------------------------------------------------------------------- 8. four spheres
 
 def _snapshots(res, i, scene, g, count):
-    from ..analysis.timeseries import angle, limit_cycle
+    from ..analysis import angle, limit_cycle
 
     traj = res.trajectory(i).load()
     t = traj.t

@@ -39,19 +39,18 @@ marked.
 from __future__ import annotations
 
 import json
-import os
-import time
 import warnings
 
 import numpy as np
 
-from ..analysis import timeseries as analysis
+from .. import analysis
 from ..checks import positive_integer, positive_real
-from ..io.attributes import annotate, plain
-from ..io.files import check_input, check_keys, check_output, load_toml, written_beside
-from .cycle_runs import RECORD_INTERVAL, limit_cycle_run
-from ..model.scene import Scene, default_repulsion_strength
 from ..engine.simulate import DEFAULT_DT, EnsembleFailureWarning, Status, simulate
+from ..io.attributes import annotate
+from ..io.files import check_input, check_keys, check_output, load_toml
+from ..io.resumable import Cases, written_beside
+from ..model.scene import Scene, default_repulsion_strength
+from .cycle_runs import RECORD_INTERVAL, limit_cycle_run
 
 WARM_UP_WINDOW = 16 * RECORD_INTERVAL
 """Reduced time of the short run of each speed-accuracy configuration before the timed one (the fewest
@@ -59,87 +58,6 @@ frames the harmonic fit takes, and more): the timed cost excludes compiling and 
 
 REFERENCE_RTOL = 1e-10
 """rtol of the stability map's adaptive rk45 reference over the probe (atol = rtol / 100, in a)."""
-
-
-class Cases:
-    """The finished cases of a study, kept beside its output while it runs so that nothing computed is lost.
-
-    ``case(key, compute)`` returns the value of ``compute()`` (numbers, strings, lists and dicts of them)
-    after a JSON round trip, so a fresh and a resumed run hand the study the same types.  Each new value is
-    written to ``/cases`` of ``OUTPUT.unfinished`` (a study file with ``complete = False``, created with the
-    first case) before the next case starts; the output itself is untouched until the study ends and
-    :meth:`finish` removes the unfinished file.  Running the same study text again resumes from it (with a
-    warning if another revision of the code computed its cases).  The finished output keeps its cases too:
-    the same study text on a complete output computes nothing and writes the same numbers (and figure)
-    again.  With ``output=None`` nothing is written.
-    """
-
-    def __init__(self, output: str | None = None, text: str = "", kind: str = "", progress=None):
-        self.path = None if output is None else f"{output}.unfinished"
-        self.text, self.kind, self.done = text, kind, {}
-        if self.path is None:
-            return
-        import h5py
-
-        from ..provenance import source_provenance
-
-        if not os.path.exists(self.path):
-            self._finished(output, progress)
-            return
-        with h5py.File(self.path, "r") as f:
-            if f.attrs.get("study_text") != text:
-                raise ValueError(f"{self.path} holds the unfinished cases of a different study text; remove it "
-                                 "or choose another output")
-            self.done = {k: json.loads(v) for k, v in f["cases"].attrs.items()}
-            before = {k: str(f.attrs.get(k, "")) for k in ("git_revision", "source_sha256", "warp_vortex_version",
-                                                           "warp_version")}
-        now = {k: str(v) for k, v in source_provenance().items() if k in before}
-        changed = [f"{k} {before[k] or '?'} -> {now[k] or '?'}" for k in before if before[k] != now.get(k, "")]
-        if changed:
-            warnings.warn(f"resuming {self.path}: its {len(self.done)} cases were computed by other code "
-                          f"({'; '.join(changed)}); remove it to compute every case with this one", stacklevel=3)
-        if progress:
-            progress(f"resuming {self.path}: {len(self.done)} cases already computed")
-
-    def _finished(self, output: str, progress) -> None:
-        """Take the cases of a complete ``output`` of the same study text (none where it is another's)."""
-        import h5py
-
-        if not os.path.exists(output):
-            return
-        with h5py.File(output, "r") as f:
-            if f.attrs.get("study_text") != self.text or not f.attrs.get("complete", False) or "cases" not in f:
-                return
-            self.done = {k: json.loads(v) for k, v in f["cases"].attrs.items()}
-        if progress:
-            progress(f"{output} already holds this study ({len(self.done)} cases): nothing to compute, writing "
-                     "it again from its cases")
-
-    def case(self, key: str, compute):
-        if key not in self.done:
-            text = json.dumps(plain(compute()))
-            if self.path is not None:
-                self._store(key, text)
-            self.done[key] = json.loads(text)
-        return self.done[key]
-
-    def _store(self, key: str, text: str) -> None:
-        import h5py
-
-        from ..provenance import provenance
-
-        with h5py.File(self.path, "a") as f:
-            if "cases" not in f:
-                f.attrs.update({"study": self.kind, "study_text": self.text, "complete": False, **provenance(),
-                                "unfinished": "the attributes of /cases are the finished cases (JSON each); run "
-                                              "the same study file again with the same output to compute the rest"})
-                f.create_group("cases")
-            f["cases"].attrs[key] = text
-
-    def finish(self) -> None:
-        """Remove the unfinished file (the final output has been written)."""
-        if self.path is not None and os.path.exists(self.path):
-            os.remove(self.path)
 
 
 def _scene(spec: dict, **changes) -> Scene:
@@ -374,9 +292,9 @@ def model_accuracy(study: dict, progress=print, cases: Cases | None = None) -> d
     ``ring_reference``, default "stokesian", the most complete model here).
     ``cases``: where the finished models are kept and found again (:class:`Cases`).
     """
-    from ..engine.timing import TimedEnsembles, calibrated_times
     from ..device import runtime as _warp
     from ..device.evaluate import regular_frequency
+    from ..engine.timing import TimedEnsembles, calibrated_times
 
     cases = cases or Cases()
     cfg = study["accuracy"]

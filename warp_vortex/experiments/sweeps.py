@@ -55,7 +55,7 @@ Analyses (:data:`ANALYSES`; :func:`register_analysis` adds more):
 ``stability`` (per scene), ``mean_frequency``, ``limit_cycle``,
 ``characteristic_frequency``, ``harmonic_ratios``, ``cycle_type``,
 ``passings`` (per ensemble, into ``summary/``) and ``spectrum``.  All but
-``stability`` use :mod:`warp_vortex.analysis.timeseries`, imported only when such an
+``stability`` use :mod:`warp_vortex.analysis`, imported only when such an
 analysis is requested; if it is missing, the sweep is refused before any
 work.  ``min_gap`` is always stored.
 
@@ -87,14 +87,13 @@ import sys
 import time
 import tomllib
 import warnings
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
+from ..engine.simulate import Status, simulate
 from ..io.files import check_keys
 from ..model.scene import Scene, perturbed_clusters
-from ..engine.simulate import Status, simulate
-
 
 
 class SweepError(ValueError):
@@ -154,7 +153,7 @@ class Ensembles:
         """The (E, N, 3) initial positions for ``scene``."""
         if self.perturbation == "random":
             return perturbed_clusters(scene, self.count, self.amplitude, self.seed)
-        from ..analysis.stability import mode_perturbation
+        from ..analysis.linear_stability import mode_perturbation
 
         out = []
         for e in range(self.count):
@@ -415,7 +414,7 @@ def parse_sweep(text: str, source: str = "<text>") -> Sweep:
     for i, s in enumerate(scenes):
         if not 0 <= particle < s.n:
             raise SweepError(f"[analysis] particle = {particle} is invalid at grid point {i} (n = {s.n})")
-    from ..analysis.stability import METHODS
+    from ..analysis.linear_stability import METHODS
 
     method = an.get("stability_method", "numeric")
     if method not in METHODS:
@@ -470,9 +469,9 @@ class Analysis:
 
     ``kind``: ``"summary"`` (``compute`` returns field -> (E,) array for the
     ``summary/`` group, fields named in ``fields``), ``"stability"`` (returns
-    a :class:`~warp_vortex.analysis.stability.Stability`) or ``"spectrum"`` (returns
+    a :class:`~warp_vortex.analysis.linear_stability.Stability`) or ``"spectrum"`` (returns
     ``(omega, a, b, attrs)``).  ``compute(traj, settings, device)``.
-    ``requires`` names functions of :mod:`warp_vortex.analysis.timeseries` it needs.
+    ``requires`` names functions of :mod:`warp_vortex.analysis` it needs.
     """
 
     name: str
@@ -497,7 +496,7 @@ def register_analysis(analysis: Analysis) -> Analysis:
 def _analysis_module():
     import importlib
 
-    return importlib.import_module("warp_vortex.analysis.timeseries")
+    return importlib.import_module("warp_vortex.analysis")
 
 
 def _require(spec: Analysis) -> None:
@@ -506,11 +505,11 @@ def _require(spec: Analysis) -> None:
     try:
         mod = _analysis_module()
     except ImportError as err:
-        raise SweepError(f"[analysis] compute: {spec.name!r} needs the module warp_vortex.analysis.timeseries, which cannot "
+        raise SweepError(f"[analysis] compute: {spec.name!r} needs the module warp_vortex.analysis, which cannot "
                          f"be imported ({err})") from None
     missing = [f for f in spec.requires if not hasattr(mod, f)]
     if missing:
-        raise SweepError(f"[analysis] compute: {spec.name!r} needs warp_vortex.analysis.timeseries."
+        raise SweepError(f"[analysis] compute: {spec.name!r} needs warp_vortex.analysis."
                          f"{', '.join(missing)}, which is not available")
 
 
@@ -547,7 +546,7 @@ def _spectrum(traj, s, device):
 
 
 def _stability(traj, s, device):
-    from ..analysis.stability import stability
+    from ..analysis.linear_stability import stability
 
     return stability(traj.scene, s.stability_method, device=device)
 
@@ -714,7 +713,7 @@ def run_sweep(path_or_text, output, device: str | None = None, progress: bool = 
     ``complete`` last, before the next starts.  Returns a :class:`SweepReport`.
     """
     from ..device import runtime as _warp
-    from ..io.results import str_array, append_session, create_results, point_name, write_point
+    from ..io.results import append_session, create_results, point_name, str_array, write_point
 
     start = time.perf_counter()
     sweep = _coerce(path_or_text)
@@ -808,7 +807,8 @@ def _checkpointed_point(sweep: Sweep, output, i: int, scene, initial, options: d
     from the checkpoint an interrupted run left."""
     import hashlib
 
-    from ..io.checkpoints import load_checkpoint, save_checkpoint, simulate_in_segments
+    from ..engine.continuation import simulate_in_segments
+    from ..io.checkpoints import load_checkpoint, save_checkpoint
 
     path = _point_checkpoint(output, i)
     identity = f"point {i} of the sweep text with sha256 {hashlib.sha256(sweep.text.encode()).hexdigest()}"

@@ -1,8 +1,6 @@
 """The commands' input and output files, checked before any computing; the errors name the option and the path."""
 
-import contextlib
 import difflib
-import os
 import pathlib
 import tomllib
 
@@ -44,14 +42,3 @@ def check_keys(table: str, given, allowed, source, error=ValueError) -> None:
             close = difflib.get_close_matches(str(key), list(allowed), n=1)
             raise error(f"{table}.{key} in {source} is unknown; allowed keys: {', '.join(allowed)}"
                         + (f" (did you mean {close[0]}?)" if close else ""))
-
-
-@contextlib.contextmanager
-def written_beside(path):
-    """Yield ``PATH.writing`` to write ``path``'s new content into (any stale one removed first), and rename it
-    onto ``path`` when the block ends without an error: a reader never sees a half-written file at ``path``."""
-    partial = f"{path}.writing"
-    if os.path.exists(partial):
-        os.remove(partial)
-    yield partial
-    os.replace(partial, path)

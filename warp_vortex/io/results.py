@@ -148,10 +148,10 @@ class Field:
 SUMMARY_FIELDS: dict[str, Field] = {
     "min_gap": Field("a", "smallest surface gap min_distance - 2a reached during the run (negative: overlap)"),
     "mean_frequency": Field(UNITS_FREQUENCY, "mean orbital frequency <Omega>/Omega_1: least-squares slope of the "
-                            "mean unwrapped polar angle over the window (warp_vortex.analysis.timeseries.mean_frequency); "
+                            "mean unwrapped polar angle over the window (warp_vortex.analysis.mean_frequency); "
                             "NaN for failed ensembles"),
     "limit_cycle": Field("1", "True where the relative coordinates (r_i/R - 1, phi_i - mean phi) return "
-                         "periodically within the tolerance (warp_vortex.analysis.timeseries.limit_cycle)", "bool"),
+                         "periodically within the tolerance (warp_vortex.analysis.limit_cycle)", "bool"),
     "regular": Field("1", "True where no relative coordinate moves by more than the tolerance over the second "
                      "half of the window: a rigidly rotating cluster", "bool"),
     "period": Field("tau", "labelled period of the limit cycle (every sphere back in its own role); "
@@ -162,15 +162,15 @@ SUMMARY_FIELDS: dict[str, Field] = {
                              "Omega_N to the limit-cycle frequency; NaN where not periodic or not seen"),
     "onset": Field("tau", "first Poincare-section crossing of the periodic tail; NaN where not periodic"),
     "omega_star": Field(UNITS_FREQUENCY, "characteristic frequency omega* of phi_p(tau) - <Omega> tau: fundamental "
-                        "of a harmonic least-squares fit (warp_vortex.analysis.timeseries.characteristic_frequency); NaN where "
+                        "of a harmonic least-squares fit (warp_vortex.analysis.characteristic_frequency); NaN where "
                         "no relative motion or fundamental is found"),
     "harmonic_ratio_2": Field("1", "amplitude of the 2nd harmonic of phi_p(tau) - <Omega> tau over the fundamental's "
-                              "(warp_vortex.analysis.timeseries.harmonic_ratios)"),
+                              "(warp_vortex.analysis.harmonic_ratios)"),
     "harmonic_ratio_3": Field("1", "amplitude of the 3rd harmonic over the fundamental's"),
     "cycle_type": Field("none", "kind of long-time motion: regular, drafting, passing, worm, irregular or failed "
-                        "(warp_vortex.analysis.timeseries.cycle_type)", "S9"),
+                        "(warp_vortex.analysis.cycle_type)", "S9"),
     "passings": Field("1", "number of order changes along the ring (pairs crossing equal polar angle) in the "
-                      "window (warp_vortex.analysis.timeseries.passings)", "int64"),
+                      "window (warp_vortex.analysis.passings)", "int64"),
 }
 """Every per-ensemble summary field this layout knows, in the order of :meth:`Results.summary` columns."""
 
@@ -188,7 +188,7 @@ class Summary:
 # --------------------------------------------------------------------------- provenance
 
 def _now() -> str:
-    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="microseconds")
+    return datetime.datetime.now(datetime.UTC).isoformat(timespec="microseconds")
 
 
 def session_provenance(device: str | None = None) -> dict:
@@ -302,7 +302,7 @@ def write_point(file, index: int, scene, traj, summaries: dict, stability=None, 
     traj : the :class:`~warp_vortex.engine.simulate.Trajectory` of its E ensembles.
     summaries : name -> (E,) array (a name of :data:`SUMMARY_FIELDS`) or :class:`Summary`.
         ``min_gap`` is added from ``traj.min_distance`` when absent.
-    stability : a :class:`~warp_vortex.analysis.stability.Stability`, or None.
+    stability : a :class:`~warp_vortex.analysis.linear_stability.Stability`, or None.
     spectrum : None or ``(omega (F,), a (F, E), b (F, E), attrs)`` for the ``spectrum`` group.
     attrs : extra point attributes (run settings, ensemble recipe).
     grid_index : per-axis indices of the point.
@@ -423,7 +423,7 @@ def mark_complete(file, group) -> None:
 
 
 def _write_stability(g, res) -> None:
-    from ..analysis.stability import TYPES
+    from ..analysis.linear_stability import TYPES
 
     sg = g.create_group("stability", track_order=True)
     sg.attrs["description"] = ("linear stability of the regular cluster of this scene (warp_vortex.stability): "
@@ -452,7 +452,7 @@ def _write_stability(g, res) -> None:
 def _write_spectrum(g, omega, a, b, attrs=None) -> None:
     sg = g.create_group("spectrum", track_order=True)
     sg.attrs["description"] = ("Fourier cosine/sine coefficients of phi_p(tau) - <Omega> tau "
-                               "(warp_vortex.analysis.timeseries.spectrum), phase referred to tau = 0")
+                               "(warp_vortex.analysis.spectrum), phase referred to tau = 0")
     for key, value in (attrs or {}).items():
         sg.attrs[key] = value
     om = _dataset(sg, "omega", np.asarray(omega, dtype=np.float64), UNITS_FREQUENCY,

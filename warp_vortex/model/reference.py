@@ -8,7 +8,6 @@ for the CuPy peer on a GPU, the same math on device arrays.
 
 import numpy as np
 
-
 PEER_MODELS = ("none", "oseen", "rpy")
 """The models the NumPy (and JAX) peers implement."""
 

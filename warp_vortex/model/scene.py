@@ -136,7 +136,7 @@ class Scene:
         """Radial spring constant ``K_r = K F_phi / R`` in units ``F_phi / a``."""
         return self.stiffness / self.radius
 
-    def replace(self, **changes) -> "Scene":
+    def replace(self, **changes) -> Scene:
         """A copy with some fields changed (validated again)."""
         if "repulsion_exponent" in changes and "repulsion_strength" not in changes:
             changes["repulsion_strength"] = None

@@ -460,7 +460,7 @@ def _singular_part(xi):
     return a / xi + b * L + c * xi * L
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _exact_rows_at(s_tuple):
     s = np.array(s_tuple)
     return _functions_to_rows(resistance_functions(s))

@@ -105,8 +105,6 @@ from fractions import Fraction
 from math import comb
 
 import numpy as np
-from scipy.linalg import solve_banded
-from scipy.special import comb as _comb_float
 
 __all__ = [
     "DEGREE", "K_SERIES", "NSEG_NEAR", "S_JOIN", "S_SERIES", "XI_MIN",
@@ -149,6 +147,8 @@ def _recurrence_float(kmax: int, kind: str):
         P[1, o, o] = V[1, o, o] = 1.0
     else:
         Q[1, o, o] = 1.0
+    from scipy.special import comb as _comb_float
+
     n_ = np.arange(N + 1, dtype=float)[None, :]
     s_ = np.arange(kmax + 2, dtype=float)[:, None]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -437,6 +437,8 @@ def _tridiagonal(sub, dia, sup, rhs):
     ab[0, 1:] = sup[:-1]
     ab[1] = dia
     ab[2, :-1] = sub[1:]
+    from scipy.linalg import solve_banded
+
     return solve_banded((1, 1), ab, np.asarray(rhs, dtype=float)).astype(_LD)
 
 

@@ -14,7 +14,8 @@ threads.  :func:`warp_vortex.device.layouts.choice.choose` is the one place that
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 
 @dataclasses.dataclass(frozen=True)

@@ -19,11 +19,11 @@ import functools
 
 import warp as wp
 
-from .. import runtime as _warp
 from .. import physics
+from .. import runtime as _warp
+from ..kernels import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP
 from . import KernelLayout
 from .registers import ensemble_functions
-from ..kernels import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP
 
 PACK = {"float64": 4, "float32": 8}
 """Ensembles per thread: the lanes of a 256-bit (AVX2) register."""

@@ -14,8 +14,8 @@ import types
 
 import warp as wp
 
-from .. import runtime as _warp
 from .. import physics
+from .. import runtime as _warp
 from ..kernels import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, kernels
 from . import KernelLayout
 
@@ -107,7 +107,8 @@ def ensemble_functions(precision: str, model: str, repulsion: bool, n: int, expo
 
 @functools.cache
 def register_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: int | None = None):
-    """The fused RK4 kernel with static N; same arguments as ``kernels(...).explicit_rk`` less the scratch.
+    """The fused RK4 kernel with static N; same arguments as
+    :func:`warp_vortex.device.layouts.arrays.tableau_kernel` less the scratch and the tableau.
 
     ``exponent``: the repulsion exponent m compiled in (x^(m-1) unrolled:
     no loop and no branch in the pair chain); the kernel then ignores its

@@ -25,8 +25,8 @@ import numbers
 import numpy as np
 import warp as wp
 
-from ..device import runtime as _warp
 from ..checks import checked
+from ..device import runtime as _warp
 from ..device.evaluate import model_table, regular_frequency, scene_kernels
 from ..model.scene import Scene
 
