@@ -201,7 +201,7 @@ def test_split_for_picks_a_split_measured_fastest():
     import json
     import pathlib
 
-    path = pathlib.Path(__file__).parent.parent / "benchmarks" / "split_h100_2026-12-14.jsonl"
+    path = pathlib.Path(__file__).parent.parent / "benchmarks" / "records" / "split_h100_2026-12-14.jsonl"
     rates = {}
     for row in map(json.loads, path.read_text().splitlines()):
         assert row["device_name"].startswith("NVIDIA H100") and row["running_fraction"] == 1.0

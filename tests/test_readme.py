@@ -57,15 +57,15 @@ def test_gpu_table_is_the_one_its_record_gives():
     root = README.parent
     text = README.read_text()
     section = text.split("## Performance\n", 1)[1].split("\n## ", 1)[0]
-    record = re.search(r"rows in\s+`(benchmarks/bench_gpu_[^`]+\.jsonl)`", section).group(1)
+    record = re.search(r"rows in\s+`(benchmarks/records/bench_gpu_[^`]+\.jsonl)`", section).group(1)
     module = _readme_table()
     rows = module.load_rows(root / record)
     assert module.table(rows) in section
-    grids = re.findall(r"grid rows in\s+`(benchmarks/bench_gpu_[^`]+\.jsonl)`", section)
+    grids = re.findall(r"grid rows in\s+`(benchmarks/records/bench_gpu_[^`]+\.jsonl)`", section)
     assert len(grids) == 2
     for grid in grids:
         rows = module.load_rows(root / grid)
         assert module.grid(rows) in section
-    scaled = re.search(r"scaling rows in\s+`(benchmarks/bench_gpu_[^`]+\.jsonl)`", section).group(1)
+    scaled = re.search(r"scaling rows in\s+`(benchmarks/records/bench_gpu_[^`]+\.jsonl)`", section).group(1)
     rows = module.load_rows(root / scaled)
     assert module.scaling(rows) in section

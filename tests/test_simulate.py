@@ -273,7 +273,7 @@ def test_auto_layout_follows_the_measured_rates():
 
     from warp_vortex.device.layouts.choice import lanes_preferred
 
-    path = pathlib.Path(__file__).parents[1] / "benchmarks" / "bench_gpu_h100_auto_2026-12-14.jsonl"
+    path = pathlib.Path(__file__).parents[1] / "benchmarks" / "records" / "bench_gpu_h100_auto_2026-12-14.jsonl"
     rates = {}
     for line in path.read_text().splitlines():
         row = json.loads(line)
@@ -292,7 +292,7 @@ def test_cpu_auto_layout_follows_the_measured_rates():
 
     from warp_vortex.device.layouts.choice import cpu_packed_preferred
 
-    folder = pathlib.Path(__file__).parents[1] / "benchmarks"
+    folder = pathlib.Path(__file__).parents[1] / "benchmarks" / "records"
     ratios = {}  # (n, model, precision) -> [fastest other kernel / packed, per run]
     for run in ("", "b"):
         rates = {}
