@@ -30,7 +30,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.ticker import FixedLocator, NullLocator, ScalarFormatter  # noqa: E402
-from readme_table import has_valid_jax_rate, load_rows  # noqa: E402  (this script's folder)
+from performance_tables import has_valid_jax_rate, load_rows  # noqa: E402  (this script's folder)
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 from warp_vortex.bench.harness import JAX_LAYOUTS, JAX_UNROLL  # noqa: E402

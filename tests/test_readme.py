@@ -33,7 +33,8 @@ def test_stability_example_gives_the_even_n_table():
 def _readme_table():
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("readme_table", README.parent / "benchmarks" / "readme_table.py")
+    spec = importlib.util.spec_from_file_location("performance_tables",
+                                                  README.parent / "benchmarks" / "performance_tables.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

@@ -1,8 +1,8 @@
 """The README's GPU tables, as Markdown, from the rows of ``gpu_session.py OUT readme`` (or ``bench``).
 
-    python benchmarks/readme_table.py benchmarks/records/bench_gpu_h100_2026-12-14.jsonl
-    python benchmarks/readme_table.py --grid benchmarks/records/bench_gpu_h100_grid_2026-12-14.jsonl
-    python benchmarks/readme_table.py --scaling benchmarks/records/bench_gpu_h100_grid_2026-12-14.jsonl
+    python benchmarks/performance_tables.py benchmarks/records/bench_gpu_h100_2026-12-14.jsonl
+    python benchmarks/performance_tables.py --grid benchmarks/records/bench_gpu_h100_grid_2026-12-14.jsonl
+    python benchmarks/performance_tables.py --scaling benchmarks/records/bench_gpu_h100_grid_2026-12-14.jsonl
 
 ``--grid``: one line per (N, E), one column per (precision, model): the
 auto layout's rate and, in brackets, its ratio to JAX (OOM: the peer ran out
