@@ -16,8 +16,8 @@ stokesian velocities against :func:`warp_vortex.model.stokesian.planar_mobility`
 :func:`warp_vortex.bench.harness.run_bench` (RPY unless models are given; ``sweeps/bench_gpu.toml``'s grid is
 ``bench 3,8,16,32,64 1,100,10000,1000000 float64,float32 auto none,oseen,rpy``, one N per call to stay
 within a device call) with the JAX peer (and the CuPy peer where CuPy imports), one JSON line per row
-appended to OUTDIR/bench_rows.jsonl as soon as it is measured.  ``readme``: every row of the README's
-GPU table (:data:`README_TABLE`).  ``ab``: the kernels of earlier commits against this one, same
+appended to OUTDIR/bench_rows.jsonl as soon as it is measured.  ``readme``: every row of the first GPU
+table of docs/performance.md, once the README's (:data:`README_TABLE`).  ``ab``: the kernels of earlier commits against this one, same
 run (:func:`ab`).  ``split``: the lane kernel at each forced lanes-per-sphere K (:func:`split`).
 """
 
@@ -201,11 +201,11 @@ README_TABLE = (
     ("16,32,64", "1000,10000,100000", "float64", "lanes"),
     ("16,32,64", "1000,100000", "float32", "lanes"),
 )
-"""The ``bench`` calls behind the README's GPU table (rows to OUTDIR/bench_rows.jsonl)."""
+"""The ``bench`` calls behind the first GPU table of docs/performance.md (rows to OUTDIR/bench_rows.jsonl)."""
 
 
 def readme(out: str) -> None:
-    """Every row of the README's GPU table in one command (the same calls took about three minutes on an H200)."""
+    """Every row of the first GPU table of docs/performance.md in one command (the same calls took about three minutes on an H200)."""
     for args in README_TABLE:
         bench(out, *args)
 

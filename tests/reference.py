@@ -1,4 +1,4 @@
-"""Independent NumPy transcriptions of the model (DESIGN.md), written from the formulas.
+"""Independent NumPy transcriptions of the model (docs/design.md), written from the formulas.
 
 Nothing here imports warp_vortex: these are the yardsticks the tests hold
 the device kernels against.  Units: a = mu_t = F_phi = 1.

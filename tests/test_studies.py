@@ -24,7 +24,7 @@ def test_stability_map_steps_and_phase_errors_are_confirmed_by_direct_runs(tmp_p
     """The largest stable, failing and accurate steps are re-run directly from an independently prepared
     start; their phase errors are measured against a fixed-step RK4 reference at a 16 times smaller step
     (another integrator than the study's adaptive rk45 reference).  The stable edge of this start is a
-    rounding matter (README, "Where the methods fail"): 0.25 degree overlaps on an AVX2 host and survives
+    rounding matter (docs/methods.md, "How sharp the stable edge is"): 0.25 degree overlaps on an AVX2 host and survives
     on an AVX-512 one, ~1 rad off.  So the steps are checked by what defines them, on whichever side:
     the largest survives and twice it fails; the accurate step is within the tolerance 1e-6 rad and twice
     it (stable) is not."""
@@ -121,7 +121,7 @@ def test_a_stability_map_of_several_starts_is_the_fate_of_each_start_run_alone()
 
 def test_a_model_whose_converged_run_fails_has_no_stable_step_and_says_why():
     """``twobody`` superposed over three spheres drives the pressed pair into overlap even under a converged
-    adaptive integrator (README, model steps): the map stores no step and the status of the failed run."""
+    adaptive integrator (docs/methods.md, "The stable step of each model"): the map stores no step and the status of the failed run."""
     study = {"scene": {"n": 3, "radius": 10.0, "stiffness": 10.0},
              "map": {"models": ["twobody"], "methods": ["rk4", "euler"], "gaps": [1e-4], "probe_time": 40.0,
                      "levels": 2, "starts": 3}}

@@ -1,4 +1,5 @@
-"""Numbers quoted in the README and the closing notes that the tests bound but do not print.
+"""Numbers quoted in docs/paper.md and docs/methods.md (once in the README) and the closing notes that the
+tests bound but do not print.
 
 Run: python docs/results/checks.py
 """
