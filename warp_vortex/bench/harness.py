@@ -283,7 +283,7 @@ def out_of_device_memory(err: BaseException) -> bool:
 JAX_LAYOUTS = ("leading",)
 """The JAX peer's batch layouts (:data:`warp_vortex.bench.peers_jax.BATCH_AXES`) a bench times; a row's JAX rate is
 the fastest of them.  ``trailing`` was slower or within 10 % on an H100 (float64, N = 3 and 16, E = 1..1e5,
-``benchmarks/jax_peer_h100_2026-12-14.jsonl``), so it is not timed by default."""
+``benchmarks/records/jax_peer_h100_2026-12-14.jsonl``), so it is not timed by default."""
 JAX_UNROLL = 4
 """RK4 steps per loop iteration of the timed JAX peer: with the count compiled in, the fastest variant of that
 record or within 10 % of it."""

@@ -1,6 +1,6 @@
 """The physical setup of one ring: validated, immutable, owning the units.
 
-Units (DESIGN.md): sphere radius ``a = 1``, Stokes mobility ``mu_t = 1``,
+Units (docs/design.md): sphere radius ``a = 1``, Stokes mobility ``mu_t = 1``,
 driving force ``F_phi = 1``.  Lengths are in ``a``, forces in ``F_phi``,
 velocities in ``mu_t F_phi`` and the reduced time is ``tau = Omega_1 t = t / R``
 with ``Omega_1 = mu_t F_phi / R`` the angular velocity of a lone sphere.

@@ -60,7 +60,7 @@ nearest distances are combined by a warp-shuffle butterfly
 (:func:`exchange`), so every lane of the sphere holds the full sum; the tiles
 then hold one slot a sphere.  :func:`split_for` picks K from E, N and the
 SM count.  Measured on an H100 (2026-12-14, float64 RPY,
-``benchmarks/split_h100_2026-12-14.jsonl``), ensemble-steps/s at E = 1, K = 1
+``benchmarks/records/split_h100_2026-12-14.jsonl``), ensemble-steps/s at E = 1, K = 1
 -> chosen K: N = 8 9.5e4 -> 2.3e5 (K = 8), N = 16 5.0e4 -> 1.9e5 (16), N =
 32 2.8e4 -> 9.3e4 (8), N = 64 9.3e3 -> 3.0e4 (4); at E = 1e3 N = 8 1.0e8 ->
 1.8e8 (8), N = 16 unchanged (4), while N = 32 (K = 2: 2.5e7 -> 1.6e7) and N
