@@ -25,7 +25,7 @@ def lanes_preferred(n: int, ensembles: int, precision: str = "float64") -> bool:
     """Whether ``kernel_layout="auto"`` picks the lane layout for RK4 on a CUDA device.
 
     Measured on an H100 (2026-12-14, RPY, the lanes of one-warp blocks exchanging by warp shuffles,
-    each pair once; ``benchmarks/bench_gpu_h100_auto_2026-12-14.jsonl``, lanes and registers in the
+    each pair once; ``benchmarks/records/bench_gpu_h100_auto_2026-12-14.jsonl``, lanes and registers in the
     same run), ensemble-steps/s at E = 1e3 / 1e4:
 
     * float64 N = 3: lanes 2.93e8 / 2.81e9, registers 2.49e8 / 2.52e9; N = 8: lanes 9.7e7 / 4.5e8,
@@ -45,7 +45,7 @@ def cpu_packed_preferred(mobility: str) -> bool:
     """Whether ``kernel_layout="auto"`` runs RK4 in the packed kernel on the CPU (:mod:`warp_vortex.device.layouts.packed`,
     several ensembles a thread in SIMD lanes): for its models (``packed.MODELS``), at every N; the register
     kernel for the others up to N = 16, the tableau kernel above.  Measured on one core of an AMD EPYC (AVX2),
-    E = 1024, N = 3..64, the kernels in the same run, two runs (``benchmarks/bench_cpu1_crossover_2026-12-18.json``,
+    E = 1024, N = 3..64, the kernels in the same run, two runs (``benchmarks/records/bench_cpu1_crossover_2026-12-18.json``,
     ``-18b``, and ``bench_cpu1_crossover_large_2026-12-18.json``, ``-18b``, above N = 16; ``benchmarks/cpu.md``)."""
     return mobility in packed.MODELS
 
