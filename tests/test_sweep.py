@@ -2,6 +2,7 @@
 
 import argparse
 import hashlib
+import json
 import math
 import os
 import pathlib
@@ -364,6 +365,24 @@ def test_different_sweep_text_is_refused_and_the_file_untouched(tmp_path, refere
         run_sweep(changed, out, progress=False)
     assert "seed = 4" in str(err.value)
     assert digest(out) == before and out.stat().st_mtime_ns == mtime
+
+
+def test_resuming_points_that_other_code_computed_warns(tmp_path, sweep_file, reference, no_work):
+    """The last session that wrote points names its code (source_sha256 and versions): a resume by other
+    code warns and names what differs; by the same code it is silent."""
+    import warnings
+
+    out = tmp_path / "copy.h5"
+    out.write_bytes(reference.read_bytes())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert run_sweep(sweep_file, out, progress=False).skipped == 3
+    with h5py.File(out, "a") as f:
+        sessions = json.loads(f.attrs["sessions"])
+        sessions[-1]["source_sha256"] = "0" * 64
+        f.attrs["sessions"] = json.dumps(sessions)
+    with pytest.warns(UserWarning, match="computed by other code \\(source_sha256 0{64} -> [0-9a-f]{64}\\)"):
+        assert run_sweep(sweep_file, out, progress=False).skipped == 3
 
 
 def test_finished_sweep_is_left_alone(tmp_path, sweep_file, reference, no_work):

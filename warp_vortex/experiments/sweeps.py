@@ -81,6 +81,7 @@ import dataclasses
 import difflib
 import inspect
 import itertools
+import json
 import math
 import pathlib
 import sys
@@ -656,6 +657,7 @@ def _check_existing(output: pathlib.Path, sweep: Sweep) -> set[int]:
     import h5py
 
     from ..io.results import CREATOR, LAYOUT_VERSION, POINTS, is_complete
+    from ..io.resumable import other_code
 
     try:
         f = h5py.File(output, "r", locking=False)
@@ -677,7 +679,14 @@ def _check_existing(output: pathlib.Path, sweep: Sweep) -> set[int]:
             raise OtherSweepError(f"{output} was made by a different sweep text; refusing to resume or overwrite it "
                              f"(use another output file, or the sweep file it was made from):\n{shown}")
         pts = f.get(POINTS)
-        return {int(k) for k, g in pts.items() if is_complete(g)} if pts is not None else set()
+        done = {int(k) for k, g in pts.items() if is_complete(g)} if pts is not None else set()
+        sessions = json.loads(f.attrs.get("sessions", "[]"))
+    changed = other_code(sessions[-1]) if done and sessions else []
+    if changed:
+        warnings.warn(f"resuming {output}: its {len(done)} finished points were computed by other code "
+                      f"({'; '.join(changed)}); use a new output file to compute every point with this one",
+                      stacklevel=3)
+    return done
 
 
 def _open_for_write(output, wait_s: float = 60.0):
