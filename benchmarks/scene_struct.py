@@ -1,8 +1,9 @@
 """The scene's kernel arguments as one ``wp.struct`` against the four scalars the kernels take now.
 
-Every velocity-evaluating kernel takes ``(ring_radius, trap_constant, strength, exponent, table)``
-(:func:`warp_vortex.device.evaluate.scene_arguments`).  Bundling the four scalars into a struct would
-shorten the signatures; it is adopted only if it costs nothing.  Two kernels that differ only there,
+Every velocity-evaluating kernel took ``(ring_radius, trap_constant, strength, exponent, table)``; bundling
+the four scalars into a struct shortens the signatures, and was to be adopted only if it costs nothing
+(it was, after the records of 2026-12-21: the kernels now take ``(scene, table)``,
+:func:`warp_vortex.device.evaluate.scene_arguments`).  Two kernels that differ only there,
 each evaluating the velocities ``steps`` times per launch through the shared ``velocity_into`` of
 :func:`warp_vortex.device.kernels.kernels`, are timed interleaved (median of ``--rounds``):
 
@@ -69,13 +70,16 @@ def measure(n: int, ensembles: int, steps: int, dev, rounds: int, precision: str
     force = wp.empty((ensembles, k.force_columns(n)), dtype=k.vec2, device=dev)
     out_a = wp.empty((1, ensembles, n), dtype=k.vec2, device=dev)
     out_b = wp.empty((1, ensembles, n), dtype=k.vec2, device=dev)
-    args = scene_arguments(scene, k, dev)
+    table = scene_arguments(scene, k, dev)[-1]
+    scalars = [k.scalar(scene.radius), k.scalar(scene.trap_constant), k.scalar(scene.repulsion_strength),
+               int(scene.repulsion_exponent)]
     bundle = struct_type()
-    bundle.ring_radius, bundle.trap_constant, bundle.strength, bundle.exponent = args[:4]
+    bundle.ring_radius, bundle.trap_constant, bundle.strength, bundle.exponent = scalars
     launches = {
-        "scalars": lambda: wp.launch(with_scalars, dim=ensembles, device=dev, inputs=[q, force, out_a, steps, *args]),
+        "scalars": lambda: wp.launch(with_scalars, dim=ensembles, device=dev,
+                                     inputs=[q, force, out_a, steps, *scalars, table]),
         "struct": lambda: wp.launch(with_struct, dim=ensembles, device=dev,
-                                    inputs=[q, force, out_b, steps, bundle, args[4]]),
+                                    inputs=[q, force, out_b, steps, bundle, table]),
     }
     for launch in launches.values():
         launch()

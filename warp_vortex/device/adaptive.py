@@ -41,7 +41,7 @@ from .kernels import STATUS_MAX_STEPS, STATUS_OK, STATUS_STEP_TOO_SMALL, kernels
 def adaptive_kernels(precision: str, model: str, repulsion: bool):
     """``explicit`` (embedded tableau pair) and ``ros2`` adaptive kernels for one model choice."""
     base = kernels(precision, model, repulsion)
-    scalar, vec2 = base.scalar, base.vec2
+    scalar, vec2, SceneArguments = base.scalar, base.vec2, base.SceneArguments
     velocity_into, check_state, pair_mobility = base.velocity_into, base.check_state, base.pair_mobility
     rk_stages = base.rk_stages
     hydro = base.hydro
@@ -213,10 +213,13 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
             fail_time: wp.array(dtype=scalar), min_distance: wp.array(dtype=scalar),
             accepted: wp.array(dtype=wp.int32), rejected: wp.array(dtype=wp.int32),
             rtol: scalar, atol: scalar, h_min: scalar, max_steps: int, fixed: int,
-            ring_radius: scalar, trap_constant: scalar, strength: scalar, exponent: int,
-            table: wp.array(dtype=scalar),
+            scene: SceneArguments, table: wp.array(dtype=scalar),
         ):
             e = wp.tid()
+            ring_radius = scene.ring_radius
+            trap_constant = scene.trap_constant
+            strength = scene.strength
+            exponent = scene.exponent
             n = q.shape[1]
             for frame in range(frames.shape[0]):
                 t = scalar(0.0)

@@ -53,10 +53,14 @@ def model_table(model: str, precision: str, device_name: str):
 
 
 def scene_arguments(scene: Scene, k, dev) -> list:
-    """Kernel arguments (R, K_r, W, m, table) of a scene in the kernel's scalar type."""
-    return [k.scalar(scene.radius), k.scalar(scene.trap_constant),
-            k.scalar(scene.repulsion_strength), int(scene.repulsion_exponent),
-            model_table(scene.mobility, scene.precision, str(dev))]
+    """Kernel arguments ``[scene, table]`` of a scene: its ``k.SceneArguments`` (R, K_r and W in the kernel's
+    scalar type, the exponent m) and the model's coefficient table on ``dev``."""
+    args = k.SceneArguments()
+    args.ring_radius = k.scalar(scene.radius)
+    args.trap_constant = k.scalar(scene.trap_constant)
+    args.strength = k.scalar(scene.repulsion_strength)
+    args.exponent = int(scene.repulsion_exponent)
+    return [args, model_table(scene.mobility, scene.precision, str(dev))]
 
 
 def scene_kernels(scene: Scene):

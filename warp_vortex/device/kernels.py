@@ -45,7 +45,7 @@ def kernels(precision: str, model: str, repulsion: bool):
     with ``(r, inv_r) = physics.separation(d)``);
     and the types ``scalar``, ``vec2``, ``vec3``,
     ``mat33``.  Every kernel that evaluates velocities takes the scene as
-    ``(R, K_r, W, m, table)`` (:func:`warp_vortex.device.evaluate.scene_arguments`).
+    ``(scene, table)``, ``scene`` a ``SceneArguments`` of (R, K_r, W, m) (:func:`warp_vortex.device.evaluate.scene_arguments`).
     """
     scalar = scalar_type(precision)
     vec2 = wp.types.vector(2, dtype=scalar)
@@ -56,6 +56,15 @@ def kernels(precision: str, model: str, repulsion: bool):
     self_terms = MODELS[model].has_self
     manybody = MODELS[model].manybody
     solve_velocity = stokesian_device.functions(precision, "planar").solve_velocity if manybody else None
+
+    @wp.struct
+    class SceneArguments:
+        """The scene's scalars that every velocity-evaluating kernel takes (scene_arguments)."""
+
+        ring_radius: scalar
+        trap_constant: scalar
+        strength: scalar
+        exponent: int
 
     def force_columns(n: int) -> int:
         """Second dimension of the ``force`` array: N forces, then the model's scratch."""
@@ -161,13 +170,14 @@ def kernels(precision: str, model: str, repulsion: bool):
         q: wp.array2d(dtype=vec2),
         force: wp.array2d(dtype=vec2),
         out: wp.array3d(dtype=vec2),
-        ring_radius: scalar,
-        trap_constant: scalar,
-        strength: scalar,
-        exponent: int,
+        scene: SceneArguments,
         table: wp.array(dtype=scalar),
     ):
         e = wp.tid()
+        ring_radius = scene.ring_radius
+        trap_constant = scene.trap_constant
+        strength = scene.strength
+        exponent = scene.exponent
         velocity_into(q, force, out, 0, e, ring_radius, trap_constant, strength, exponent, table)
 
     @wp.kernel(enable_backward=False, module="unique")
@@ -223,7 +233,7 @@ def kernels(precision: str, model: str, repulsion: bool):
         pass
 
     ns = Kernels()
-    ns.scalar, ns.vec2, ns.vec3, ns.mat33 = scalar, vec2, vec3, mat33
+    ns.scalar, ns.vec2, ns.vec3, ns.mat33, ns.SceneArguments = scalar, vec2, vec3, mat33, SceneArguments
     ns.velocity_into, ns.check_state, ns.pair_mobility = velocity_into, check_state, pair_mobility
     ns.pair_repulsion, ns.pair_velocities, ns.rk_stages = pair_repulsion, pair_velocities, rk_stages
     ns.hydro, ns.manybody, ns.force_columns = hydro, manybody, force_columns

@@ -19,6 +19,7 @@ def tableau_kernel(precision: str, model: str, repulsion: bool):
     tableau ``(a, b)`` on the device; its stages live in the scratch arrays ``stage_q``, ``force`` and ``k``."""
     f = kernels(precision, model, repulsion)
     scalar, vec2, rk_stages, check_state = f.scalar, f.vec2, f.rk_stages, f.check_state
+    SceneArguments = f.SceneArguments
 
     @wp.kernel(enable_backward=False, module="unique")
     def explicit_rk(
@@ -35,10 +36,7 @@ def tableau_kernel(precision: str, model: str, repulsion: bool):
         status: wp.array(dtype=wp.int32),
         fail_time: wp.array(dtype=scalar),
         min_distance: wp.array(dtype=scalar),
-        ring_radius: scalar,
-        trap_constant: scalar,
-        strength: scalar,
-        exponent: int,
+        scene: SceneArguments,
         table: wp.array(dtype=scalar),
     ):
         """Advance ensemble e by frames.shape[0] * steps_per_frame steps of size dt.
@@ -49,6 +47,10 @@ def tableau_kernel(precision: str, model: str, repulsion: bool):
         time of the failing step are set, and it stays frozen.
         """
         e = wp.tid()
+        ring_radius = scene.ring_radius
+        trap_constant = scene.trap_constant
+        strength = scene.strength
+        exponent = scene.exponent
         n = q.shape[1]
         stages = b.shape[0]
         for frame in range(frames.shape[0]):

@@ -311,7 +311,7 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int, split: int = 
     """The lane-parallel fused RK4 kernel for static N = ``n``, ``split`` lanes per sphere.
 
     Kernel arguments: ``(q_io, dt, steps_per_frame, start_time, frames,
-    status, fail_time, min_distance, R, K_r, W, m, table)``, as
+    status, fail_time, min_distance, scene, table)``, as
     :func:`warp_vortex.device.layouts.registers.register_rk4`.  ``split`` > 1 (a power of two):
     each sphere's ``split`` lanes take every ``split``-th of its partners
     and sum their shares by warp shuffles (:func:`split_for`).
@@ -319,7 +319,7 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int, split: int = 
     check_split(n, split)
     block, per_block = block_geometry(n * split)
     base_ns = kernels(precision, model, repulsion)
-    scalar, vec2 = base_ns.scalar, base_ns.vec2
+    scalar, vec2, SceneArguments = base_ns.scalar, base_ns.vec2, base_ns.SceneArguments
     vec4 = wp.types.vector(length=4, dtype=scalar)
     pair_repulsion, pair_mobility, hydro = base_ns.pair_repulsion, base_ns.pair_mobility, base_ns.hydro
     self_terms = MODELS[model].has_self
@@ -503,13 +503,14 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int, split: int = 
         status: wp.array(dtype=wp.int32),
         fail_time: wp.array(dtype=scalar),
         min_distance: wp.array(dtype=scalar),
-        ring_radius: scalar,
-        trap_constant: scalar,
-        strength: scalar,
-        exponent: int,
+        scene: SceneArguments,
         table: wp.array(dtype=scalar),
     ):
         blk, lane = wp.tid()
+        ring_radius = scene.ring_radius
+        trap_constant = scene.trap_constant
+        strength = scene.strength
+        exponent = scene.exponent
         g = lane // wp.static(N * K)
         i = (lane - g * wp.static(N * K)) // wp.static(K)
         k = lane - g * wp.static(N * K) - i * wp.static(K)
@@ -629,7 +630,7 @@ def launch_lanes(info: LaneKernel, q, dt, steps_per_frame: int, start_time, fram
     """Advance the ensembles of ``q`` (E, N) by ``frames.shape[0] * steps_per_frame`` RK4 steps.
 
     Same arrays and semantics as :func:`warp_vortex.device.layouts.registers.register_rk4`;
-    ``args`` is ``[R, K_r, W, m, table]`` of
+    ``args`` is ``[scene, table]`` of
     :func:`warp_vortex.device.evaluate.scene_arguments`.  Any E works: the last
     block is partly masked.
     """

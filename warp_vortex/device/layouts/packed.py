@@ -21,7 +21,7 @@ import warp as wp
 
 from .. import physics
 from .. import runtime as _warp
-from ..kernels import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP
+from ..kernels import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, kernels
 from . import KernelLayout
 from .registers import ensemble_functions
 
@@ -64,6 +64,7 @@ def packed_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: in
         raise ValueError(f"model = {model!r} has no packed kernel; those of {', '.join(MODELS)} have")
     f = ensemble_functions(precision, model, repulsion, n, exponent)
     scalar, vec2, repel, hydro = f.scalar, f.vec2, f.repel, f.hydro
+    SceneArguments = kernels(precision, model, repulsion).SceneArguments
     pair_velocities = _pair_velocities(f, model)
     pack = PACK[precision]
     coords = 2 * n
@@ -120,13 +121,14 @@ def packed_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: in
         status: wp.array(dtype=wp.int32),
         fail_time: wp.array(dtype=scalar),
         min_distance: wp.array(dtype=scalar),
-        ring_radius: scalar,
-        trap_constant: scalar,
-        strength: scalar,
-        exponent: int,
+        scene: SceneArguments,
         table: wp.array(dtype=scalar),
     ):
         t = wp.tid()
+        ring_radius = scene.ring_radius
+        trap_constant = scene.trap_constant
+        strength = scene.strength
+        exponent = scene.exponent
         count = q_io.shape[0]
         q = lanes()
         code = lane_ints()

@@ -117,6 +117,7 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: 
     """
     f = ensemble_functions(precision, model, repulsion, n, exponent)
     scalar, vec2, state, velocity, check = f.scalar, f.vec2, f.state, f.velocity, f.check
+    SceneArguments = kernels(precision, model, repulsion).SceneArguments
 
     @wp.kernel(enable_backward=False, module="unique",
                module_options={"cpu_compiler_flags": _warp.cpu_flags_without_slp_cap()})
@@ -129,13 +130,14 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: 
         status: wp.array(dtype=wp.int32),
         fail_time: wp.array(dtype=scalar),
         min_distance: wp.array(dtype=scalar),
-        ring_radius: scalar,
-        trap_constant: scalar,
-        strength: scalar,
-        exponent: int,
+        scene: SceneArguments,
         table: wp.array(dtype=scalar),
     ):
         e = wp.tid()
+        ring_radius = scene.ring_radius
+        trap_constant = scene.trap_constant
+        strength = scene.strength
+        exponent = scene.exponent
         q = state()
         for i in range(wp.static(n)):
             p = q_io[e, i]
