@@ -7,7 +7,8 @@ A single 1-thread run followed by a single T-thread run mixes the scaling with
 whatever else the machine did in between.  Here each round times both, in
 alternating order, on the same states (one launch of ``m`` steps per host
 thread from the same initial states, ``m`` calibrated so that one 1-thread
-sample lasts ``--sample`` seconds; a run whose ensembles froze is an error); the record holds every sample and, per N, the median over rounds of
+sample lasts ``--sample`` seconds; a run whose ensembles froze is an error); the record holds every
+sample and, per N, the median over rounds of
 the per-round ratio (T-thread rate / 1-thread rate) with its min and max.
 """
 
@@ -53,7 +54,8 @@ def scaling(n: int, e: int, threads: int, rounds: int, sample: float, model: str
                            "a frozen ensemble costs nothing; use a shorter --sample")
     ratios = np.asarray(rates[threads]) / np.asarray(rates[1])
     return {"n": n, "ensembles": e, "model": model, "precision": "float64", "threads": threads,
-            "steps_per_sample": steps, "layout": runs[1].layout, "rates_1": rates[1], f"rates_{threads}": rates[threads],
+            "steps_per_sample": steps, "layout": runs[1].layout, "rates_1": rates[1],
+            f"rates_{threads}": rates[threads],
             "ratio_median": float(np.median(ratios)), "ratio_min": float(ratios.min()),
             "ratio_max": float(ratios.max())}
 

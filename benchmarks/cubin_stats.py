@@ -87,5 +87,6 @@ if __name__ == "__main__":
             kernel = (lanes_rk4(precision, "rpy", True, n, split).kernel if lanes
                       else register_rk4(precision, "rpy", True, n, 12))
             for name, s in kernel_stats(kernel).items():
-                print(f"N={n:2d} K={split} {precision}: {s['instructions']} SASS instructions, {s['registers']} registers, "
+                print(f"N={n:2d} K={split} {precision}: {s['instructions']} SASS instructions, "
+                      f"{s['registers']} registers, "
                       f"{s['frame_bytes']} B stack frame  ({name[:40]})")

@@ -4,9 +4,11 @@ Usage (on the device machine; numpy, warp and, for the peers, jax):
 
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR check
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR accuracy
-    PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR bench N[,N..] E[,E..] PRECISION[,..] LAYOUT[,..] [MODEL,..]
+    PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR bench N[,N..] E[,E..] PRECISION[,..] \
+        LAYOUT[,..] [MODEL,..]
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR readme
-    PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR ab N[,N..] E[,E..] PRECISION[,..] [BLOCK,..] [LAYOUT]
+    PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR ab N[,N..] E[,E..] PRECISION[,..] \
+        [BLOCK,..] [LAYOUT]
     PYTHONPATH=/tmp/devwarp:. python3 benchmarks/gpu_session.py OUTDIR split N[,N..] E[,E..] PRECISION[,..] [K,..]
 
 ``check``: the CUDA paths against the NumPy peers (the machine has no CPU
@@ -17,8 +19,9 @@ stokesian velocities against :func:`warp_vortex.model.stokesian.planar_mobility`
 ``bench 3,8,16,32,64 1,100,10000,1000000 float64,float32 auto none,oseen,rpy``, one N per call to stay
 within a device call) with the JAX peer (and the CuPy peer where CuPy imports), one JSON line per row
 appended to OUTDIR/bench_rows.jsonl as soon as it is measured.  ``readme``: every row of the first GPU
-table of docs/performance.md, once the README's (:data:`README_TABLE`).  ``ab``: the kernels of earlier commits against this one, same
-run (:func:`ab`).  ``split``: the lane kernel at each forced lanes-per-sphere K (:func:`split`).
+table of docs/performance.md, once the README's (:data:`README_TABLE`).  ``ab``: the kernels of earlier
+commits against this one, same run (:func:`ab`).  ``split``: the lane kernel at each forced
+lanes-per-sphere K (:func:`split`).
 """
 
 import json
@@ -117,8 +120,9 @@ def bench(out: str, ns: str, es: str, precisions: str, layouts: str, models: str
 
 
 def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "", layout: str = "registers") -> None:
-    """Copies of the package from earlier commits against this one in the same run, RK4 in ``layout``, interleaved per configuration; ``blocks`` (e.g. "32,256") adds
-    this package with each forced threads-per-block.  Rows go to OUTDIR/ab_rows.jsonl with a "variant".
+    """Copies of the package from earlier commits against this one in the same run, RK4 in ``layout``,
+    interleaved per configuration; ``blocks`` (e.g. "32,256") adds this package with each forced
+    threads-per-block.  Rows go to OUTDIR/ab_rows.jsonl with a "variant".
 
     A copy: ``mkdir -p ab_base/tmp && git archive COMMIT warp_vortex | tar -x -C ab_base/tmp &&
     mv ab_base/tmp/warp_vortex ab_base/warp_vortex_LABEL`` (``ab_base`` is git-ignored: name it in the
@@ -166,7 +170,8 @@ def ab(out: str, ns: str, es: str, precisions: str, blocks: str = "", layout: st
 
 def split(out: str, ns: str, es: str, precisions: str, splits: str = "") -> None:
     """RK4 in the lane layout with each lanes-per-sphere K forced (every power of two up to
-    :func:`warp_vortex.device.layouts.lanes.split_cap`, or those of ``splits`` within it); rows to OUTDIR/split_rows.jsonl."""
+    :func:`warp_vortex.device.layouts.lanes.split_cap`, or those of ``splits`` within it); rows to
+    OUTDIR/split_rows.jsonl."""
     import warp as wp
 
     from warp_vortex.bench.harness import format_row
@@ -205,11 +210,13 @@ README_TABLE = (
 
 
 def readme(out: str) -> None:
-    """Every row of the first GPU table of docs/performance.md in one command (the same calls took about three minutes on an H200)."""
+    """Every row of the first GPU table of docs/performance.md in one command (the same calls took about
+    three minutes on an H200)."""
     for args in README_TABLE:
         bench(out, *args)
 
 
 if __name__ == "__main__":
     out, part = sys.argv[1], sys.argv[2]
-    {"check": check, "accuracy": accuracy, "bench": bench, "ab": ab, "readme": readme, "split": split}[part](out, *sys.argv[3:])
+    parts = {"check": check, "accuracy": accuracy, "bench": bench, "ab": ab, "readme": readme, "split": split}
+    parts[part](out, *sys.argv[3:])

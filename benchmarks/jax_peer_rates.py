@@ -57,7 +57,8 @@ def rates(a) -> None:
                            "static_steps": static,
                            "seconds_per_step": t, "ensemble_steps_per_s": e / t, "max_abs_diff_vs_numpy": err,
                            "device": str(jax.devices()[0]), "jax_version": jax.__version__}
-                    print(f"{a.precision} N={n} E={e} {batch} unroll={unroll}{' static' if static else ''}: {t * 1e6:.1f} us/step, "
+                    print(f"{a.precision} N={n} E={e} {batch} unroll={unroll}{' static' if static else ''}: "
+                          f"{t * 1e6:.1f} us/step, "
                           f"{e / t:.3g} ensemble-steps/s (|JAX - NumPy| {err:.1e})", flush=True)
                     if a.out:
                         with open(a.out, "a") as fh:
@@ -65,7 +66,8 @@ def rates(a) -> None:
                     if a.hlo:
                         os.makedirs(a.hlo, exist_ok=True)
                         text = run.jitted.lower(state, 0.17, a.steps).compile().as_text()
-                        with open(f"{a.hlo}/{a.precision}_n{n}_e{e}_{batch}_u{unroll}{'_static' if static else ''}.txt", "w") as fh:
+                        name = f"{a.precision}_n{n}_e{e}_{batch}_u{unroll}{'_static' if static else ''}.txt"
+                        with open(f"{a.hlo}/{name}", "w") as fh:
                             fh.write(text)
 
 
@@ -93,8 +95,8 @@ def main(argv=None) -> int:
         rates(a)
         return 0
     for precision in ("float64", "float32"):
-        subprocess.run([sys.executable, __file__, "--precision", precision] + (argv if argv is not None else sys.argv[1:]),
-                       check=True)
+        rest = argv if argv is not None else sys.argv[1:]
+        subprocess.run([sys.executable, __file__, "--precision", precision] + rest, check=True)
     return 0
 
 

@@ -49,7 +49,8 @@ def table(runs: list, against: str = "packed") -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="+", help="one run each: a record, or comma-joined records of one run")
-    parser.add_argument("--against", default="packed", help="the layout compared with the fastest other (default packed)")
+    parser.add_argument("--against", default="packed",
+                        help="the layout compared with the fastest other (default packed)")
     args = parser.parse_args(argv)
     print(table(args.runs, args.against))
     return 0

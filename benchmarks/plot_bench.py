@@ -11,8 +11,8 @@ and the step count compiled in, is drawn, labelled as a separate run).
 
 Top row float64, bottom row float32; left: RK4 ensemble-steps/s against E for
 N = 3 (circles) and 8 (squares), for the devices measured at several E; right:
-against N at the largest E measured per device, implementation and N.  Colour: the implementation (Warp's fastest layout measured
-at the point, and the NumPy, JAX and CuPy peers); line style: the device (and
+against N at the largest E measured per device, implementation and N.  Colour: the implementation
+(Warp's fastest layout measured at the point, and the NumPy, JAX and CuPy peers); line style: the device (and
 the CPU threads); on the right the Warp marker names the layout.  JAX rates
 come only from rows that name the peer's layout (``jax_layout``) or from
 peer-alone records: the earlier ones were timed wrongly.  A row of a later

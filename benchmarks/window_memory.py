@@ -44,7 +44,8 @@ def main(argv: list[str]) -> None:
               f"{r['trajectory_MB']:.1f} MB, peak RSS {r['peak_rss_MB']:.0f} MB, {r['cpu_s']:.1f} CPU s")
     for name in NUMBERS:
         full, window = np.asarray(rows["all"][name]), np.asarray(rows["window"][name])
-        print(f"E = {count}, K = {stiffness}: {name} differs by at most {np.nanmax(np.abs(window - full) / np.abs(full)):.2e} "
+        worst = np.nanmax(np.abs(window - full) / np.abs(full))
+        print(f"E = {count}, K = {stiffness}: {name} differs by at most {worst:.2e} "
               "relative")
 
 
