@@ -65,7 +65,8 @@ def test_packed_kernel_is_refused_where_it_does_not_apply():
         choice.choose(wv.Scene(3, 10.0, 10.0), tableau("rk45"), 3, "packed", cpu, 1)
 
 
-@pytest.mark.parametrize("n, precision, model, tolerance", [(20, "float64", "rpy", 1e-10), (17, "float32", "oseen", 1e-3)])
+@pytest.mark.parametrize("n, precision, model, tolerance",
+                         [(20, "float64", "rpy", 1e-10), (17, "float32", "oseen", 1e-3)])
 def test_packed_kernel_beyond_the_register_kernel_matches_the_numpy_peer(n, precision, model, tolerance):
     """Above N = 16 the packed kernel has no register twin: 5 RK4 steps of 8 ensembles agree with the
     NumPy peer (the bench's tolerances: rounding in float64, ~1e-5 in float32), and auto runs it."""

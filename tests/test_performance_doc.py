@@ -21,7 +21,8 @@ def _tables_module():
 def _headers(text: str) -> list[str]:
     """The header line of every Markdown table in ``text``."""
     lines = text.splitlines()
-    return [line for k, line in enumerate(lines) if line.startswith("|") and (k == 0 or not lines[k - 1].startswith("|"))]
+    return [line for k, line in enumerate(lines)
+            if line.startswith("|") and (k == 0 or not lines[k - 1].startswith("|"))]
 
 
 def test_every_marked_table_is_the_one_its_records_give():

@@ -236,7 +236,7 @@ def test_omega_star_and_velocity(files, tmp_path):
     assert ax.get_ylabel() == r"$\langle\Omega\rangle / \Omega_1$"
     with wv.open_results(files["cycle"]) as res:
         rows = plots.velocity_table(res, [(i, res.scene(i), res.group(i)) for i in res.points()])
-    for (radius, k, mean, vmin, vmax, count), row in zip(rows, table):
+    for (_radius, _k, mean, vmin, vmax, count), row in zip(rows, table):
         assert mean == pytest.approx(row["cycle_frequency"], rel=1e-12)
         assert vmin < mean < vmax and count == 1
     regular = [ln for ln in ax.get_lines() if ln.get_label().startswith("regular")][0]

@@ -318,7 +318,8 @@ def test_a_checkpoint_writes_each_frame_once_and_survives_an_interruption_betwee
         for name in ("t", "positions", "status", "fail_time", "min_distance", "steps"):
             f.create_dataset(name, data=getattr(upto(9), name))
     with pytest.warns(UserWarning, match="other code wrote it"):
-        np.testing.assert_array_equal(checkpoints.load_checkpoint(path, "the run", SCENE).positions, whole.positions[:9])
+        np.testing.assert_array_equal(checkpoints.load_checkpoint(path, "the run", SCENE).positions,
+                                      whole.positions[:9])
     shown = show_lines(path)
     assert f"tau 0..{whole.t[8]:g} in 9 frames, 2 ensembles of N = 3" in shown[1] and "one-file" in shown[2]
     checkpoints.save_checkpoint(path, upto(12), "the run")

@@ -108,4 +108,5 @@ def test_min_pair_distance_is_the_smallest_of_all_pairs_in_every_chunk():
     x = rng.normal(size=(10, 5, 3))
     want = [min(np.linalg.norm(c[i] - c[j]) for i in range(5) for j in range(i)) for c in x]
     np.testing.assert_allclose(wv.model.scene.min_pair_distance(x, chunk=3), want, rtol=1e-15)
-    assert wv.model.scene.min_pair_distance(x[0]).shape == () and wv.model.scene.min_pair_distance(x[:, :1]).min() == np.inf
+    assert wv.model.scene.min_pair_distance(x[0]).shape == ()
+    assert wv.model.scene.min_pair_distance(x[:, :1]).min() == np.inf

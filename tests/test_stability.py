@@ -160,7 +160,8 @@ def test_mode_perturbation_has_the_requested_amplitude():
 
 
 @pytest.mark.parametrize("call, message", [
-    (lambda: st.jacobians([wv.Scene(3, 10.0, 10.0)], h=0.0), r"h = 0.0 is invalid: the stencil step must lie in \(0, 0.1\]"),
+    (lambda: st.jacobians([wv.Scene(3, 10.0, 10.0)], h=0.0),
+     r"h = 0.0 is invalid: the stencil step must lie in \(0, 0.1\]"),
     (lambda: st.classify(np.array([0.0, -1.0]), float("nan")), "tolerance = nan is invalid"),
     (lambda: st.n3_first_order(0.0, 10.0), "stiffness = 0.0 is invalid"),
     (lambda: st.co_rotating_coordinates(wv.Scene(3, 10.0, 10.0), np.zeros(5), np.zeros((4, 3, 3))),

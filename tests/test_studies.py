@@ -121,7 +121,8 @@ def test_a_stability_map_of_several_starts_is_the_fate_of_each_start_run_alone()
 
 def test_a_model_whose_converged_run_fails_has_no_stable_step_and_says_why():
     """``twobody`` superposed over three spheres drives the pressed pair into overlap even under a converged
-    adaptive integrator (docs/methods.md, "The stable step of each model"): the map stores no step and the status of the failed run."""
+    adaptive integrator (docs/methods.md, "The stable step of each model"): the map stores no step and the
+    status of the failed run."""
     study = {"scene": {"n": 3, "radius": 10.0, "stiffness": 10.0},
              "map": {"models": ["twobody"], "methods": ["rk4", "euler"], "gaps": [1e-4], "probe_time": 40.0,
                      "levels": 2, "starts": 3}}
@@ -241,7 +242,8 @@ def test_an_interrupted_study_keeps_its_finished_cases_and_resumes_to_the_uninte
     with h5py.File(unfinished, "r") as f:
         assert not f.attrs["complete"] and f.attrs["study_text"] == text
         assert list(f["cases"].attrs) == ["rpy gap 0.001"]
-    assert show_lines(str(unfinished))[0] == f"{unfinished}: warp_vortex study 'stability_map' (UNFINISHED, 1 cases kept)"
+    assert show_lines(str(unfinished))[0] == (f"{unfinished}: warp_vortex study 'stability_map' "
+                                              "(UNFINISHED, 1 cases kept)")
     monkeypatch.undo()
     calls = _interrupt_on_call(monkeypatch, studies, "limit_cycle_run", 0)
     lines = []

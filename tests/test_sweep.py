@@ -159,7 +159,8 @@ def sweep_text(**tables) -> str:
 
 
 MALFORMED = [
-    (sweep_text(scene="n = 3\nradius = 10.0\nstiffness = 10.0\nradus = 3.0\n"), ["scene.radus", "allowed keys", "did you mean radius?"]),
+    (sweep_text(scene="n = 3\nradius = 10.0\nstiffness = 10.0\nradus = 3.0\n"),
+     ["scene.radus", "allowed keys", "did you mean radius?"]),
     (sweep_text(run="t_end = 2.0\nrecord = 3\n"), ["run.record in <text> is unknown", "record_every"]),
     (sweep_text(extra="a = 1\n"), ["[extra]", "[scene]"]),
     (sweep_text(scene="n = 3\nradius = 'ten'\nstiffness = 10.0\n"), ["radius", "number"]),
