@@ -32,7 +32,8 @@ from .model.scene import Scene, TwoBodyWarning, default_repulsion_strength, pert
 from .version import __version__
 
 __all__ = [
-    "__version__", "CycleRun", "limit_cycle_run", "DEFAULT_DT", "EnsembleFailureWarning", "Scene", "TwoBodyWarning", "Status", "TABLEAUS", "Tableau", "Trajectory",
+    "__version__", "CycleRun", "limit_cycle_run", "DEFAULT_DT", "EnsembleFailureWarning", "Scene", "TwoBodyWarning",
+    "Status", "TABLEAUS", "Tableau", "Trajectory",
     "default_repulsion_strength", "mobility_matrix", "mobility_models", "perturbed_clusters",
     "regular_cluster", "regular_frequency", "simulate", "velocities",
     "Stability", "mode_perturbation", "stability", "stability_many",

@@ -164,10 +164,11 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
     per second, median over ``repeats``) with their min/max, the NumPy
     peer's RK4 rate where measured, the fraction of the device's peak
     (``peak_fraction``; ``peak_source`` says where the peak comes from: the card's datasheet, or on the CPU
-    :func:`warp_vortex.bench.cpu_reference.reference_gflops` on the row's threads) and ``running_fraction``: the ensembles still
-    integrating after the timed steps (below 1: failed ensembles froze, and the
-    rate is overstated unless the layout is ``"packed"``, whose frozen lanes compute on; the row text says which).  ``progress`` gets each row's text,
-    ``on_row`` the row itself as soon as it is measured (to save it before a long run ends).
+    :func:`warp_vortex.bench.cpu_reference.reference_gflops` on the row's threads) and
+    ``running_fraction``: the ensembles still integrating after the timed steps (below 1: failed
+    ensembles froze, and the rate is overstated unless the layout is ``"packed"``, whose frozen lanes
+    compute on; the row text says which).  ``progress`` gets each row's text, ``on_row`` the row itself
+    as soon as it is measured (to save it before a long run ends).
     """
     unknown = [lay for lay in layouts if lay not in BENCH_LAYOUTS]
     if unknown or not layouts:

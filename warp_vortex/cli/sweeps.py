@@ -169,7 +169,8 @@ def _checkpoint_lines(f, path) -> list[str]:
 
     a, got = f.attrs, checkpoint_extent(f)
     return [f"{path}: unfinished run ({a['unfinished']})",
-            f"  tau {got['tau_start']:g}..{got['tau_end']:g} in {got['frames']} frames, {got['ensembles']} ensembles of N = {got['n']}, "
+            f"  tau {got['tau_start']:g}..{got['tau_end']:g} in {got['frames']} frames, "
+            f"{got['ensembles']} ensembles of N = {got['n']}, "
             f"integrator {a['integrator']}, git_revision {a.get('git_revision', '?')}",
             (f"  frames in {got['parts']} part files {path}.frames-{got['first_part']}.."
              f"{got['first_part'] + got['parts'] - 1}" if got["parts"]
@@ -282,8 +283,8 @@ def add_commands(subparsers) -> None:
     sw = subparsers.add_parser(
         "sweep", help="run (or resume) a parameter sweep from a TOML file into an HDF5 file",
         description="Run every grid point of a sweep file (tables [scene], [ensembles], [run], [analysis]; "
-                    "see warp_vortex.experiments.sweeps) and write one group per point to OUT.h5, flushed as each point "
-                    "finishes. Running the same command again resumes an interrupted sweep; an output made "
+                    "see warp_vortex.experiments.sweeps) and write one group per point to OUT.h5, flushed as "
+                    "each point finishes. Running the same command again resumes an interrupted sweep; an output made "
                     "from a different sweep file is refused. Example: sweeps/example_small.toml.")
     sw.add_argument("file", metavar="FILE.toml", help="the sweep file")
     sw.add_argument("-o", "--output", required=True, metavar="OUT.h5", help="results file (created or resumed)")

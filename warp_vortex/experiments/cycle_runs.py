@@ -124,8 +124,8 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
 
     ``amplitude``: relative random displacement (:func:`perturbed_clusters`); ``t_end`` and
     ``cycle_window``: reduced times tau.  ``run`` overrides :data:`LIMIT_CYCLE_RUN` (any :func:`simulate`
-    keyword); ``initial`` (E, N, 3) or (N, 3) positions in units a replace the random perturbation.  Without ``t_end`` the run
-    lasts :func:`transition_estimate` + ``cycle_window`` and is continued by
+    keyword); ``initial`` (E, N, 3) or (N, 3) positions in units a replace the random perturbation.
+    Without ``t_end`` the run lasts :func:`transition_estimate` + ``cycle_window`` and is continued by
     another ``cycle_window`` (up to ``extensions`` times; the adaptive controller
     starts afresh, and failed ensembles are not simulated again) while some running
     ensemble is not yet periodic over the last window (its periodic tail must

@@ -175,7 +175,7 @@ def paper_mode_counts(n: int) -> list[int]:
 def _fig_mode_table(res, fig):
     pts = _points(res, "stability", "mode-table")
     rows = {}
-    for i, scene, g in pts:
+    for _i, scene, g in pts:
         st = g["stability"]
         counts = [int(st.attrs[f"count_{k}"]) for k in TYPES]
         rows.setdefault((scene.mobility, scene.radius, scene.stiffness), {})[scene.n] = counts
@@ -468,7 +468,7 @@ def _fig_spectrum(res, fig):
 
 def _by_stiffness(pts, field):
     out = {}
-    for i, scene, g in pts:
+    for _i, scene, g in pts:
         v = _summary(g, field)
         lc = _summary(g, "limit_cycle")
         ok = np.isfinite(v) if v is not None else np.zeros(0, bool)
@@ -519,7 +519,7 @@ def _fig_cluster_frequencies(res, fig):
     pts = _points(res, "mean_frequency", "cluster-frequencies")
     by_r = {}
     check = 0.0
-    for i, scene, g in pts:
+    for _i, scene, g in pts:
         w = float(np.nanmean(_summary(g, "mean_frequency")))
         by_r.setdefault(scene.radius, []).append((scene.n, w))
         check = max(check, abs(w - regular_frequency(scene)))
@@ -530,7 +530,7 @@ def _fig_cluster_frequencies(res, fig):
         w = np.array([p[1] for p in rows])
         axes[0].plot(n, w, "o-", color=f"C{c}", ms=4, label=f"R/a = {r:g}")
         axes[1].plot(n / (TWO_PI * r), w, "o-", color=f"C{c}", ms=4, label=f"R/a = {r:g}")
-    for ax, letter in zip(axes, "ab"):
+    for ax, _letter in zip(axes, "ab"):
         ax.axhline(1.0, color="0.4", lw=0.8, ls="--")
         ax.set_ylabel(r"$\Omega_N / \Omega_1$")
         ax.grid(alpha=0.3)
@@ -681,7 +681,7 @@ def _fig_four_spheres(res, fig, columns: int = 8):
             lim = scene.radius + 2.0
             th = np.linspace(0.0, TWO_PI, 400)
             xlim, ylim = (-lim, lim), (-lim, lim)
-        for col, (ax, (tk, x, y)) in enumerate(zip(axes, d["shots"])):
+        for col, (ax, (_tk, x, y)) in enumerate(zip(axes, d["shots"])):
             ax.plot(scene.radius * np.cos(th), scene.radius * np.sin(th), ":", color="0.5", lw=0.8)
             if not compact:
                 ax.plot([0.0], [0.0], "+", color="0.5")

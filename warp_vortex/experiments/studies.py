@@ -339,7 +339,8 @@ def model_accuracy(study: dict, progress=print, cases: Cases | None = None) -> d
         if progress:
             progress(f"  {model:9s} doublet {doublet:.4f} (err {row['error_doublet']:.2e}); triplet front/middle "
                      + ", ".join(f"g={g:g}: {t[0]:.4f}/{t[1]:.4f}" for g, t in zip(gaps, triplet))
-                     + f"; ring Omega_N (gap {ring_gap:g}) " + ", ".join(f"N={n}: {w:.5f}" for n, w in zip(ring_n, rings))
+                     + f"; ring Omega_N (gap {ring_gap:g}) "
+                     + ", ".join(f"N={n}: {w:.5f}" for n, w in zip(ring_n, rings))
                      + "; s per velocity evaluation per ensemble: "
                      + "; ".join(f"{d} " + ", ".join(f"N={n}: {c:.2e}" for n, c in per.items())
                                  for d, per in costs.items()))
@@ -422,7 +423,8 @@ def write(result: dict, kind: str, study_text: str, path: str, cases: dict | Non
             f.attrs["devices"] = result["devices"]
             f.attrs["device_names"] = result["device_names"]
             annotate(f.create_dataset("triplet_gap", data=result["gaps"]), "a", "equal gaps of the triplet")
-            annotate(f.create_dataset("triplet_reference", data=np.array([TRIPLET_REFERENCE[g] for g in result["gaps"]])),
+            annotate(f.create_dataset("triplet_reference",
+                                      data=np.array([TRIPLET_REFERENCE[g] for g in result["gaps"]])),
                       "mu_t F", "multipole-converged speeds (front, middle) of the pushed triplet")
             annotate(f.create_dataset("triplet_speed", data=np.array([r["triplet"] for r in rows])), "mu_t F",
                       "speeds of the three spheres (models x gaps x spheres)")
@@ -452,8 +454,11 @@ def write(result: dict, kind: str, study_text: str, path: str, cases: dict | Non
             for key, units, desc in (("stiffness", "F_phi / R", "reduced trap stiffness K"),
                                      ("value", "none", "rtol, or the step divisor (dt = pi/180 / value)"),
                                      ("cost", "s", "CPU time per ensemble (process time, one thread)"),
-                                     ("error_mean_frequency", "Omega_1", "|<Omega> - reference|, max over ensembles with a value"),
-                                     ("error_omega_star", "Omega_1", "|omega* - reference|, max over ensembles with a value (omega* is NaN where the fit did not converge in the window)"),
+                                     ("error_mean_frequency", "Omega_1",
+                                      "|<Omega> - reference|, max over ensembles with a value"),
+                                     ("error_omega_star", "Omega_1",
+                                      "|omega* - reference|, max over ensembles with a value (omega* is NaN where "
+                                      "the fit did not converge in the window)"),
                                      ("steps", "none", "mean accepted steps per ensemble")):
                 annotate(f.create_dataset(key, data=np.array([r[key] for r in rows], dtype=float)), units, desc)
             for key in ("mobility", "integrator", "mode", "precision", "label"):
@@ -689,5 +694,6 @@ def add_commands(subparsers) -> None:
                         "study it computes nothing and writes the file and the figure again")
     p.add_argument("--png", default=None, help="write the figure here")
     p.add_argument("--add-costs", default=None, metavar="H5",
-                   help="model_accuracy only: add the per-device costs of this earlier result (e.g. from a GPU machine)")
+                   help="model_accuracy only: add the per-device costs of this earlier result "
+                        "(e.g. from a GPU machine)")
     p.set_defaults(func=lambda args: (run_study(args.file, args.output, args.png, add_costs=args.add_costs), 0)[1])

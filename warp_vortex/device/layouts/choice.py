@@ -42,11 +42,12 @@ def lanes_preferred(n: int, ensembles: int, precision: str = "float64") -> bool:
 
 
 def cpu_packed_preferred(mobility: str) -> bool:
-    """Whether ``kernel_layout="auto"`` runs RK4 in the packed kernel on the CPU (:mod:`warp_vortex.device.layouts.packed`,
-    several ensembles a thread in SIMD lanes): for its models (``packed.MODELS``), at every N; the register
-    kernel for the others up to N = 16, the tableau kernel above.  Measured on one core of an AMD EPYC (AVX2),
-    E = 1024, N = 3..64, the kernels in the same run, two runs (``benchmarks/records/bench_cpu1_crossover_2026-12-18.json``,
-    ``-18b``, and ``bench_cpu1_crossover_large_2026-12-18.json``, ``-18b``, above N = 16; ``benchmarks/cpu.md``)."""
+    """Whether ``kernel_layout="auto"`` runs RK4 in the packed kernel on the CPU
+    (:mod:`warp_vortex.device.layouts.packed`, several ensembles a thread in SIMD lanes): for its models
+    (``packed.MODELS``), at every N; the register kernel for the others up to N = 16, the tableau kernel
+    above.  Measured on one core of an AMD EPYC (AVX2), E = 1024, N = 3..64, the kernels in the same run,
+    two runs (``benchmarks/records/bench_cpu1_crossover_2026-12-18.json``, ``-18b``, and
+    ``bench_cpu1_crossover_large_2026-12-18.json``, ``-18b``, above N = 16; ``benchmarks/cpu.md``)."""
     return mobility in packed.MODELS
 
 
