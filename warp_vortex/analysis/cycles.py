@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from ..checks import positive_integer, positive_real
+from ..engine.trajectory import Trajectory
 from . import frames
 from .frames import (
     TWO_PI,
@@ -26,40 +27,58 @@ from .phases import angle
 
 @dataclasses.dataclass
 class LimitCycle:
-    """Per-ensemble limit-cycle analysis (all arrays (E,) unless noted); see :func:`limit_cycle`.
+    """Per-ensemble limit-cycle analysis; see :func:`limit_cycle`.
 
-    Attributes
+    What :func:`limit_cycle` returns; each parameter is kept as the attribute of the same name.  Arrays
+    are (E,) unless noted.
+
+    Parameters
     ----------
-    periodic : bool, the relative coordinates return to themselves on the
+    periodic : numpy.ndarray
+        Bool, the relative coordinates return to themselves on the
         Poincare section within ``tolerance`` (False for regular and failed ones).
-    regular : bool, no relative motion beyond ``tolerance`` (a rigidly
-        rotating cluster).
-    period : tau, labelled period of the relative motion (every sphere back
-        in its own role); NaN where not periodic.
-    lag : section crossings per period (0 where not periodic).
-    returns : number of consecutive matched returns in the periodic tail.
-    onset : tau, first section crossing of the periodic tail.
-    span : (E, 2) tau, the whole number of periods used for the averages.
-    mean_frequency : ``<Omega> / Omega_1`` over ``span`` (exact for a periodic
+    regular : numpy.ndarray
+        Bool, no relative motion beyond ``tolerance`` (a rigidly rotating cluster).
+    period : numpy.ndarray
+        Labelled period of the relative motion (every sphere back in its own role), reduced time tau;
+        NaN where not periodic.
+    lag : numpy.ndarray
+        Int, section crossings per period (0 where not periodic).
+    returns : numpy.ndarray
+        Int, number of consecutive matched returns in the periodic tail.
+    onset : numpy.ndarray
+        First section crossing of the periodic tail, reduced time tau.
+    span : numpy.ndarray
+        (E, 2) reduced times tau: the whole number of periods used for the averages.
+    mean_frequency : numpy.ndarray
+        ``<Omega> / Omega_1`` over ``span`` (exact for a periodic
         ``Phi``); for regular ensembles the least-squares slope over the
         second half of the window.
-    velocity_range : (E, 2) min, max of the instantaneous mean angular
-        velocity :func:`angular_velocity` over ``span`` (over the second half
+    velocity_range : numpy.ndarray
+        (E, 2) min, max of the instantaneous mean angular
+        velocity :func:`angular_velocity` (units ``Omega_1``) over ``span`` (over the second half
         of the window for regular ensembles): the error bars of the paper's
         Fig. 10 (limit-cycle-velocity), if those are meant for the mean.
-    sphere_velocity_range : (E, 2) the same for the single spheres' ``d phi_i / d tau``.
-    transition_time : tau, see :func:`limit_cycle`; NaN where not periodic or
-        no transition is seen.
-    amplitude : largest peak-to-peak excursion of a relative coordinate over
+    sphere_velocity_range : numpy.ndarray
+        (E, 2) the same for the single spheres' ``d phi_i / d tau``.
+    transition_time : numpy.ndarray
+        Reduced time tau, see :func:`limit_cycle`; NaN where not periodic or no transition is seen.
+    amplitude : numpy.ndarray
+        Largest peak-to-peak excursion of a relative coordinate (dimensionless / radians) over
         the second half of the window.
-    mismatch : largest return mismatch in the periodic tail (max-norm, modulo
+    mismatch : numpy.ndarray
+        Largest return mismatch in the periodic tail (max-norm, modulo
         laps); close to ``tolerance`` when the orbit converges slowly, since
         the tail reaches back to where the returns first matched.
-    final_mismatch : largest mismatch of the last ``min_returns`` returns: how
+    final_mismatch : numpy.ndarray
+        Largest mismatch of the last ``min_returns`` returns: how
         well converged the cycle is at the end of the window.
-    section : index of the relative coordinate used as section (0..N-1 radial, N..2N-1 angular).
-    omega_n : ``Omega_N / Omega_1`` used for the transition (NaN if not computed).
-    tolerance : the tolerance used.
+    section : numpy.ndarray
+        Int, index of the relative coordinate used as section (0..N-1 radial, N..2N-1 angular).
+    omega_n : float
+        ``Omega_N / Omega_1`` used for the transition (NaN if not computed).
+    tolerance : float
+        The tolerance used.
     """
 
     periodic: np.ndarray
@@ -80,8 +99,9 @@ class LimitCycle:
     omega_n: float
     tolerance: float
 
-def limit_cycle(traj, start=None, stop=None, tolerance: float = 1e-3, omega_n: float | None = None,
-                min_returns: int = 3, max_lag: int = 24) -> LimitCycle:
+def limit_cycle(traj: Trajectory, start: float | None = None, stop: float | None = None,
+                tolerance: float = 1e-3, omega_n: float | None = None, min_returns: int = 3,
+                max_lag: int = 24) -> LimitCycle:
     """Detect and measure a periodic limit cycle of the relative motion, per ensemble.
 
     Relative coordinates ``q`` (2N per ensemble): ``r_i / R - 1`` and
@@ -127,6 +147,42 @@ def limit_cycle(traj, start=None, stop=None, tolerance: float = 1e-3, omega_n: f
     The labelled period: spheres must come back to their own relative
     positions, so a cycle that only permutes the spheres counts its period
     as the time until the permutation has run through.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        E ensembles of N spheres (``positions`` (T, E, N, 3) in ``a`` at the uniform reduced times ``t``
+        (T,)), from :func:`~warp_vortex.simulate` or :meth:`~warp_vortex.io.results.Results.trajectory`.
+    start : float or None, default None
+        Reduced time tau where the window begins (None: the first frame).
+    stop : float or None, default None
+        Reduced time tau where the window ends (None: the last frame).
+    tolerance : float, default 1e-3
+        Largest return mismatch of the relative coordinates (dimensionless / radians) that counts as
+        periodic, and smallest motion that is not regular.
+    omega_n : float or None, default None
+        ``Omega_N / Omega_1`` for the transition time (None: :func:`~warp_vortex.regular_frequency`).
+    min_returns : int, default 3
+        Consecutive matched returns needed.
+    max_lag : int, default 24
+        Most section crossings per period tried.
+
+    Returns
+    -------
+    LimitCycle
+        (E,) arrays per ensemble.
+
+    Examples
+    --------
+    Two perturbed three-sphere clusters pass the transition (tau ~ 290-400) into the drafting cycle:
+
+    >>> import warp_vortex as wv
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> x0 = wv.perturbed_clusters(scene, 2, 0.01, seed=0)
+    >>> traj = wv.simulate(scene, x0, 900.0, dt=0.05, integrator="rk45", record_every=2, rtol=1e-8)
+    >>> lc = wv.limit_cycle(traj, start=600.0)
+    >>> lc.periodic, lc.period.round(2), lc.mean_frequency.round(4)
+    (array([ True,  True]), array([32.85, 32.85]), array([1.4741, 1.4741]))
     """
     return _limit_cycle(traj, start, stop, tolerance, omega_n, min_returns, max_lag, transition=True)
 
@@ -326,8 +382,8 @@ def _passings(phi: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
             count += jumps.sum(axis=0).astype(np.int64)
     return count
 
-def passings(traj, start=None, stop=None) -> np.ndarray:
-    """Number of order changes along the ring per ensemble, (E,) int.
+def passings(traj: Trajectory, start: float | None = None, stop: float | None = None) -> np.ndarray:
+    """Count the order changes along the ring of each ensemble.
 
     An event is a time step between two frames over which the unwrapped
     angle difference ``phi_i - phi_j`` of some pair crosses a multiple of
@@ -337,6 +393,32 @@ def passings(traj, start=None, stop=None) -> np.ndarray:
     wobbles across equal angle counts every swap).  Only steps with both
     frames in ``[start, stop]`` count.  For failed ensembles the frozen tail
     adds nothing, so the count is the one up to the failure.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        E ensembles of N spheres (``positions`` (T, E, N, 3) in ``a`` at the uniform reduced times ``t``
+        (T,)), from :func:`~warp_vortex.simulate` or :meth:`~warp_vortex.io.results.Results.trajectory`.
+    start : float or None, default None
+        Reduced time tau where the window begins (None: the first frame).
+    stop : float or None, default None
+        Reduced time tau where the window ends (None: the last frame).
+
+    Returns
+    -------
+    numpy.ndarray
+        (E,) int counts.
+
+    Examples
+    --------
+    In the drafting cycle the spheres keep their order:
+
+    >>> import warp_vortex as wv
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> x0 = wv.perturbed_clusters(scene, 2, 0.01, seed=0)
+    >>> traj = wv.simulate(scene, x0, 900.0, dt=0.05, integrator="rk45", record_every=2, rtol=1e-8)
+    >>> wv.passings(traj)
+    array([0, 0])
     """
     sl = window_slice(traj, start, stop, min_frames=2)
     return _passings(angle(traj)[sl])
@@ -389,9 +471,9 @@ def _worm(t, step, phi, rad, lc: LimitCycle, tolerance, samples: int = 16) -> np
     out = cand & close & same & swap & first_third.any(axis=0)
     return out
 
-def cycle_type(traj, start=None, stop=None, tolerance: float = 1e-3, min_returns: int = 3,
-               max_lag: int = 24) -> np.ndarray:
-    """Kind of long-time motion per ensemble, (E,) array of strings.
+def cycle_type(traj: Trajectory, start: float | None = None, stop: float | None = None,
+               tolerance: float = 1e-3, min_returns: int = 3, max_lag: int = 24) -> np.ndarray:
+    """Classify the long-time motion of each ensemble.
 
     * ``"failed"``: ``status != 0``.
     * ``"regular"``: no relative coordinate moves by more than ``tolerance``
@@ -409,6 +491,37 @@ def cycle_type(traj, start=None, stop=None, tolerance: float = 1e-3, min_returns
       (worm-dynamics; figures counted in order of appearance).
     * ``"drafting"``: periodic without order changes (pairs forming and
       breaking up, the paper's Fig. 5, limit-cycle-mechanism).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        E ensembles of N spheres (``positions`` (T, E, N, 3) in ``a`` at the uniform reduced times ``t``
+        (T,)), from :func:`~warp_vortex.simulate` or :meth:`~warp_vortex.io.results.Results.trajectory`.
+    start : float or None, default None
+        Reduced time tau where the window begins (None: the first frame).
+    stop : float or None, default None
+        Reduced time tau where the window ends (None: the last frame).
+    tolerance : float, default 1e-3
+        As in :func:`limit_cycle`.
+    min_returns : int, default 3
+        As in :func:`limit_cycle`.
+    max_lag : int, default 24
+        As in :func:`limit_cycle`.
+
+    Returns
+    -------
+    numpy.ndarray
+        (E,) strings: ``"failed"``, ``"regular"``, ``"irregular"``, ``"passing"``, ``"worm"`` or
+        ``"drafting"``.
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> x0 = wv.perturbed_clusters(scene, 2, 0.01, seed=0)
+    >>> traj = wv.simulate(scene, x0, 900.0, dt=0.05, integrator="rk45", record_every=2, rtol=1e-8)
+    >>> wv.cycle_type(traj, start=600.0)
+    array(['drafting', 'drafting'], dtype='<U9')
     """
     phi, rad = polar_coordinates(traj)
     lc = _limit_cycle(traj, start, stop, tolerance, None, min_returns, max_lag, transition=False,

@@ -7,6 +7,7 @@ import math
 import numbers
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..checks import checked
 from ..engine.trajectory import Status
@@ -38,9 +39,27 @@ def window_indices(t: np.ndarray, step: float, lo: float, hi: float) -> np.ndarr
     slack = 1e-9 * step
     return np.nonzero((t >= lo - slack) & (t <= hi + slack))[0]
 
-def frames_in_window(t, start: float) -> int:
-    """How many frames of the uniform grid of reduced times ``t`` (T,) a window from ``start`` to the end
-    holds, counted as the analyses select them."""
+def frames_in_window(t: ArrayLike, start: float) -> int:
+    """Count the frames that a window from ``start`` to the end holds, as the analyses select them.
+
+    Parameters
+    ----------
+    t : array_like
+        (T,) uniform grid of reduced times tau (``Trajectory.t``).
+    start : float
+        Reduced time tau where the window begins (frames within 1e-9 of a step before it count).
+
+    Returns
+    -------
+    int
+        The number of frames with ``start <= t <= t[-1]``.
+
+    Examples
+    --------
+    >>> from warp_vortex.analysis import frames_in_window
+    >>> frames_in_window([0.0, 0.5, 1.0, 1.5, 2.0], 1.0)
+    3
+    """
     t = np.asarray(t, dtype=np.float64)
     return int(window_indices(t, (t[-1] - t[0]) / max(1, len(t) - 1), float(start), t[-1]).size)
 

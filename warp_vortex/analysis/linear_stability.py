@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+from collections.abc import Iterable
 
 import numpy as np
 import warp as wp
@@ -179,12 +180,39 @@ def n3_first_order(stiffness: float, radius: float) -> np.ndarray:
 class Stability:
     """Eigen-analysis of a regular cluster.
 
-    ``eigenvalues`` (2N,) complex in units of Omega_1; ``modes`` (2N, 2N) with
-    unit-norm eigenvectors as columns in (delta rho_1..N, delta phi_1..N),
-    phase-fixed so that the largest component is real and positive;
-    ``types`` (2N,) of "i".."v"; ``counts`` type -> number; ``jacobian``.
-    Order: by type (i, ii, iii, iv, v), then by decreasing real part, then
-    by decreasing imaginary part.
+    What :func:`stability` returns; each parameter is kept as the attribute of the same name.
+    Eigenvalues and modes are in the order: by type (i, ii, iii, iv, v), then by decreasing real part,
+    then by decreasing imaginary part.
+
+    Parameters
+    ----------
+    scene : Scene
+        The ring whose regular cluster is analysed.
+    method : str
+        ``"numeric"`` or ``"oseen-analytic"`` (see :func:`stability`).
+    jacobian : numpy.ndarray
+        (2N, 2N) Jacobian of ``d/dtau (delta rho_1..N, delta phi_1..N)``, units ``Omega_1``.
+    eigenvalues : numpy.ndarray
+        (2N,) complex, units ``Omega_1``.
+    modes : numpy.ndarray
+        (2N, 2N) complex, unit-norm eigenvectors as columns in ``(delta rho_1..N, delta phi_1..N)``
+        (relative radial displacement and radians), phase-fixed so that the largest component is real
+        and positive.
+    types : numpy.ndarray
+        (2N,) strings ``"i"`` .. ``"v"`` (the module docstring's classification).
+    tolerance : float
+        The classification tolerance, ``1e-9 max|J_kl|`` (units ``Omega_1``).
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> st = wv.stability(wv.Scene(3, 10.0, 10.0))
+    >>> st.eigenvalues.shape, st.modes.shape
+    ((6,), (6, 6))
+    >>> st.types.tolist()
+    ['i', 'ii', 'iv', 'iv', 'v', 'v']
+    >>> st.counts
+    {'i': 1, 'ii': 1, 'iii': 0, 'iv': 2, 'v': 2}
     """
 
     scene: Scene
@@ -238,20 +266,64 @@ def analyse(scene: Scene, jacobian: np.ndarray, method: str) -> Stability:
 METHODS = ("numeric", "oseen-analytic")
 
 
-def stability(scene: Scene, method: str = "numeric", device=None) -> Stability:
-    """Linear stability of the regular cluster of ``scene``: a :class:`Stability` with eigenvalues (2N,) in
-    Omega_1, modes (2N, 2N) over ``(delta rho, delta phi)`` and their types.
+def stability(scene: Scene, method: str = "numeric", device: str | None = None) -> Stability:
+    """Analyse the linear stability of the regular cluster of ``scene``.
 
-    ``method="numeric"``: Jacobian of the scene's own velocity field
-    (:func:`jacobians`); ``"oseen-analytic"``: :func:`oseen_jacobian`
-    (Oseen, no repulsion, whatever the scene's model).
+    Parameters
+    ----------
+    scene : Scene
+        The ring.
+    method : {"numeric", "oseen-analytic"}, default "numeric"
+        ``"numeric"``: Jacobian of the scene's own velocity field
+        (:func:`jacobians`, float64 whatever the scene's precision); ``"oseen-analytic"``:
+        :func:`oseen_jacobian` (Oseen, no repulsion, whatever the scene's model).
+    device : str or None, default None
+        Warp device name of the numeric Jacobian (None: ``"cpu"``).
+
+    Returns
+    -------
+    Stability
+        Eigenvalues (2N,) in ``Omega_1``, modes (2N, 2N) over ``(delta rho, delta phi)`` and their types.
+
+    Examples
+    --------
+    Three spheres in a stiff trap: two oscillatory modes grow (type v), so the regular cluster is
+    unstable:
+
+    >>> import warp_vortex as wv
+    >>> st = wv.stability(wv.Scene(3, 10.0, 10.0))
+    >>> st.counts["v"], bool(st.eigenvalues[st.types == "v"].real.max() > 0)
+    (2, True)
+    >>> wv.stability(wv.Scene(3, 10.0, 10.0, mobility="oseen"), method="oseen-analytic").counts
+    {'i': 1, 'ii': 1, 'iii': 0, 'iv': 2, 'v': 2}
     """
     return stability_many([scene], method, device)[0]
 
 
-def stability_many(scenes, method: str = "numeric", device=None) -> list[Stability]:
-    """:func:`stability` of many scenes (a list of :class:`Stability`, one per scene, in order), the numeric
-    Jacobians batched into few launches."""
+def stability_many(scenes: Iterable[Scene], method: str = "numeric", device: str | None = None) -> list[Stability]:
+    """Analyse the regular clusters of many scenes, the numeric Jacobians batched into few launches.
+
+    Parameters
+    ----------
+    scenes : iterable of Scene
+        The rings, of any N, models and parameters.
+    method : {"numeric", "oseen-analytic"}, default "numeric"
+        As in :func:`stability`.
+    device : str or None, default None
+        Warp device name of the numeric Jacobians (None: ``"cpu"``).
+
+    Returns
+    -------
+    list of Stability
+        One per scene, in order; the same as :func:`stability` of each.
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> scenes = [wv.Scene(3, 10.0, k) for k in (1.0, 10.0, 100.0)]
+    >>> [st.counts["v"] for st in wv.stability_many(scenes)]
+    [2, 2, 2]
+    """
     if method not in METHODS:
         raise ValueError(f"method = {method!r} is unknown; allowed: {', '.join(METHODS)}")
     scenes = list(scenes)
@@ -261,12 +333,42 @@ def stability_many(scenes, method: str = "numeric", device=None) -> list[Stabili
 
 def mode_perturbation(scene: Scene, mode_index: int, amplitude: float, phase: float = 0.0,
                       method: str = "numeric") -> np.ndarray:
-    """Positions (N, 3), units ``a``, of the regular cluster displaced along one eigenmode.
+    """Displace the regular cluster along one eigenmode.
 
-    The displacement is ``Re(exp(i phase) v)`` (``phase`` in radians) for the mode ``v`` of
-    ``stability(scene).modes[:, mode_index]``, ``mode_index`` in ``[0, 2N)``, scaled so that
-    ``max_i(|delta rho_i|, |delta phi_i| / (2 pi / N)) = amplitude`` (relative radial and angular
-    displacement, in ``[0, 1)``).  A phase that leaves no real part (``pi / 2`` for a real mode) is refused.
+    The displacement is ``Re(exp(i phase) v)`` for the mode ``v`` of
+    ``stability(scene).modes[:, mode_index]``, scaled so that
+    ``max_i(|delta rho_i|, |delta phi_i| / (2 pi / N)) = amplitude``.  A phase that leaves no real part
+    (``pi / 2`` for a real mode) is refused.
+
+    Parameters
+    ----------
+    scene : Scene
+        The ring.
+    mode_index : int
+        The column of :attr:`Stability.modes`, in ``[0, 2N)``.
+    amplitude : float
+        Relative radial and angular displacement, in ``[0, 1)`` (dimensionless).
+    phase : float, default 0.0
+        Phase of the complex mode, radians.
+    method : {"numeric", "oseen-analytic"}, default "numeric"
+        As in :func:`stability`.
+
+    Returns
+    -------
+    numpy.ndarray
+        (N, 3) positions in units of ``a`` (``z = 0``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import warp_vortex as wv
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> x = wv.mode_perturbation(scene, 4, 0.01)
+    >>> x.shape
+    (3, 3)
+    >>> x0 = np.stack([x, wv.mode_perturbation(scene, 4, 0.01, phase=np.pi / 2)])
+    >>> wv.simulate(scene, x0, 10.0, dt=0.05, record_every=20).positions.shape
+    (11, 2, 3, 3)
     """
     checked("mode_index", mode_index, numbers.Integral, lambda v: 0 <= v < 2 * scene.n,
             f"must be an integer in [0, {2 * scene.n})")

@@ -7,8 +7,10 @@ import dataclasses
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..checks import positive_integer, positive_real
+from ..engine.trajectory import Trajectory
 from .frames import (
     TWO_PI,
     detrend,
@@ -22,25 +24,35 @@ from .frames import (
 )
 
 
-def spectrum(traj, particle: int = 0, start=None, stop=None, window="hann", pad: int = 1,
-             omega_mean=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Fourier cosine / sine coefficients of ``phi_particle(tau) - <Omega> tau``.
+def spectrum(traj: Trajectory, particle: int = 0, start: float | None = None, stop: float | None = None,
+             window: str | tuple | ArrayLike | None = "hann", pad: int = 1,
+             omega_mean: float | ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Compute the Fourier cosine / sine coefficients of ``phi_particle(tau) - <Omega> tau``.
 
     Parameters
     ----------
     traj : Trajectory
-    particle : index of the sphere whose angle is analysed.
-    start, stop : reduced-time window (default: the whole run); ``M`` frames
-        at the step ``dtau`` of ``traj.t``.
-    window : taper; ``"hann"`` (default, periodic/DFT-even Hann from
+        E ensembles of N spheres (``positions`` (T, E, N, 3) in ``a`` at the uniform reduced times ``t``
+        (T,)), from :func:`~warp_vortex.simulate` or :meth:`~warp_vortex.io.results.Results.trajectory`.
+    particle : int, default 0
+        Index of the sphere whose angle is analysed, in ``[0, N)``.
+    start : float or None, default None
+        Reduced time tau where the window begins (None: the first frame); the window holds ``M``
+        frames at the step ``dtau`` of ``traj.t``.
+    stop : float or None, default None
+        Reduced time tau where the window ends (None: the last frame).
+    window : str, tuple, array_like or None, default "hann"
+        Taper; ``"hann"`` (periodic/DFT-even Hann from
         ``scipy.signal.get_window``), ``None`` or ``"boxcar"`` (none), any
         other ``scipy.signal.get_window`` name, or an (M,) array.
-    pad : zero-padding factor (integer >= 1): the tapered signal is padded to
+    pad : int, default 1
+        Zero-padding factor (``>= 1``): the tapered signal is padded to
         ``n = pad * M`` samples.  Padding interpolates the spectrum on a finer
         grid (bin ``pad * k`` equals bin ``k`` of the unpadded transform) but
         does not sharpen it.
-    omega_mean : None (default) removes the least-squares straight line of
-        ``phi_particle`` over the window; a number or (E,) array removes
+    omega_mean : float, array_like or None, default None
+        None removes the least-squares straight line of
+        ``phi_particle`` over the window; a number or (E,) array (units ``Omega_1``) removes
         ``omega_mean * tau`` and the mean instead.  The least-squares slope of
         an oscillating signal over a window of ``L`` is biased by up to
         ``~12 A / (omega L^2)``; the left-over ramp leaks into the low bins,
@@ -48,11 +60,13 @@ def spectrum(traj, particle: int = 0, start=None, stop=None, window="hann", pad:
 
     Returns
     -------
-    omega : (F,) angular frequencies in units of ``Omega_1`` (per unit tau),
+    omega : numpy.ndarray
+        (F,) angular frequencies in units of ``Omega_1`` (per unit tau),
         ``omega_k = 2 pi k / (n dtau)``, ``F = n // 2 + 1``.  The resolution
         (main-lobe scale) is ``2 pi / (M dtau)``, i.e. ``2 pi / duration``;
         the Hann main lobe is two resolution bins wide on each side.
-    a, b : (F, E) coefficients such that, for a component on the grid,
+    a : numpy.ndarray
+        (F, E) cosine coefficients (radians) such that, for a component on the grid,
         ``phi - <Omega> tau ~ sum_k a_k cos(omega_k tau) + b_k sin(omega_k tau)``
         with the phase referred to ``tau = 0`` (not to the window start).
         Amplitude correction: the transform is divided by the coherent gain
@@ -61,6 +75,23 @@ def spectrum(traj, particle: int = 0, start=None, stop=None, window="hann", pad:
         Off the bins, the Hann peak is low by up to 15 % (scalloping, at half
         a bin) and spread over neighbouring bins; use :func:`fit_harmonics`
         for accurate frequencies and amplitudes.  Failed ensembles are NaN.
+    b : numpy.ndarray
+        (F, E) sine coefficients (radians), likewise.
+
+    Examples
+    --------
+    The strongest line of the three-sphere drafting cycle (``omega*``, to a bin of ``2 pi / 300``):
+
+    >>> import numpy as np
+    >>> import warp_vortex as wv
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> x0 = wv.perturbed_clusters(scene, 2, 0.01, seed=0)
+    >>> traj = wv.simulate(scene, x0, 900.0, dt=0.05, integrator="rk45", record_every=2, rtol=1e-8)
+    >>> omega, a, b = wv.spectrum(traj, start=600.0)
+    >>> omega.shape, a.shape
+    ((1501,), (1501, 2))
+    >>> round(float(omega[np.argmax(np.hypot(a, b)[1:, 0]) + 1]), 3)
+    0.188
     """
     sl = window_slice(traj, start, stop)
     t, step = time_grid(traj)
@@ -94,20 +125,37 @@ def spectrum(traj, particle: int = 0, start=None, stop=None, window="hann", pad:
 class HarmonicFit:
     """Least-squares fit ``phi_p(tau) ~ c + s tau + sum_h a_h cos(h w tau) + b_h sin(h w tau)``.
 
-    Attributes (E = ensembles, H = harmonics)
+    What :func:`fit_harmonics` returns (E = ensembles, H = harmonics); each parameter is kept as the
+    attribute of the same name.
+
+    Parameters
     ----------
-    omega : (E,) fundamental ``w = omega*`` in units of ``Omega_1``.
-    a, b : (H, E) cosine / sine coefficients (radians) of harmonic
-        ``h = 1..H``, phase referred to ``tau = 0``.
-    amplitude : (H, E) ``hypot(a, b)``.
-    phase : (H, E) ``theta_h`` with ``a cos + b sin = amplitude cos(h w tau - theta_h)``.
-    slope : (E,) fitted trend ``s`` (the sphere's mean angular velocity over ``Omega_1``).
-    intercept : (E,) ``c`` (radians).
-    rms : (E,) root-mean-square residual (radians).
-    omega_guess : (E,) the spectral estimate the fit started from.
-    converged : (E,) bool, the last Gauss-Newton step moved ``w`` by less
-        than ``1e-6`` of a resolution bin.
-    particle, start, stop : the sphere and window analysed.
+    omega : numpy.ndarray
+        (E,) fundamental ``w = omega*`` in units of ``Omega_1``.
+    a : numpy.ndarray
+        (H, E) cosine coefficients (radians) of harmonic ``h = 1..H``, phase referred to ``tau = 0``.
+    b : numpy.ndarray
+        (H, E) sine coefficients (radians), likewise.
+    amplitude : numpy.ndarray
+        (H, E) ``hypot(a, b)`` (radians).
+    phase : numpy.ndarray
+        (H, E) ``theta_h`` (radians) with ``a cos + b sin = amplitude cos(h w tau - theta_h)``.
+    slope : numpy.ndarray
+        (E,) fitted trend ``s`` (the sphere's mean angular velocity, units ``Omega_1``).
+    intercept : numpy.ndarray
+        (E,) ``c`` (radians).
+    rms : numpy.ndarray
+        (E,) root-mean-square residual (radians).
+    omega_guess : numpy.ndarray
+        (E,) the spectral estimate the fit started from (units ``Omega_1``).
+    converged : numpy.ndarray
+        (E,) bool, the last Gauss-Newton step moved ``w`` by less than ``1e-6`` of a resolution bin.
+    particle : int
+        The sphere analysed.
+    start : float
+        Reduced time tau of the window's first frame.
+    stop : float
+        Reduced time tau of the window's last frame.
     """
 
     omega: np.ndarray
@@ -241,11 +289,12 @@ def _gauss_newton(u, x, nu0, harmonics, iterations):
     rms = np.sqrt(np.mean((xt[..., 0] - (bmat @ coef[..., None])[..., 0]) ** 2, axis=1))
     return nu, coef, rms, last
 
-def fit_harmonics(traj, particle: int = 0, start=None, stop=None, harmonics: int = 5, omega=None,
-                  window="hann", pad: int = 4, min_cycles: float = 3.0, peak_threshold: float = 0.1,
-                  max_multiple: int = 6, peak_tolerance: float = 0.25, min_amplitude: float = 1e-9,
-                  iterations: int = 8) -> HarmonicFit:
-    """Fundamental frequency and harmonics of ``phi_particle(tau) - <Omega> tau``.
+def fit_harmonics(traj: Trajectory, particle: int = 0, start: float | None = None, stop: float | None = None,
+                  harmonics: int = 5, omega: float | ArrayLike | None = None,
+                  window: str | tuple | ArrayLike | None = "hann", pad: int = 4, min_cycles: float = 3.0,
+                  peak_threshold: float = 0.1, max_multiple: int = 6, peak_tolerance: float = 0.25,
+                  min_amplitude: float = 1e-9, iterations: int = 8) -> HarmonicFit:
+    """Fit the fundamental frequency and harmonics of ``phi_particle(tau) - <Omega> tau``.
 
     1. The spectral guess (unless ``omega`` is given): Hann-tapered (``window``),
        ``pad``-times zero-padded spectrum of the detrended angle; the main
@@ -267,22 +316,57 @@ def fit_harmonics(traj, particle: int = 0, start=None, stop=None, harmonics: int
 
     Parameters
     ----------
-    traj : Trajectory, positions (T, E, N, 3).
-    particle : the sphere analysed, in ``[0, N)``.
-    start, stop : window in reduced time tau (default: the whole run).
-    omega : None, or a starting value of ``w`` (scalar or (E,), units Omega_1, below the frames'
+    traj : Trajectory
+        E ensembles of N spheres (``positions`` (T, E, N, 3) in ``a`` at the uniform reduced times ``t``
+        (T,)), from :func:`~warp_vortex.simulate` or :meth:`~warp_vortex.io.results.Results.trajectory`.
+    particle : int, default 0
+        The sphere analysed, in ``[0, N)``.
+    start : float or None, default None
+        Reduced time tau where the window begins (None: the first frame).
+    stop : float or None, default None
+        Reduced time tau where the window ends (None: the last frame).
+    harmonics : int, default 5
+        Number ``H`` of harmonics fitted (``>= 1``).
+    omega : float, array_like or None, default None
+        None, or a starting value of ``w`` (scalar or (E,), units ``Omega_1``, below the frames'
         Nyquist frequency ``pi / dtau``) that skips step 1.
-    harmonics : number ``H`` of harmonics fitted (>= 1).
-    window, pad : taper and zero-padding factor of the spectral guess (as in :func:`spectrum`).
-    min_cycles, peak_threshold, max_multiple, peak_tolerance : the choice of the fundamental (above).
-    iterations : Gauss-Newton steps (>= 1).
-    min_amplitude : where the largest fitted amplitude is below this (radians),
+    window : str, tuple, array_like or None, default "hann"
+        Taper of the spectral guess (as in :func:`spectrum`).
+    pad : int, default 4
+        Zero-padding factor of the spectral guess (as in :func:`spectrum`).
+    min_cycles : float, default 3.0
+        Fewest periods of a fundamental in the window.
+    peak_threshold : float, default 0.1
+        Main peaks are those above this fraction of the highest.
+    max_multiple : int, default 6
+        Largest divisor ``m`` of a peak frequency tried as the fundamental.
+    peak_tolerance : float, default 0.25
+        Resolution bins ``2 pi / L`` (times ``1 + n/m``) within which a peak is a harmonic.
+    min_amplitude : float, default 1e-9
+        Where the largest fitted amplitude is below this (radians),
         there is no relative motion to speak of and ``omega`` is NaN.
+    iterations : int, default 8
+        Gauss-Newton steps (``>= 1``).
 
     Returns
     -------
-    HarmonicFit with (E,) / (H, E) arrays; NaN for failed ensembles and where
-    no fundamental is found.
+    HarmonicFit
+        (E,) / (H, E) arrays; NaN for failed ensembles and where no fundamental is found.
+
+    Examples
+    --------
+    The three-sphere drafting cycle of ``R = 10a``, ``K = 10`` (``omega* = 0.19129 Omega_1``,
+    docs/paper.md):
+
+    >>> import warp_vortex as wv
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> x0 = wv.perturbed_clusters(scene, 2, 0.01, seed=0)
+    >>> traj = wv.simulate(scene, x0, 900.0, dt=0.05, integrator="rk45", record_every=2, rtol=1e-8)
+    >>> fit = wv.fit_harmonics(traj, start=600.0)
+    >>> fit.omega.round(3), fit.converged
+    (array([0.191, 0.191]), array([ True,  True]))
+    >>> fit.amplitude.shape
+    (5, 2)
     """
     harmonics = positive_integer("harmonics", harmonics)
     iterations = positive_integer("iterations", iterations)
@@ -341,8 +425,9 @@ def fit_harmonics(traj, particle: int = 0, start=None, stop=None, harmonics: int
                        intercept=out[6], rms=out[7], omega_guess=np.where(failed_ensembles(traj), np.nan, guess),
                        converged=converged, particle=particle, start=float(tw[0]), stop=float(tw[-1]))
 
-def characteristic_frequency(traj, start=None, stop=None, particle: int = 0, **kwargs) -> np.ndarray:
-    """Characteristic frequency ``omega*`` of the relative motion, (E,), units of ``Omega_1``.
+def characteristic_frequency(traj: Trajectory, start: float | None = None, stop: float | None = None,
+                             particle: int = 0, **kwargs) -> np.ndarray:
+    """Compute the characteristic frequency ``omega*`` of the relative motion of each ensemble.
 
     The fundamental ``w`` of ``phi_particle(tau) - <Omega> tau`` over
     ``[start, stop]`` from :func:`fit_harmonics` (spectral GCD of the main
@@ -358,15 +443,76 @@ def characteristic_frequency(traj, start=None, stop=None, particle: int = 0, **k
     per labelled period (seen for four spheres in weak traps) it is an integer
     multiple of that.  The window should lie inside the periodic regime
     (e.g. ``start=LimitCycle.onset``): a transient in it spoils the fit.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        E ensembles of N spheres (``positions`` (T, E, N, 3) in ``a`` at the uniform reduced times ``t``
+        (T,)), from :func:`~warp_vortex.simulate` or :meth:`~warp_vortex.io.results.Results.trajectory`.
+    start : float or None, default None
+        Reduced time tau where the window begins (None: the first frame).
+    stop : float or None, default None
+        Reduced time tau where the window ends (None: the last frame).
+    particle : int, default 0
+        The sphere whose angle is analysed, in ``[0, N)``.
+    **kwargs
+        Passed to :func:`fit_harmonics`.
+
+    Returns
+    -------
+    numpy.ndarray
+        (E,) ``omega*`` in units of ``Omega_1``; NaN for failed ensembles and where no relative motion
+        or fundamental is found.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import warp_vortex as wv
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> x0 = wv.perturbed_clusters(scene, 2, 0.01, seed=0)
+    >>> traj = wv.simulate(scene, x0, 900.0, dt=0.05, integrator="rk45", record_every=2, rtol=1e-8)
+    >>> wv.characteristic_frequency(traj, start=600.0).round(3)
+    array([0.191, 0.191])
+    >>> (2 * np.pi / wv.limit_cycle(traj, start=600.0).period).round(3)
+    array([0.191, 0.191])
     """
     return fit_harmonics(traj, particle=particle, start=start, stop=stop, **kwargs).omega
 
-def harmonic_ratios(traj, start=None, stop=None, particle: int = 0, **kwargs) -> np.ndarray:
-    """Amplitudes of the 2nd and 3rd harmonic over that of the fundamental, shape (E, 2).
+def harmonic_ratios(traj: Trajectory, start: float | None = None, stop: float | None = None,
+                    particle: int = 0, **kwargs) -> np.ndarray:
+    """Compute the amplitudes of the 2nd and 3rd harmonic over that of the fundamental.
 
     From the least-squares fit of :func:`fit_harmonics` (``harmonics >= 3``,
-    default 5); amplitude = ``hypot(a_h, b_h)`` in radians.  NaN where the
-    fit is NaN.
+    default 5); amplitude = ``hypot(a_h, b_h)`` in radians.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        E ensembles of N spheres (``positions`` (T, E, N, 3) in ``a`` at the uniform reduced times ``t``
+        (T,)), from :func:`~warp_vortex.simulate` or :meth:`~warp_vortex.io.results.Results.trajectory`.
+    start : float or None, default None
+        Reduced time tau where the window begins (None: the first frame).
+    stop : float or None, default None
+        Reduced time tau where the window ends (None: the last frame).
+    particle : int, default 0
+        The sphere whose angle is analysed, in ``[0, N)``.
+    **kwargs
+        Passed to :func:`fit_harmonics` (``harmonics`` at least 3).
+
+    Returns
+    -------
+    numpy.ndarray
+        (E, 2) ratios (dimensionless): 2nd / 1st and 3rd / 1st; NaN where the fit is NaN.
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> x0 = wv.perturbed_clusters(scene, 2, 0.01, seed=0)
+    >>> traj = wv.simulate(scene, x0, 900.0, dt=0.05, integrator="rk45", record_every=2, rtol=1e-8)
+    >>> wv.harmonic_ratios(traj, start=600.0).round(2)
+    array([[0.29, 0.2 ],
+           [0.29, 0.2 ]])
     """
     kwargs["harmonics"] = positive_integer("harmonics", kwargs.get("harmonics", 5))
     if kwargs["harmonics"] < 3:

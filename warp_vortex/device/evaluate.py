@@ -6,6 +6,7 @@ import functools
 
 import numpy as np
 import warp as wp
+from numpy.typing import ArrayLike
 
 from ..model.mobility import MODELS
 from ..model.scene import Scene, min_pair_distance, regular_cluster
@@ -64,12 +65,34 @@ def scene_kernels(scene: Scene):
     return kernels(scene.precision, scene.mobility, scene.repulsion_strength > 0.0)
 
 
-def velocities(scene: Scene, positions, device=None) -> np.ndarray:
-    """Velocities ``dr_i/dt`` of E ensembles, (E, N, 3), for positions (E, N, 3) in units of ``a``.
+def velocities(scene: Scene, positions: ArrayLike, device: str | None = None) -> np.ndarray:
+    """Evaluate the velocities ``dr_i/dt`` of the spheres of E ensembles once.
 
     Units: ``mu_t F_phi`` (a lone sphere on the ring moves at speed 1);
     divide the tangential part by ``R`` for angular velocity in ``Omega_1``.
-    A single configuration (N, 3) is accepted and gives (N, 3).
+
+    Parameters
+    ----------
+    scene : Scene
+        The ring (forces and mobility model).
+    positions : array_like
+        (E, N, 3) positions in units of ``a`` in the plane z = 0, or a single configuration (N, 3).
+    device : str or None, default None
+        Warp device name (None: ``"cpu"``).
+
+    Returns
+    -------
+    numpy.ndarray
+        (E, N, 3) velocities in units ``mu_t F_phi`` (z = 0), or (N, 3) for a single configuration.
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> wv.velocities(wv.Scene(1, 10.0, 10.0), [[10.0, 0.0, 0.0]])
+    array([[0., 1., 0.]])
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> wv.velocities(scene, wv.perturbed_clusters(scene, 2, 0.01)).shape
+    (2, 3, 3)
     """
     p = np.asarray(positions, dtype=np.float64)
     single = p.ndim == 2
@@ -90,13 +113,40 @@ def velocities(scene: Scene, positions, device=None) -> np.ndarray:
     return v[0] if single else v
 
 
-def mobility_matrix(positions, model: str, precision: str = "float64", device=None) -> np.ndarray:
-    """The (3N, 3N) translational mobility matrix of N spheres at positions (N, 3) (units ``a``).
+def mobility_matrix(positions: ArrayLike, model: str, precision: str = "float64",
+                    device: str | None = None) -> np.ndarray:
+    """Compute the translational mobility matrix of N spheres on the device.
 
-    Block ``(i, j)`` is ``mu_ij`` in units of ``mu_t``; any 3D configuration
-    is accepted.  ``model`` is one of :func:`warp_vortex.mobility_models`;
-    ``"stokesian"`` runs the 3D layout of :mod:`warp_vortex.device.stokesian`
-    (one thread, ``(11N)^2`` scalars of scratch).
+    Any 3D configuration is accepted; ``"stokesian"`` runs the 3D layout of
+    :mod:`warp_vortex.device.stokesian` (one thread, ``(11N)^2`` scalars of scratch).
+
+    Parameters
+    ----------
+    positions : array_like
+        (N, 3) sphere centres in units of ``a``, finite and distinct.
+    model : str
+        A model of :func:`warp_vortex.mobility_models` (``"none"``, ``"oseen"``, ``"rpy"``,
+        ``"twobody"``, ``"stokesian"``).
+    precision : {"float64", "float32"}, default "float64"
+        The precision of the device evaluation.
+    device : str or None, default None
+        Warp device name (None: ``"cpu"``).
+
+    Returns
+    -------
+    numpy.ndarray
+        (3N, 3N) float64 matrix whose block ``(i, j)`` is ``mu_ij`` in units of ``mu_t``.
+
+    Examples
+    --------
+    The Rotne-Prager-Yamakawa pair block at a centre distance of ``4a`` along x:
+
+    >>> import warp_vortex as wv
+    >>> m = wv.mobility_matrix([[0.0, 0.0, 0.0], [4.0, 0.0, 0.0]], "rpy")
+    >>> m.shape
+    (6, 6)
+    >>> m[:3, 3:].diagonal().tolist()
+    [0.359375, 0.1953125, 0.1953125]
     """
     if model not in MODELS:
         raise ValueError(f"model = {model!r} is unknown; allowed: {', '.join(MODELS)}")
@@ -121,11 +171,29 @@ def mobility_matrix(positions, model: str, precision: str = "float64", device=No
     return out.numpy().transpose(0, 2, 1, 3).reshape(3 * n, 3 * n).astype(np.float64)
 
 
-def regular_frequency(scene: Scene, device=None) -> float:
-    """``Omega_N / Omega_1`` of the regular cluster, from one velocity evaluation.
+def regular_frequency(scene: Scene, device: str | None = None) -> float:
+    """Compute ``Omega_N / Omega_1`` of the regular cluster from one velocity evaluation.
 
     The tangential speed of sphere 0 of the regular cluster, in units of the
     lone-sphere speed ``mu_t F_phi``, is exactly ``Omega_N / Omega_1``.
+
+    Parameters
+    ----------
+    scene : Scene
+        The ring.
+    device : str or None, default None
+        Warp device name (None: ``"cpu"``).
+
+    Returns
+    -------
+    float
+        The angular velocity of the regular cluster in units of ``Omega_1``.
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> round(wv.regular_frequency(wv.Scene(3, 10.0, 10.0)), 6)
+    0.978109
     """
     v = velocities(scene, regular_cluster(scene), device=device)
     return float(v[0, 1])  # sphere 0 sits at phi = 0, where e_phi = +y

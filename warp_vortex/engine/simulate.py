@@ -10,6 +10,7 @@ import time
 import warnings
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..checks import positive_integer, positive_real
 from ..device import runtime
@@ -112,12 +113,12 @@ class _Progress:
 
 def simulate(
     scene: Scene,
-    initial,
+    initial: ArrayLike,
     t_end: float,
     dt: float | None = None,
     integrator: str = "rk4",
     record_every: int = 1,
-    device=None,
+    device: str | None = None,
     threads: int | None = None,
     progress: bool | None = None,
     rtol: float | None = None,
@@ -126,7 +127,7 @@ def simulate(
     max_steps: int | None = None,
     adaptive: bool | None = None,
     kernel_layout: str = "auto",
-    first_step=None,
+    first_step: float | ArrayLike | None = None,
     record_from: float = 0.0,
 ) -> Trajectory:
     """Integrate E independent ensembles of ``scene`` from ``initial`` to ``t_end``.
@@ -134,38 +135,45 @@ def simulate(
     Parameters
     ----------
     scene : Scene
-    initial : (E, N, 3) or (N, 3) starting positions in units of ``a``, z = 0.
-    t_end : reduced end time ``tau = Omega_1 t``.
-    dt : reduced step; default :data:`DEFAULT_DT` (one degree of orbit).
+        The ring: N spheres, ``R / a``, ``K``, the mobility model and the precision.
+    initial : array_like
+        (E, N, 3) or (N, 3) starting positions in units of ``a``, z = 0.
+    t_end : float
+        Reduced end time ``tau = Omega_1 t``.
+    dt : float or None, default None
+        Reduced step ``dtau``; None: :data:`DEFAULT_DT` (one degree of orbit).
         It is shortened slightly where needed so that a whole number of
         records of ``record_every`` steps ends exactly at ``t_end``.  For
         adaptive methods ``dt`` is the first trial step and frames are
         recorded every ``record_every * dt``.
-    integrator : a method of :mod:`warp_vortex.engine.tableaus`: fixed-step
+    integrator : str, default "rk4"
+        A method of :mod:`warp_vortex.engine.tableaus`: fixed-step
         ``"euler"``, ``"rk4"``; adaptive ``"rk23"``, ``"rk45"``, ``"ros2"``.
-    record_every : steps between recorded frames; frame 0 is ``initial``.
-    record_from : reduced time from which frames are kept (default 0: all).  The trajectory starts at the
-        last frame at or before it (:func:`first_kept`), so a window that begins at ``record_from`` is
-        whole; the earlier frames are computed but never copied to the host.  For long transients of
-        many ensembles, whose frames would not fit in memory.
-    device : Warp device name, ``"cpu"`` (default) or ``"cuda:0"``.
-    threads : on the CPU, ensembles are split over this many host threads
-        (default: the number of cores); ignored on CUDA devices.
-    progress : show a progress bar on stderr (default: when stderr is a tty).
-    rtol, atol : adaptive methods only: relative and absolute (units ``a``)
-        tolerances of the local error (default 1e-6 and 1e-9).
-    h_min : adaptive only: smallest reduced step before the ensemble fails
-        with ``STEP_TOO_SMALL`` (default ``1e-10 * dt``).
-    max_steps : adaptive only: attempted steps per ensemble before ``MAX_STEPS``
-        (default 2^31 - 1).
-    first_step : adaptive only: the first trial step, reduced, a number or (E,) per ensemble (default
-        ``dt``); ``traj.next_step`` of a run that ended at ``initial`` continues it step for step.  These
-        five are refused for a fixed step (``"euler"``, ``"rk4"``, or ``adaptive=False``), which would
-        ignore them.
-    adaptive : ``False`` runs an adaptive method (``rk23``, ``rk45``, ``ros2``)
-        at the fixed step ``dt`` instead; default: adaptive where the method
+    record_every : int, default 1
+        Steps between recorded frames; frame 0 is ``initial``.
+    device : str or None, default None
+        Warp device name, ``"cpu"`` (None) or ``"cuda:0"``.
+    threads : int or None, default None
+        On the CPU, ensembles are split over this many host threads
+        (None: the number of cores); ignored on CUDA devices.
+    progress : bool or None, default None
+        Show a progress bar on stderr (None: when stderr is a tty).
+    rtol : float or None, default None
+        Adaptive methods only: relative tolerance of the local error (None: 1e-6).
+    atol : float or None, default None
+        Adaptive methods only: absolute tolerance of the local error, units ``a`` (None: 1e-9).
+    h_min : float or None, default None
+        Adaptive only: smallest reduced step before the ensemble fails
+        with ``STEP_TOO_SMALL`` (None: ``1e-10 * dt``).
+    max_steps : int or None, default None
+        Adaptive only: attempted steps per ensemble before ``MAX_STEPS``
+        (None: 2^31 - 1).
+    adaptive : bool or None, default None
+        ``False`` runs an adaptive method (``rk23``, ``rk45``, ``ros2``)
+        at the fixed step ``dt`` instead; None: adaptive where the method
         has an error estimate.
-    kernel_layout : ``"auto"`` (default) runs RK4 with a pairwise model
+    kernel_layout : {"auto", "arrays", "lanes"}, default "auto"
+        ``"auto"`` runs RK4 with a pairwise model
         in the lane-parallel kernel of :mod:`warp_vortex.device.layouts.lanes` on CUDA
         where it is faster (:func:`lanes_preferred`: N > 8, or E <= 1e4 with
         3 <= N <= 8 in float64 and N = 8 in float32), else with N <= 16 in the register-resident
@@ -176,13 +184,36 @@ def simulate(
         kernel, ``"lanes"`` the lane kernel (one thread per sphere; on CUDA a
         batch too small to fill the card gives each sphere several,
         :func:`warp_vortex.device.layouts.lanes.split_for`).  Same result to rounding.
+    first_step : float, array_like or None, default None
+        Adaptive only: the first trial step, reduced, a number or (E,) per ensemble (None: ``dt``);
+        ``traj.next_step`` of a run that ended at ``initial`` continues it step for step.  This and
+        ``rtol``, ``atol``, ``h_min``, ``max_steps`` are refused for a fixed step (``"euler"``, ``"rk4"``,
+        or ``adaptive=False``), which would ignore them.
+    record_from : float, default 0.0
+        Reduced time from which frames are kept (0: all).  The trajectory starts at the
+        last frame at or before it (:func:`first_kept`), so a window that begins at ``record_from`` is
+        whole; the earlier frames are computed but never copied to the host.  For long transients of
+        many ensembles, whose frames would not fit in memory.
 
     Returns
     -------
     Trajectory
-        Ensembles that overlap, go non-finite or (adaptive) exhaust their
-        step budget are frozen at their last valid state with a
+        The frames (T, E, N, 3) at the reduced times (T,).  Ensembles that overlap, go non-finite or
+        (adaptive) exhaust their step budget are frozen at their last valid state with a
         :class:`Status` code; an :class:`EnsembleFailureWarning` gives the counts.
+
+    Examples
+    --------
+    Two perturbed three-sphere clusters, adaptive Dormand-Prince to tau = 20, a frame every tau:
+
+    >>> import warp_vortex as wv
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> x0 = wv.perturbed_clusters(scene, 2, 0.01, seed=0)
+    >>> traj = wv.simulate(scene, x0, 20.0, dt=0.05, integrator="rk45", record_every=20)
+    >>> traj
+    Trajectory(scene=Scene(n=3, R/a=10, K=10, rpy, float64), ensembles=2, frames=21, tau 0..20, rk45, 2 OK)
+    >>> traj.t[:3].tolist(), traj.positions.shape
+    ([0.0, 1.0, 2.0], (21, 2, 3, 3))
     """
     method = tableau(integrator)
     if adaptive and not method.adaptive:

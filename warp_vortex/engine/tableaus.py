@@ -18,13 +18,43 @@ import numpy as np
 class Tableau:
     """Butcher tableau ``(a, b, c)`` of a method of the given order.
 
-    ``a`` is (S, S) strictly lower triangular, ``b`` and ``c`` are (S,).
-    Adaptive pairs also carry ``b_err`` (S,), the weights of the local error
-    estimate ``h sum_l b_err_l k_l``, and ``error_order``, the order of that
-    estimate.  ``family`` is "explicit" or "rosenbrock"; a Rosenbrock method carries its ``gamma`` (the
-    diagonal of its stage matrices ``1 - gamma h A``).  ``fused_layouts`` names the kernel layouts of
-    :mod:`warp_vortex.device.layouts` with a fused kernel of this method (RK4: registers, packed, lanes);
-    every method runs in the ``arrays`` layout.
+    The methods the package runs are in :data:`TABLEAUS` (:func:`tableau` looks one up); each parameter
+    is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    name : str
+        The value of ``simulate(integrator=...)``.
+    order : int
+        The order of the method.
+    a : numpy.ndarray
+        (S, S) stage coefficients, strictly lower triangular (explicit stages).
+    b : numpy.ndarray
+        (S,) weights of the step.
+    c : numpy.ndarray
+        (S,) stage times, the row sums of ``a``.
+    b_err : numpy.ndarray or None, default None
+        Adaptive pairs: (S,) weights of the local error estimate ``h sum_l b_err_l k_l``.
+    error_order : int or None, default None
+        Adaptive pairs: the order of that estimate (None: a fixed-step method).
+    family : {"explicit", "rosenbrock"}, default "explicit"
+        Which device kernel runs the method.
+    description : str, default ""
+        One line for listings.
+    gamma : float, default 0.0
+        A Rosenbrock method's ``gamma``, the diagonal of its stage matrices ``1 - gamma h A``.
+    fused_layouts : tuple of str, default ()
+        The kernel layouts of :mod:`warp_vortex.device.layouts` with a fused kernel of this method (RK4:
+        registers, packed, lanes); every method runs in the ``arrays`` layout.
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> rk45 = wv.TABLEAUS["rk45"]
+    >>> rk45.stages, rk45.order, rk45.error_order, rk45.adaptive
+    (7, 5, 4, True)
+    >>> wv.TABLEAUS["rk4"].c.tolist()
+    [0.0, 0.5, 0.5, 1.0]
     """
 
     name: str
@@ -99,7 +129,23 @@ TABLEAUS = {
 
 
 def tableau(name: str) -> Tableau:
-    """The method called ``name``; ``ValueError`` listing the known ones otherwise."""
+    """Look up the method called ``name`` in :data:`TABLEAUS`.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`TABLEAUS`: ``"euler"``, ``"rk4"``, ``"rk23"``, ``"rk45"`` or ``"ros2"``.
+
+    Returns
+    -------
+    Tableau
+        The method.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name, listing the known ones.
+    """
     try:
         return TABLEAUS[name]
     except KeyError:

@@ -12,7 +12,18 @@ from ..model.scene import Scene
 
 
 class Status(enum.IntEnum):
-    """Per-ensemble outcome of a run (stored as int32 codes)."""
+    """Per-ensemble outcome of a run (stored as int32 codes in ``Trajectory.status``).
+
+    ``OK``: ran to the end; ``OVERLAP``: two spheres came closer than ``2a``; ``NONFINITE``: a velocity or
+    position went non-finite; ``STEP_TOO_SMALL``: an adaptive step fell below ``h_min``; ``MAX_STEPS``: an
+    adaptive run exhausted ``max_steps``.  A failed ensemble is frozen at its last valid state.
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> int(wv.Status.OK), wv.Status(1).name
+    (0, 'OVERLAP')
+    """
 
     OK = kmod.STATUS_OK
     OVERLAP = kmod.STATUS_OVERLAP
@@ -22,32 +33,73 @@ class Status(enum.IntEnum):
 
 
 class EnsembleFailureWarning(RuntimeWarning):
-    """Some ensembles of a run failed and were frozen; see ``Trajectory.status``."""
+    """Warn that some ensembles of a run failed and were frozen; see ``Trajectory.status``.
+
+    Examples
+    --------
+    Two spheres that start inside each other fail at ``tau = 0``:
+
+    >>> import warnings
+    >>> import numpy as np
+    >>> import warp_vortex as wv
+    >>> scene = wv.Scene(2, 10.0, 10.0)
+    >>> x = np.stack([wv.regular_cluster(scene), [[10.0, 0.0, 0.0], [10.0, 1.0, 0.0]]])
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     traj = wv.simulate(scene, x, 1.0, record_every=10)
+    >>> [str(w.message) for w in caught if w.category is wv.EnsembleFailureWarning]
+    ['1 of 2 ensembles failed and were frozen: 1 OVERLAP']
+    """
 
 
 @dataclasses.dataclass
 class Trajectory:
     """Sampled frames of E ensembles.
 
-    Attributes
+    Made by :func:`~warp_vortex.engine.simulate.simulate` (and read back by
+    :meth:`~warp_vortex.io.results.Results.trajectory`); each parameter is kept as the attribute of the
+    same name.  The ``repr`` shows the shapes, not the arrays.
+
+    Parameters
     ----------
     scene : Scene
-    t : (T,) reduced times ``tau = Omega_1 t`` of the frames; ``t[0] = 0`` (the initial state) unless
+        The ring that was integrated.
+    t : numpy.ndarray
+        (T,) reduced times ``tau = Omega_1 t`` of the frames; ``t[0] = 0`` (the initial state) unless
         ``simulate(..., record_from=...)`` dropped the first frames.
-    positions : (T, E, N, 3) sphere centres in units of ``a`` (z = 0).
-    status : (E,) int32 :class:`Status` codes.
-    fail_time : (E,) reduced time of the step that failed (NaN where OK).
+    positions : numpy.ndarray
+        (T, E, N, 3) sphere centres in units of ``a`` (z = 0).
+    status : numpy.ndarray
+        (E,) int32 :class:`Status` codes.
+    fail_time : numpy.ndarray
+        (E,) reduced time tau of the step that failed (NaN where OK).
         A failed ensemble keeps its last valid state in all later frames.
-    min_distance : (E,) smallest centre distance reached (units ``a``);
-        ``min_distance - 2`` is the smallest gap.
-    dt : the reduced step used (adaptive methods: the first trial step).
-    integrator : name of the method.
-    provenance : versions, device, date, wall time, total steps.
-    steps : (E,) steps taken (accepted steps for adaptive methods).
-    rejected : (E,) rejected trial steps (0 for fixed-step methods).
-    next_step : (E,) adaptive methods: the reduced trial step the controller would take next (pass it as
+    min_distance : numpy.ndarray
+        (E,) smallest centre distance reached (units ``a``); ``min_distance - 2`` is the smallest gap.
+    dt : float
+        The reduced step used (adaptive methods: the first trial step), units tau.
+    integrator : str
+        Name of the method (``" (fixed step)"`` appended where an adaptive method ran at a fixed step).
+    provenance : dict
+        Versions, device, date, wall time, total steps.
+    steps : numpy.ndarray or None, default None
+        (E,) steps taken (accepted steps for adaptive methods).
+    rejected : numpy.ndarray or None, default None
+        (E,) rejected trial steps (0 for fixed-step methods).
+    next_step : numpy.ndarray or None, default None
+        (E,) adaptive methods: the reduced trial step the controller would take next (pass it as
         ``simulate(..., first_step=traj.next_step)`` from the last frame to continue the run exactly as one
         longer run would have gone on); None for a fixed step.
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> traj = wv.simulate(scene, wv.perturbed_clusters(scene, 2, 0.01), 12.0, record_every=60)
+    >>> traj
+    Trajectory(scene=Scene(n=3, R/a=10, K=10, rpy, float64), ensembles=2, frames=13, tau 0..12, rk4, 2 OK)
+    >>> traj.positions.shape, traj.ok.tolist(), traj.failures()
+    ((13, 2, 3, 3), [True, True], {})
     """
 
     scene: Scene
@@ -63,12 +115,29 @@ class Trajectory:
     rejected: np.ndarray | None = None
     next_step: np.ndarray | None = None
 
+    def __repr__(self) -> str:
+        s = self.scene
+        scene = f"Scene(n={s.n}, R/a={s.radius:g}, K={s.stiffness:g}, {s.mobility}, {s.precision})"
+        t = np.asarray(self.t)
+        span = f"tau {t[0]:g}..{t[-1]:g}" if t.size else "no frames"
+        ok = int(np.count_nonzero(np.asarray(self.status) == Status.OK))
+        outcome = ", ".join([f"{ok} OK"] + [f"{count} {name}" for name, count in self.failures().items()])
+        return (f"Trajectory(scene={scene}, ensembles={np.shape(self.status)[0]}, frames={t.size}, {span}, "
+                f"{self.integrator}, {outcome})")
+
     @property
     def ok(self) -> np.ndarray:
         """(E,) bool: ensembles that ran to the end."""
         return self.status == Status.OK
 
     def failures(self) -> dict[str, int]:
-        """Count of failed ensembles by status name."""
+        """Count the failed ensembles by status name.
+
+        Returns
+        -------
+        dict of str to int
+            :class:`Status` name -> number of ensembles that ended with it (OK left out; empty if none
+            failed).
+        """
         codes, counts = np.unique(self.status[self.status != Status.OK], return_counts=True)
         return {Status(c).name: int(m) for c, m in zip(codes, counts)}

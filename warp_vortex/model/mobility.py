@@ -13,15 +13,21 @@ import dataclasses
 class MobilityModel:
     """One hydrodynamic model and what a user should know of it.
 
-    Attributes
+    The models are in ``MODELS`` by name; each parameter is kept as the attribute of the same name.
+
+    Parameters
     ----------
     name : str
         The value of ``Scene(mobility=...)``.
-    description, cost, validity : str
-        One line each: what the model is, its cost per ensemble, where it is accurate.
-    has_self : bool
+    description : str
+        One line: what the model is.
+    cost : str
+        One line: its cost per ensemble.
+    validity : str
+        One line: where it is accurate.
+    has_self : bool, default False
         Whether the model corrects the self blocks ``mu_ii`` by pair terms (exact two-sphere mobility).
-    manybody : bool
+    manybody : bool, default False
         Whether the velocities need a solve over all spheres (no pair superposition).
     """
 
@@ -66,7 +72,8 @@ def mobility_models() -> list[dict]:
 
     Examples
     --------
-    >>> [m["name"] for m in mobility_models()]
+    >>> import warp_vortex as wv
+    >>> [m["name"] for m in wv.mobility_models()]
     ['none', 'oseen', 'rpy', 'twobody', 'stokesian']
     """
     return [

@@ -26,11 +26,22 @@ DEFAULT_CONTACT_GAP = 1.0e-4
 
 
 class TwoBodyWarning(UserWarning):
-    """The pairwise two-body mobility is used outside its range of validity (N >= 3)."""
+    """Warn that the pairwise two-body mobility is used outside its range of validity (N >= 3).
+
+    Examples
+    --------
+    >>> import warnings
+    >>> import warp_vortex as wv
+    >>> with warnings.catch_warnings(record=True) as caught:
+    ...     warnings.simplefilter("always")
+    ...     scene = wv.Scene(3, 10.0, 10.0, mobility="twobody")
+    >>> [w.category.__name__ for w in caught]
+    ['TwoBodyWarning']
+    """
 
 
 def default_repulsion_strength(exponent: int = 12, gap: float = DEFAULT_CONTACT_GAP) -> float:
-    """The repulsion prefactor ``W`` (units ``F_phi a``) used when none is given.
+    """Compute the repulsion prefactor ``W`` (units ``F_phi a``) used when none is given.
 
     ``W`` is chosen so that the repulsive force ``-dV/dr`` of
     ``V(r) = W [(r / 2a)^m - 1]^-1`` equals the drive ``F_phi = 1`` at the
@@ -38,6 +49,26 @@ def default_repulsion_strength(exponent: int = 12, gap: float = DEFAULT_CONTACT_
     full drive force settle at ``gap`` (default ``1e-4 a``).  In a limit cycle
     the contact forces are a fraction of ``F_phi``, so the gaps reached are of
     the same order or somewhat larger.
+
+    Parameters
+    ----------
+    exponent : int, default 12
+        The exponent ``m`` of the soft repulsion, an integer ``>= 2``.
+    gap : float, default 1e-4
+        The gap (units ``a``, finite and ``> 0``) at which the repulsion balances ``F_phi``.
+
+    Returns
+    -------
+    float
+        ``W`` in units ``F_phi a``.
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> print(f"{wv.default_repulsion_strength():.3e}")
+    6.000e-08
+    >>> wv.Scene(3, 10.0, 10.0).repulsion_strength == wv.default_repulsion_strength()
+    True
     """
     checked("exponent", exponent, Integral, lambda v: v >= 2, "the exponent m must be an integer >= 2")
     checked("gap", gap, Real, lambda v: 0.0 < v < math.inf, "the contact gap must be a finite number > 0 (units a)")
@@ -53,26 +84,42 @@ def _fail(field: str, value, allowed: str) -> ValueError:
 class Scene:
     """N equal spheres on a ring trap of radius R, driven tangentially.
 
+    Frozen and validated: a field that is out of range raises a ValueError naming it.  Each parameter is
+    kept as the attribute of the same name (``repulsion_strength`` resolved to a number).
+
     Parameters
     ----------
     n : int
-        Number of spheres, ``n >= 1``.
+        Number of spheres, ``n >= 1``; a regular cluster of them must not overlap
+        (``2 R sin(pi / n) > 2a``).
     radius : float
         Ring radius ``R / a``, finite and positive.
     stiffness : float
         Reduced radial trap stiffness ``K = K_r R / F_phi``, finite and ``>= 0``.
-    mobility : str
+    mobility : str, default "rpy"
         Pair hydrodynamics: ``"none"`` (free draining), ``"oseen"``, ``"rpy"``
-        (Rotne-Prager-Yamakawa) or ``"twobody"`` (exact two-sphere mobility
-        with lubrication, superposed pairwise); see ``mobility_models()``.
-    repulsion_strength : float or None
+        (Rotne-Prager-Yamakawa), ``"twobody"`` (exact two-sphere mobility
+        with lubrication, superposed pairwise) or ``"stokesian"`` (Stokesian
+        dynamics); see :func:`mobility_models`.
+    repulsion_strength : float or None, default None
         ``W`` in units ``F_phi a``; ``None`` picks
         :func:`default_repulsion_strength` (``~6.0e-8`` for ``m = 12``);
         ``0`` switches the repulsion off.
-    repulsion_exponent : int
+    repulsion_exponent : int, default 12
         The exponent ``m`` of the soft repulsion, an integer ``>= 2``.
-    precision : str
-        ``"float64"`` (default) or ``"float32"`` for the device kernels.
+    precision : {"float64", "float32"}, default "float64"
+        The floating-point precision of the device kernels.
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> scene.mobility, scene.precision
+    ('rpy', 'float64')
+    >>> round(scene.neighbour_distance, 4), scene.trap_constant
+    (17.3205, 1.0)
+    >>> scene.replace(mobility="oseen").mobility
+    'oseen'
     """
 
     n: int
@@ -137,18 +184,56 @@ class Scene:
         return self.stiffness / self.radius
 
     def replace(self, **changes) -> Scene:
-        """A copy with some fields changed (validated again)."""
+        """Return a copy with some fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes
+            New values of fields of :class:`Scene`.  A new ``repulsion_exponent`` without a
+            ``repulsion_strength`` takes that exponent's default strength.
+
+        Returns
+        -------
+        Scene
+            The changed copy.
+        """
         if "repulsion_exponent" in changes and "repulsion_strength" not in changes:
             changes["repulsion_strength"] = None
         return dataclasses.replace(self, **changes)
 
     def as_dict(self) -> dict:
-        """All fields, with the resolved repulsion strength."""
+        """Return all fields, with the resolved repulsion strength.
+
+        Returns
+        -------
+        dict
+            Field name -> value (``radius`` in ``a``, ``repulsion_strength`` in ``F_phi a``).
+        """
         return dataclasses.asdict(self)
 
 
 def regular_cluster(scene: Scene) -> np.ndarray:
-    """Positions (N, 3), units ``a``, of the regular cluster: ``r_i = R``, ``phi_i = 2 pi i / N``, ``z = 0``."""
+    """Place the spheres of ``scene`` in the regular cluster.
+
+    Sphere ``i`` sits at ``r_i = R``, ``phi_i = 2 pi i / N``, ``z = 0``.
+
+    Parameters
+    ----------
+    scene : Scene
+        The ring (N spheres on the radius ``R / a``).
+
+    Returns
+    -------
+    numpy.ndarray
+        Positions, shape (N, 3), units ``a``.
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> wv.regular_cluster(wv.Scene(2, 10.0, 10.0)).round(12)
+    array([[ 10.,   0.,   0.],
+           [-10.,   0.,   0.]])
+    """
     phi = 2.0 * np.pi * np.arange(scene.n) / scene.n
     return np.stack([scene.radius * np.cos(phi), scene.radius * np.sin(phi), np.zeros_like(phi)], axis=-1)
 
@@ -168,14 +253,42 @@ def min_pair_distance(positions, chunk: int = 4096) -> np.ndarray:
     return out.reshape(p.shape[:-2])
 
 
-def perturbed_clusters(scene: Scene, count: int, amplitude: float, seed: int | None = 0) -> np.ndarray:
-    """Regular clusters with random radial and angular displacements: positions (E, N, 3), units ``a``.
+def perturbed_clusters(scene: Scene, count: int, amplitude: float,
+                       seed: int | np.random.SeedSequence | np.random.Generator | None = 0) -> np.ndarray:
+    """Displace ``count`` regular clusters at random, radially and in angle.
 
     Sphere ``i`` of ensemble ``e`` sits at ``r = R (1 + amplitude * u)`` and
     ``phi = 2 pi i / N + amplitude * (2 pi / N) * v`` with ``u, v`` independent
     and uniform in ``[-1, 1]``: ``amplitude`` is relative to the ring radius
-    radially and to the spacing ``2 pi / N`` in angle.  ``seed`` feeds
-    ``numpy.random.default_rng``.
+    radially and to the spacing ``2 pi / N`` in angle.  Clusters that start with
+    overlapping spheres are kept, with a warning.
+
+    Parameters
+    ----------
+    scene : Scene
+        The ring (N spheres on the radius ``R / a``).
+    count : int
+        The number ``E >= 1`` of ensembles.
+    amplitude : float
+        Relative displacement, in ``[0, 1)`` (dimensionless).
+    seed : int, numpy.random.SeedSequence, numpy.random.Generator or None, default 0
+        Fed to ``numpy.random.default_rng``; None draws fresh entropy.
+
+    Returns
+    -------
+    numpy.ndarray
+        Positions, shape (E, N, 3), units ``a`` (``z = 0``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import warp_vortex as wv
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> x = wv.perturbed_clusters(scene, 2, 0.01, seed=0)
+    >>> x.shape
+    (2, 3, 3)
+    >>> bool(abs(np.hypot(x[..., 0], x[..., 1]) / scene.radius - 1).max() <= 0.01)
+    True
     """
     count = positive_integer("count", count, "the number of ensembles must be an integer >= 1")
     amplitude = float(checked("amplitude", amplitude, Real, lambda v: 0.0 <= v < 1.0,
