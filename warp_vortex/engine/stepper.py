@@ -19,9 +19,11 @@ from __future__ import annotations
 import math
 import numbers
 import os
+from typing import Any
 
 import numpy as np
 import warp as wp
+from numpy.typing import ArrayLike
 
 from ..checks import checked
 from ..device import runtime
@@ -36,6 +38,25 @@ DEFAULT_DT = math.pi / 180.0
 
 class EnsembleState:
     """Device arrays of E ensembles of N spheres, allocated once per run.
+
+    Parameters
+    ----------
+    k : object
+        The kernel family of the scene (:attr:`Stepper.family`: vector and scalar types, force columns).
+    xy : numpy.ndarray
+        (E, N, 2) positions in units of ``a``.
+    method : Tableau
+        The method (its stages and whether it is adaptive size the arrays).
+    frames_per_launch : int
+        Frames one launch records (the first axis of ``frames``).
+    dev : warp.context.Device
+        The Warp device of the arrays.
+    np_dtype : numpy.dtype
+        ``numpy.float64`` or ``numpy.float32``, the scene's precision.
+    first_step : float or array_like, default 0.0
+        Adaptive: the first trial step in physical time ``t = R tau``, a number or (E,).
+    scratch : bool, default True
+        Allocate the stage arrays (always for adaptive methods).
 
     Attributes
     ----------
@@ -53,9 +74,14 @@ class EnsembleState:
     step, accepted, rejected, work, mat, piv : wp.array
         Adaptive methods only: the next trial step (physical time), step counts and the Rosenbrock solver's
         scratch.
+
+    See Also
+    --------
+    Stepper.state : builds a state for a stepper.
     """
 
-    def __init__(self, k, xy: np.ndarray, method: Tableau, frames_per_launch: int, dev, np_dtype, first_step=0.0,
+    def __init__(self, k: Any, xy: np.ndarray, method: Tableau, frames_per_launch: int,
+                 dev: wp.context.Device, np_dtype: np.dtype | type, first_step: float | ArrayLike = 0.0,
                  scratch: bool = True):
         e, n = xy.shape[:2]
         self.precision = np.dtype(np_dtype).name
@@ -90,27 +116,30 @@ class EnsembleState:
 
 
 class Stepper:
-    """Advances ensembles of one scene with one method and kernel layout on one device.
+    """Advance ensembles of one scene with one method and kernel layout on one device.
 
     Parameters
     ----------
     scene : Scene
-    integrator : str or Tableau
-        A method of :data:`warp_vortex.engine.tableaus.TABLEAUS` (default ``"rk4"``).
-    device : str or None
-        Warp device name (default ``"cpu"``).
-    kernel_layout : str
+        The ring: its precision, mobility model and repulsion pick the kernels.
+    integrator : str or Tableau, default "rk4"
+        A method of :data:`warp_vortex.engine.tableaus.TABLEAUS`.
+    device : str or None, default None
+        Warp device name (None: ``"cpu"``).
+    kernel_layout : str, default "auto"
         A fixed-step method's layout request (:func:`warp_vortex.device.layouts.choice.choose`); adaptive
         methods run in their own kernels.
-    ensembles : int
+    ensembles : int, default 1
         The most ensembles one state will hold (picks the layout and the lanes' split).
-    fixed : bool
+    fixed : bool, default False
         Run an adaptive method at a fixed step (no error control).
-    rtol, atol : float
-        Adaptive only: the relative and absolute (units ``a``) tolerance of the local error.
-    h_min : float or None
+    rtol : float, default 1e-6
+        Adaptive only: the relative tolerance of the local error.
+    atol : float, default 1e-9
+        Adaptive only: the absolute tolerance of the local error, units ``a``.
+    h_min : float or None, default None
         Adaptive only: smallest reduced step before ``STEP_TOO_SMALL`` (None: ``1e-10 dt``).
-    max_steps : int
+    max_steps : int, default 2**31 - 1
         Adaptive only: attempted steps per ensemble before ``MAX_STEPS``.
 
     Attributes
@@ -124,17 +153,23 @@ class Stepper:
 
     Examples
     --------
+    Two ensembles, one frame of 10 RK4 steps of one degree each:
+
     >>> from warp_vortex import Scene, perturbed_clusters
+    >>> from warp_vortex.engine.stepper import DEFAULT_DT, Stepper
     >>> scene = Scene(3, 10.0, 10.0)
     >>> xy = perturbed_clusters(scene, 2, 0.01, seed=0)[..., :2]
     >>> stepper = Stepper(scene, "rk4", ensembles=2)
+    >>> stepper.layout
+    'packed'
     >>> state = stepper.state(xy)
     >>> stepper.check(state); stepper.advance(state, state.frames, DEFAULT_DT, 10, 0)
-    >>> state.frames.numpy().shape
-    (1, 2, 3, 2)
+    >>> state.frames.numpy().shape, state.status.numpy().tolist()
+    ((1, 2, 3, 2), [0, 0])
     """
 
-    def __init__(self, scene: Scene, integrator: str | Tableau = "rk4", device=None, kernel_layout: str = "auto",
+    def __init__(self, scene: Scene, integrator: str | Tableau = "rk4", device: str | None = None,
+                 kernel_layout: str = "auto",
                  ensembles: int = 1, fixed: bool = False, rtol: float = 1e-6, atol: float = 1e-9,
                  h_min: float | None = None, max_steps: int = 2**31 - 1):
         self.scene = scene
@@ -169,42 +204,69 @@ class Stepper:
         """Whether states need the stage arrays (the arrays layout and the adaptive kernels)."""
         return self._layout is None or self._layout.scratch
 
-    def state(self, xy: np.ndarray, frames_per_launch: int = 1, first_step=None,
+    def state(self, xy: np.ndarray, frames_per_launch: int = 1, first_step: float | ArrayLike | None = None,
               scratch: bool | None = None) -> EnsembleState:
-        """A new state of the ensembles at positions ``xy`` (E, N, 2), units ``a``.
+        """Allocate a new device state of ensembles.
 
-        ``frames_per_launch``: frames one :meth:`advance` records; ``first_step`` (adaptive): the first
-        reduced trial step, a number or (E,); ``scratch``: allocate the stage arrays (None: where the kernel
-        needs them; True also for :meth:`velocities`)."""
+        Parameters
+        ----------
+        xy : numpy.ndarray
+            (E, N, 2) positions in units of ``a`` (the plane z = 0), E at most the stepper's ``ensembles``.
+        frames_per_launch : int, default 1
+            Frames one :meth:`advance` records.
+        first_step : float, array_like or None, default None
+            Adaptive: the first reduced trial step, a number or (E,).
+        scratch : bool or None, default None
+            Allocate the stage arrays (None: where the kernel needs them; True also for :meth:`velocities`).
+
+        Returns
+        -------
+        EnsembleState
+            The arrays on the stepper's device.
+        """
         first = 0.0 if first_step is None else np.asarray(first_step) * self.time_scale
         return EnsembleState(self.family, xy, self.method, frames_per_launch, self.dev, self.np_dtype, first,
                              scratch=self.scratch if scratch is None else scratch)
 
     def check(self, state: EnsembleState) -> None:
-        """Flag the ensembles of ``state`` that start overlapping or non-finite, and set their smallest
-        distance."""
+        """Flag the ensembles that start overlapping or non-finite, and set their smallest distance.
+
+        Parameters
+        ----------
+        state : EnsembleState
+            A fresh state of this stepper (its ``status`` and ``min_distance`` are written).
+        """
         wp.launch(self.family.initial_check, dim=state.ensembles,
                   inputs=[state.q, state.status, state.fail_time, state.min_distance], device=self.dev)
 
     def preload(self, ensembles: int) -> None:
-        """Compile or load the kernel for launches over ``ensembles``, before host threads launch it."""
+        """Compile or load the kernel before host threads launch it.
+
+        Parameters
+        ----------
+        ensembles : int
+            Ensembles a launch takes (sets the block size).
+        """
         if self._layout is None:
             wp.load_module(self.kernel.module, device=self.dev,
                            block_dim=runtime.ensemble_block_dim(ensembles, self.dev))
         else:
             self._layout.preload(self.kernel, self.dev, ensembles)
 
-    def advance(self, state: EnsembleState, frames, dt: float, steps_per_frame: int, steps_done: int) -> None:
+    def advance(self, state: EnsembleState, frames: wp.array, dt: float, steps_per_frame: int,
+                steps_done: int) -> None:
         """Advance ``state`` by ``frames.shape[0]`` frames of ``steps_per_frame`` steps, writing each frame.
 
         Parameters
         ----------
         state : EnsembleState
-        frames : wp.array, (F, E, N) vec2
-            Where the frames go (``state.frames`` or a view of its first F).
+            The ensembles, advanced in place (failed ones are frozen with their status).
+        frames : wp.array
+            (F, E, N) vec2: where the frames go (``state.frames`` or a view of its first F), units ``a``.
         dt : float
             Reduced step ``dtau`` (adaptive: the frame interval is ``steps_per_frame * dt``).
         steps_per_frame : int
+            Steps (adaptive: reduced time ``steps_per_frame * dt``) between two frames.
         steps_done : int
             Steps (adaptive: frame intervals times ``steps_per_frame``) before this launch, for the time
             stamps of failures.
@@ -227,8 +289,15 @@ class Stepper:
                                 start, frames, self.args, dev)
 
     def velocities(self, state: EnsembleState) -> None:
-        """One velocity evaluation of every ensemble of ``state`` into ``state.k[0]`` (physical velocities,
-        units ``mu_t F_phi``); needs a state with stage arrays."""
+        """Evaluate the velocities of every ensemble once, into ``state.k[0]``.
+
+        Physical velocities, units ``mu_t F_phi``, (E, N) vec2.
+
+        Parameters
+        ----------
+        state : EnsembleState
+            A state with stage arrays (``self.state(xy, scratch=True)``).
+        """
         wp.launch(self.family.velocity, dim=state.ensembles, device=self.dev,
                   inputs=[state.q, state.force, state.k, *self.args])
 
@@ -246,15 +315,45 @@ rest (one slice per thread gave 1.71-1.87x on 2 cores where two one-thread proce
 1.91-2.26x, ``benchmarks/cpu_processes.py``)."""
 
 
-def host_threads(threads: int | None, ensembles: int, dev) -> int:
-    """Host threads that run ``ensembles`` ensembles on ``dev``: on the CPU ``threads`` (None: every core),
-    at most one an ensemble; one on CUDA.  Refuses a ``threads`` that is not an integer >= 1."""
+def host_threads(threads: int | None, ensembles: int, dev: wp.context.Device) -> int:
+    """Count the host threads that run ``ensembles`` ensembles on ``dev``.
+
+    Parameters
+    ----------
+    threads : int or None
+        On the CPU, the threads asked for (None: every core); refused unless an integer ``>= 1``.
+    ensembles : int
+        The ensembles to run.
+    dev : warp.context.Device
+        The Warp device.
+
+    Returns
+    -------
+    int
+        On the CPU ``threads``, at most one an ensemble; one on CUDA.
+    """
     if threads is not None:
         checked("threads", threads, numbers.Integral, lambda v: v >= 1,
                 "host threads must be an integer >= 1 (None: all cores)")
     return max(1, min(threads or os.cpu_count() or 1, ensembles)) if dev.is_cpu else 1
 
 
-def host_slices(count: int, threads: int, dev) -> list[slice]:
-    """The state slices of ``count`` ensembles run by ``threads`` host threads on ``dev`` (one on CUDA)."""
+def host_slices(count: int, threads: int, dev: wp.context.Device) -> list[slice]:
+    """Cut ``count`` ensembles into the state slices that ``threads`` host threads run on ``dev``.
+
+    Parameters
+    ----------
+    count : int
+        The ensembles.
+    threads : int
+        Host threads (:func:`host_threads`).
+    dev : warp.context.Device
+        The Warp device.
+
+    Returns
+    -------
+    list of slice
+        Contiguous, non-empty slices: :data:`SLICES_PER_HOST_THREAD` per thread on the CPU (at most
+        ``count``), one on CUDA.
+    """
     return _slices(count, threads * SLICES_PER_HOST_THREAD if dev.is_cpu else 1)

@@ -27,9 +27,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
+from collections.abc import Callable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .. import analysis
 from ..analysis.linear_stability import stability
@@ -50,7 +53,52 @@ RECORD_INTERVAL = 6 * DEFAULT_DT
 
 @dataclasses.dataclass
 class CycleRun:
-    """A limit-cycle run and its numbers, (E,) arrays unless noted (units Omega_1, tau)."""
+    """A limit-cycle run and its numbers, (E,) arrays unless noted.
+
+    What :func:`limit_cycle_run` returns; each parameter is kept as the attribute of the same name.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The run, positions (T, E, N, 3) in ``a``.
+    start : float
+        Reduced time tau where the analysed window begins (it ends at ``traj.t[-1]``).
+    omega_n : float
+        ``Omega_N / Omega_1`` of the regular cluster.
+    periodic : numpy.ndarray
+        (E,) bool, a limit cycle was found in the window (:func:`~warp_vortex.limit_cycle`).
+    cycle_type : numpy.ndarray
+        (E,) strings of :func:`~warp_vortex.cycle_type`.
+    mean_frequency : numpy.ndarray
+        (E,) ``<Omega> / Omega_1`` over whole periods.
+    period : numpy.ndarray
+        (E,) labelled period, reduced time tau (NaN where not periodic).
+    omega_star : numpy.ndarray
+        (E,) characteristic frequency ``omega*``, units ``Omega_1``.
+    harmonic_ratios : numpy.ndarray
+        (E, 2): ``|2nd| / |1st|`` and ``|3rd| / |1st|`` (dimensionless).
+    transition_time : numpy.ndarray
+        (E,) reduced time tau of the transition into the cycle (NaN where not seen or not kept).
+    velocity_range : numpy.ndarray
+        (E, 2): min, max of the mean angular velocity in the cycle, units ``Omega_1``.
+    wall_time : float
+        Seconds the run took.
+    cpu_time : float
+        Process CPU seconds: robust to other jobs on the machine.
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> run = wv.limit_cycle_run(wv.Scene(3, 10.0, 10.0), count=2)
+    >>> run.cycle_type.tolist(), run.harmonic_ratios.shape
+    (['drafting', 'drafting'], (2, 2))
+    >>> print(run.table()[0])
+      ensemble 0: drafting  <Omega> = 1.4741... period = 32.84... omega* = 0.191...
+    >>> run.write("cycle.h5", "limit_cycle_run(Scene(3, 10.0, 10.0), count=2)")
+    >>> with wv.open_results("cycle.h5") as res:
+    ...     res.point_summary(0)["cycle_type"].tolist()
+    ['drafting', 'drafting']
+    """
 
     traj: Trajectory
     start: float
@@ -66,11 +114,20 @@ class CycleRun:
     wall_time: float
     cpu_time: float                    # process CPU seconds: robust to other jobs on the machine
 
-    def write(self, path, note: str) -> None:
-        """Store the run and its numbers as a one-point results file at ``path`` (new; ``warp-vortex show``
-        and :func:`warp_vortex.open_results` read it).  ``note`` (e.g. the command line) takes the place of
-        the sweep text; the summaries carry the names and units of :data:`warp_vortex.io.results.SUMMARY_FIELDS`
-        (``cycle_frequency`` is the <Omega> printed here, over whole periods)."""
+    def write(self, path: str | os.PathLike, note: str) -> None:
+        """Store the run and its numbers as a one-point results file.
+
+        ``warp-vortex show`` and :func:`warp_vortex.open_results` read it.  The summaries carry the names
+        and units of :data:`warp_vortex.io.results.SUMMARY_FIELDS` (``cycle_frequency`` is the <Omega>
+        printed here, over whole periods).  Needs h5py.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The new HDF5 file (written beside and moved into place when complete).
+        note : str
+            Takes the place of the sweep text (e.g. the command line).
+        """
         from ..io.results import Summary, create_results, write_point
 
         scene, traj = self.traj.scene, self.traj
@@ -91,7 +148,14 @@ class CycleRun:
                         attrs={"t_end": float(traj.t[-1]), "omega_n": self.omega_n, "cycle_start": self.start})
 
     def table(self) -> list[str]:
-        """One line per ensemble."""
+        """Format the numbers of each ensemble as a line of text.
+
+        Returns
+        -------
+        list of str
+            One line per ensemble: cycle type, <Omega> and its range, period, omega*, harmonic ratios and
+            transition time (units ``Omega_1`` and tau).
+        """
         lines = []
         for e in range(len(self.periodic)):
             lines.append(
@@ -117,14 +181,12 @@ def transition_estimate(scene: Scene, amplitude: float) -> float:
 
 
 def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed: int = 0,
-                    t_end: float | None = None, cycle_window: float = 600.0, initial=None,
-                    device=None, progress: bool | None = None, extensions: int = 4, checkpoint=None,
-                    resume: Trajectory | None = None, keep_transient: bool = True, **run) -> CycleRun:
+                    t_end: float | None = None, cycle_window: float = 600.0, initial: ArrayLike | None = None,
+                    device: str | None = None, progress: bool | None = None, extensions: int = 4,
+                    checkpoint: Callable[[Trajectory], None] | None = None, resume: Trajectory | None = None,
+                    keep_transient: bool = True, **run) -> CycleRun:
     """Simulate ``count`` randomly perturbed regular clusters into the limit cycle and analyse it.
 
-    ``amplitude``: relative random displacement (:func:`perturbed_clusters`); ``t_end`` and
-    ``cycle_window``: reduced times tau.  ``run`` overrides :data:`LIMIT_CYCLE_RUN` (any :func:`simulate`
-    keyword); ``initial`` (E, N, 3) or (N, 3) positions in units a replace the random perturbation.
     Without ``t_end`` the run lasts :func:`transition_estimate` + ``cycle_window`` and is continued by
     another ``cycle_window`` (up to ``extensions`` times; the adaptive controller
     starts afresh, and failed ensembles are not simulated again) while some running
@@ -144,6 +206,52 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
     would not fit in memory.  The numbers are the same to rounding (measured: 4e-12 relative in
     ``velocity_range``, 1e-13 in the others; the phases unwrap from another frame) but ``transition_time``
     (NaN: the transition is not kept); ``traj.t`` starts at the last frame at or before the window's start.
+
+    Parameters
+    ----------
+    scene : Scene
+        The ring.
+    count : int, default 1
+        The number E of ensembles.
+    amplitude : float, default 0.01
+        Relative random displacement of the regular clusters (:func:`perturbed_clusters`).
+    seed : int, default 0
+        Seed of the random displacements.
+    t_end : float or None, default None
+        Reduced end time tau (None: the transition estimate + ``cycle_window``, extended as above).
+    cycle_window : float, default 600.0
+        Length of the analysed window at the end of the run, reduced time tau.
+    initial : array_like or None, default None
+        (E, N, 3) or (N, 3) starting positions in units ``a``, replacing the random perturbation.
+    device : str or None, default None
+        Warp device name (None: ``"cpu"``).
+    progress : bool or None, default None
+        Show a progress bar on stderr (None: when stderr is a tty).
+    extensions : int, default 4
+        Most extensions by ``cycle_window`` without ``t_end``.
+    checkpoint : callable or None, default None
+        ``checkpoint(traj)`` after every segment (see above).
+    resume : Trajectory or None, default None
+        A trajectory from a checkpoint of the same call, to go on from.
+    keep_transient : bool, default True
+        False keeps only the frames of the analysed window (see above).
+    **run
+        Overrides of :data:`LIMIT_CYCLE_RUN` (``rk45``, ``rtol = 1e-8``, ``atol = 1e-10``): any
+        :func:`simulate` keyword, e.g. ``integrator``, ``dt``, ``record_every``.
+
+    Returns
+    -------
+    CycleRun
+        The trajectory and the (E,) numbers of the last ``cycle_window``.
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> run = wv.limit_cycle_run(wv.Scene(3, 10.0, 10.0), count=2)
+    >>> run.traj.positions.shape[1:], run.cycle_type.tolist()
+    ((2, 3, 3), ['drafting', 'drafting'])
+    >>> run.mean_frequency.round(4), run.omega_star.round(3)
+    (array([1.4741, 1.4741]), array([0.191, 0.191]))
     """
     cycle_window = positive_real("cycle_window", cycle_window, "the analysed window must be a finite reduced time > 0")
     if t_end is not None:

@@ -113,6 +113,9 @@ import datetime
 import hashlib
 import json
 import numbers
+import os
+from collections.abc import Iterable, Mapping, Sequence
+from typing import TYPE_CHECKING
 
 import h5py
 import numpy as np
@@ -120,6 +123,11 @@ import numpy as np
 from ..checks import checked
 from ..provenance import provenance
 from .attributes import annotate, plain
+
+if TYPE_CHECKING:
+    from ..analysis.linear_stability import Stability
+    from ..engine.trajectory import Trajectory
+    from ..model.scene import Scene
 
 LAYOUT_VERSION = 1
 CREATOR = "warp_vortex.io.results"
@@ -245,9 +253,41 @@ def str_array(values) -> np.ndarray:
     return np.array([str(v) for v in values], dtype=h5py.string_dtype())
 
 
-def create_results(path, sweep_text: str, *, device: str | None = None, precision: str = "",
-                   integrator: str = "", grid_axes=(), points_total: int = 1) -> None:
-    """Create a new results file at ``path`` (refusing to overwrite) with the root provenance attributes."""
+def create_results(path: str | os.PathLike, sweep_text: str, *, device: str | None = None, precision: str = "",
+                   integrator: str = "", grid_axes: Iterable[tuple[str, Sequence]] = (),
+                   points_total: int = 1) -> None:
+    """Create a new results file with the root provenance attributes (the module docstring's layout).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The new HDF5 file; an existing file is refused.
+    sweep_text : str
+        The full text of the sweep file (or a note in its place).
+    device : str or None, default None
+        Warp device of the creating session (None: ``"cpu"``).
+    precision : str, default ""
+        Kernel precision(s) of the sweep, comma-separated if several.
+    integrator : str, default ""
+        The time-stepping method.
+    grid_axes : iterable of (str, sequence), default ()
+        ``(field, values)`` of each scene axis, in expansion order.
+    points_total : int, default 1
+        Number of grid points of the sweep, ``>= 1``.
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> from warp_vortex.io.results import create_results, write_point
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> traj = wv.simulate(scene, wv.perturbed_clusters(scene, 2, 0.01), 10.0, dt=0.05, record_every=20)
+    >>> create_results("out.h5", "a note in place of the sweep text")
+    >>> write_point("out.h5", 0, scene, traj, {"mean_frequency": wv.mean_frequency(traj)})
+    '000000'
+    >>> with wv.open_results("out.h5") as res:
+    ...     res.points_total, res.sweep_text
+    (1, 'a note in place of the sweep text')
+    """
     if not isinstance(sweep_text, str):
         raise ValueError(f"sweep_text = {sweep_text!r} is invalid: must be the sweep file's text (str)")
     checked("points_total", points_total, numbers.Integral, lambda v: v >= 1, "must be an integer >= 1")
@@ -290,26 +330,57 @@ def _positions_chunks(shape, itemsize: int = 8, target: int = 1 << 19) -> tuple:
     return (tc, ec, n, c)
 
 
-def write_point(file, index: int, scene, traj, summaries: dict, stability=None, *, spectrum=None,
-                attrs: dict | None = None, grid_index=(), compression: str = "gzip") -> str:
+def write_point(file: h5py.File | str | os.PathLike, index: int, scene: Scene, traj: Trajectory,
+                summaries: Mapping[str, np.ndarray | Summary] | None, stability: Stability | None = None, *,
+                spectrum: tuple | None = None, attrs: dict | None = None, grid_index: Sequence[int] = (),
+                compression: str = "gzip") -> str:
     """Write one finished grid point as ``/points/<index>`` and flush; ``complete = True`` goes last.
+
+    A finished point is never rewritten (``ValueError``); an unfinished group
+    of the same name (no ``complete``) is deleted first.
 
     Parameters
     ----------
-    file : an ``h5py.File`` open for writing, or a path (opened with mode ``"a"``).
-    index : flat grid index of the point.
-    scene : the :class:`~warp_vortex.model.scene.Scene` (all fields become attributes).
-    traj : the :class:`~warp_vortex.engine.simulate.Trajectory` of its E ensembles.
-    summaries : name -> (E,) array (a name of :data:`SUMMARY_FIELDS`) or :class:`Summary`.
+    file : h5py.File, str or os.PathLike
+        An ``h5py.File`` open for writing, or a path (opened with mode ``"a"``).
+    index : int
+        Flat grid index of the point.
+    scene : Scene
+        The scene of the point (all fields become attributes).
+    traj : Trajectory
+        The run of its E ensembles, positions (T, E, N, 3) in ``a``.
+    summaries : mapping of str to numpy.ndarray or Summary, or None
+        Name -> (E,) array (a name of :data:`SUMMARY_FIELDS`, with its units) or :class:`Summary`.
         ``min_gap`` is added from ``traj.min_distance`` when absent.
-    stability : a :class:`~warp_vortex.analysis.linear_stability.Stability`, or None.
-    spectrum : None or ``(omega (F,), a (F, E), b (F, E), attrs)`` for the ``spectrum`` group.
-    attrs : extra point attributes (run settings, ensemble recipe).
-    grid_index : per-axis indices of the point.
-    compression : ``"gzip"`` (level 4, with shuffle) or ``"lzf"`` for ``positions``.
+    stability : Stability or None, default None
+        The regular cluster's :class:`~warp_vortex.analysis.linear_stability.Stability`, for the
+        ``stability`` group.
+    spectrum : tuple or None, default None
+        ``(omega (F,) in Omega_1, a (F, E), b (F, E) in radians, attrs)`` for the ``spectrum`` group.
+    attrs : dict or None, default None
+        Extra point attributes (run settings, ensemble recipe).
+    grid_index : sequence of int, default ()
+        Per-axis indices of the point.
+    compression : {"gzip", "lzf"}, default "gzip"
+        Compression of ``positions`` (gzip: level 4, with shuffle).
 
-    A finished point is never rewritten (``ValueError``); an unfinished group
-    of the same name (no ``complete``) is deleted first.  Returns the group name.
+    Returns
+    -------
+    str
+        The group name, the zero-padded index (``"000003"``).
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> from warp_vortex.io.results import create_results, write_point
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> traj = wv.simulate(scene, wv.perturbed_clusters(scene, 2, 0.01), 10.0, dt=0.05, record_every=20)
+    >>> create_results("out.h5", "a note in place of the sweep text")
+    >>> write_point("out.h5", 0, scene, traj, {"mean_frequency": wv.mean_frequency(traj)})
+    '000000'
+    >>> with wv.open_results("out.h5") as res:
+    ...     sorted(res.point_summary(0))
+    ['mean_frequency', 'min_gap']
     """
     if not isinstance(file, h5py.File):
         with h5py.File(file, "a") as f:
@@ -585,9 +656,28 @@ class Results:
     never blocks a sweep that is still writing the file; points finished
     after opening are seen only after reopening.  Use as a context manager
     or call :meth:`close`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A file written by this module; a ValueError for any other.
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> from warp_vortex.io.results import create_results, write_point
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> traj = wv.simulate(scene, wv.perturbed_clusters(scene, 2, 0.01), 10.0, dt=0.05, record_every=20)
+    >>> create_results("out.h5", "a note in place of the sweep text")
+    >>> write_point("out.h5", 0, scene, traj, {"mean_frequency": wv.mean_frequency(traj)})
+    '000000'
+    >>> from warp_vortex.io.results import Results
+    >>> with Results("out.h5") as res:
+    ...     res.points(), res.missing(), res.scene(0).n
+    ([0], [], 3)
     """
 
-    def __init__(self, path):
+    def __init__(self, path: str | os.PathLike):
         self.path = str(path)
         self.file = h5py.File(self.path, "r", locking=False)
         if self.file.attrs.get("creator") != CREATOR:
@@ -636,17 +726,45 @@ class Results:
         return sorted(self.file[POINTS].keys(), key=int)
 
     def points(self, complete_only: bool = True) -> list[int]:
-        """Indices of the stored points (finished ones only, by default)."""
+        """List the indices of the stored points.
+
+        Parameters
+        ----------
+        complete_only : bool, default True
+            Only the finished points (False: also unfinished groups).
+
+        Returns
+        -------
+        list of int
+            Flat grid indices, ascending.
+        """
         pts = self.file.get(POINTS)
         return [int(n) for n in self._names() if not complete_only or is_complete(pts[n])]
 
     def missing(self) -> list[int]:
-        """Indices of grid points not (or not completely) written yet."""
+        """List the indices of grid points not (or not completely) written yet.
+
+        Returns
+        -------
+        list of int
+            Flat grid indices, ascending.
+        """
         have = set(self.points())
         return [i for i in range(self.points_total) if i not in have]
 
-    def group(self, point) -> h5py.Group:
-        """The h5py group of ``point`` (an index, its digits as a string, or a group name such as "000003")."""
+    def group(self, point: int | str) -> h5py.Group:
+        """Return the h5py group of ``point``.
+
+        Parameters
+        ----------
+        point : int or str
+            A flat grid index, its digits as a string, or a group name such as ``"000003"``.
+
+        Returns
+        -------
+        h5py.Group
+            The point's group (a KeyError names the stored ones if there is none).
+        """
         name = point_name(int(point)) if isinstance(point, str) and point.isdigit() and len(point) < INDEX_DIGITS \
             else (point if isinstance(point, str) else point_name(point))
         try:
@@ -657,32 +775,109 @@ class Results:
     def __len__(self) -> int:
         return len(self.points())
 
-    def scenes(self, complete_only: bool = True) -> list[tuple[str, object]]:
-        """``(group name, Scene)`` of every (finished) point."""
+    def scenes(self, complete_only: bool = True) -> list[tuple[str, Scene]]:
+        """List the scenes of the points.
+
+        Parameters
+        ----------
+        complete_only : bool, default True
+            Only the finished points.
+
+        Returns
+        -------
+        list of (str, Scene)
+            ``(group name, Scene)`` of every (finished) point.
+        """
         return [(point_name(i), read_scene(self.group(i))) for i in self.points(complete_only)]
 
-    def scene(self, point):
-        """The :class:`~warp_vortex.model.scene.Scene` of ``point`` (index or group name)."""
+    def scene(self, point: int | str) -> Scene:
+        """Return the scene of ``point``.
+
+        Parameters
+        ----------
+        point : int or str
+            A flat grid index, its digits as a string, or a group name such as ``"000003"``.
+
+        Returns
+        -------
+        Scene
+            The :class:`~warp_vortex.model.scene.Scene` stored in the group's attributes.
+        """
         return read_scene(self.group(point))
 
-    def trajectory(self, point, lazy: bool = True):
-        """:class:`LazyTrajectory` of ``point`` (datasets read on slicing), or a Trajectory with ``lazy=False``."""
+    def trajectory(self, point: int | str, lazy: bool = True) -> LazyTrajectory | Trajectory:
+        """Return the trajectory of ``point``.
+
+        Parameters
+        ----------
+        point : int or str
+            A flat grid index, its digits as a string, or a group name such as ``"000003"``.
+        lazy : bool, default True
+            Keep the arrays as h5py datasets, read on slicing (valid while the file is open).
+
+        Returns
+        -------
+        LazyTrajectory or Trajectory
+            t (T,) in tau, positions (T, E, N, 3) in ``a``, status / fail_time (tau) / min_distance
+            (``a``), each (E,); a :class:`LazyTrajectory`, or a Trajectory in memory with ``lazy=False``.
+        """
         return read_trajectory(self.group(point), lazy=lazy)
 
-    def stability(self, point) -> dict | None:
-        """The stored stability of ``point`` (see :func:`read_stability`), None if not computed."""
+    def stability(self, point: int | str) -> dict | None:
+        """Return the stored stability of ``point``.
+
+        Parameters
+        ----------
+        point : int or str
+            A flat grid index, its digits as a string, or a group name such as ``"000003"``.
+
+        Returns
+        -------
+        dict or None
+            Eigenvalues (2N,) and jacobian (2N, 2N) in ``Omega_1``, types (2N,), modes (2N, 2N),
+            method, tolerance and counts (:func:`read_stability`); None if not computed.
+        """
         return read_stability(self.group(point))
 
-    def spectrum(self, point) -> dict | None:
-        """The stored spectrum of ``point`` (see :func:`read_spectrum`), None if not computed."""
+    def spectrum(self, point: int | str) -> dict | None:
+        """Return the stored spectrum of ``point``.
+
+        Parameters
+        ----------
+        point : int or str
+            A flat grid index, its digits as a string, or a group name such as ``"000003"``.
+
+        Returns
+        -------
+        dict or None
+            omega (F,) in ``Omega_1``, a and b (F, E) in radians and the group's attributes
+            (:func:`read_spectrum`); None if not computed.
+        """
         return read_spectrum(self.group(point))
 
-    def point_summary(self, point) -> dict[str, np.ndarray]:
-        """The (E,) summaries of ``point`` by name (see :func:`read_summary`)."""
+    def point_summary(self, point: int | str) -> dict[str, np.ndarray]:
+        """Return the per-ensemble summaries of ``point``.
+
+        Parameters
+        ----------
+        point : int or str
+            A flat grid index, its digits as a string, or a group name such as ``"000003"``.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            Name -> (E,) values (strings decoded; units in :data:`SUMMARY_FIELDS`, :func:`read_summary`).
+        """
         return read_summary(self.group(point))
 
     def summary_units(self) -> dict[str, str]:
-        """Units of every column of :meth:`summary`."""
+        """Return the units of every column of :meth:`summary`.
+
+        Returns
+        -------
+        dict of str to str
+            Column name -> units (``"a"``, ``"tau"``, ``"Omega_1"``, ``"1"``, ``"none"``, ...).
+        """
         from ..model.scene import Scene
 
         units = {"point": "none", "ensemble": "none", "status": "none", "fail_time": "tau"}
@@ -694,12 +889,15 @@ class Results:
         return units
 
     def summary(self) -> np.ndarray:
-        """One row per (finished point, ensemble): a NumPy structured array.
+        """Tabulate every finished point's ensembles, one row per (point, ensemble).
 
-        Columns: ``point`` (index), every Scene field, ``ensemble``,
-        ``status`` (int32 code), ``fail_time``, then the stored summary
-        fields in :data:`SUMMARY_FIELDS` order (others after them).  Units:
-        :meth:`summary_units`.  Missing values are NaN / False / -1 / "".
+        Returns
+        -------
+        numpy.ndarray
+            A structured array with the columns ``point`` (index), every Scene field, ``ensemble``,
+            ``status`` (int32 code), ``fail_time``, then the stored summary
+            fields in :data:`SUMMARY_FIELDS` order (others after them).  Units:
+            :meth:`summary_units`.  Missing values are NaN / False / -1 / "".
         """
         from ..model.scene import Scene
 
@@ -762,8 +960,34 @@ class Results:
         return out
 
 
-def open_results(path) -> Results:
-    """Open a results file read-only for browsing (:class:`Results`)."""
+def open_results(path: str | os.PathLike) -> Results:
+    """Open a results file read-only for browsing.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A results file (of :func:`create_results`, a sweep, ``warp-vortex run -o`` or
+        :meth:`~warp_vortex.CycleRun.write`).
+
+    Returns
+    -------
+    Results
+        The browser; use it as a context manager.
+
+    Examples
+    --------
+    >>> import warp_vortex as wv
+    >>> from warp_vortex.io.results import create_results, write_point
+    >>> scene = wv.Scene(3, 10.0, 10.0)
+    >>> traj = wv.simulate(scene, wv.perturbed_clusters(scene, 2, 0.01), 10.0, dt=0.05, record_every=20)
+    >>> create_results("out.h5", "a note in place of the sweep text")
+    >>> write_point("out.h5", 0, scene, traj, {"mean_frequency": wv.mean_frequency(traj)})
+    '000000'
+    >>> from warp_vortex.io.results import open_results
+    >>> with open_results("out.h5") as res:
+    ...     res.trajectory(0).shape, res.summary()["mean_frequency"].shape
+    ((11, 2, 3, 3), (2,))
+    """
     return Results(path)
 
 

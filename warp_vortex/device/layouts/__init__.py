@@ -22,7 +22,9 @@ from typing import Any
 class KernelLayout:
     """How one layout builds, compiles and launches a fused fixed-step kernel.
 
-    Attributes
+    Each layout module's ``LAYOUT``; each parameter is kept as the attribute of the same name.
+
+    Parameters
     ----------
     name : str
         The value of ``simulate(kernel_layout=...)`` or of a bench's ``--layout``.
