@@ -1,12 +1,18 @@
 """Provenance, the one builder for every record: which source produced it (the package version, the git
 revision of its source tree, a hash of its Python sources) and, for a run, on which device and when."""
 
+from __future__ import annotations
+
 import datetime
 import functools
 import hashlib
 import os
 import pathlib
 import subprocess
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import warp as wp
 
 
 @functools.cache
@@ -33,9 +39,15 @@ def source_sha256() -> str:
     return digest.hexdigest()
 
 
-def source_provenance() -> dict:
-    """``warp_vortex_version``, ``warp_version``, ``numpy_version``, ``git_revision`` and ``source_sha256``
-    (plain str values)."""
+def source_provenance() -> dict[str, str]:
+    """Name the code that runs: the versions, the git revision and a hash of the package's sources.
+
+    Returns
+    -------
+    dict of str to str
+        ``warp_vortex_version``, ``warp_version``, ``numpy_version``, ``git_revision`` (:func:`git_revision`,
+        "" without git) and ``source_sha256`` (:func:`source_sha256`).
+    """
     import numpy as np
     import warp as wp
 
@@ -45,14 +57,14 @@ def source_provenance() -> dict:
             "git_revision": git_revision(), "source_sha256": source_sha256()}
 
 
-def provenance(dev=None, *, stamp: str | None = "created", **extra) -> dict:
-    """The provenance of a record, the one builder every record of the package uses.
+def provenance(dev: wp.context.Device | None = None, *, stamp: str | None = "created", **extra: Any) -> dict:
+    """Build the provenance of a record, the one builder every record of the package uses.
 
     Parameters
     ----------
-    dev : warp.context.Device or None
+    dev : warp.context.Device or None, default None
         The device the record was computed on (``device``, ``device_name``); None leaves them out.
-    stamp : str or None
+    stamp : str or None, default "created"
         The key of the UTC date and time (ISO 8601, seconds); None leaves it out.
     **extra
         Keys the record adds (wall time, steps, host, versions of the libraries it wrote with).

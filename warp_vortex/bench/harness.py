@@ -14,6 +14,8 @@ import os
 import platform
 import sys
 import time
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -154,12 +156,14 @@ BENCH_LAYOUTS = (*KERNEL_LAYOUTS, "registers", "packed")
 kernel above) and the packed one (CPU only), which ``simulate`` runs only through ``auto``."""
 
 
-def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",), device=None,
-              threads=None, repeats=5, numpy_peer=True, progress=print, layouts=("auto",),
-              jax_peer=False, cupy_peer=False, on_row=None) -> dict:
+def run_bench(ns: Sequence[int] = (3, 8, 32), es: Sequence[int] = (1024,),
+              precisions: Sequence[str] = ("float64",), models: Sequence[str] = ("rpy",),
+              device: str | None = None, threads: int | None = None, repeats: int = 5, numpy_peer: bool = True,
+              progress: Callable[[str], Any] | None = print, layouts: Sequence[str] = ("auto",),
+              jax_peer: bool = False, cupy_peer: bool = False,
+              on_row: Callable[[dict], Any] | None = None) -> dict:
     """Measure every (N, E, precision, model) and return a JSON-ready record.
 
-    ``threads``: CPU host threads splitting the ensembles (default: all cores).
     Rows carry ``rk4_steps_per_s`` and ``velocity_evals_per_s`` (ensemble-steps
     per second, median over ``repeats``) with their min/max, the NumPy
     peer's RK4 rate where measured, the fraction of the device's peak
@@ -167,8 +171,41 @@ def run_bench(ns=(3, 8, 32), es=(1024,), precisions=("float64",), models=("rpy",
     :func:`warp_vortex.bench.cpu_reference.reference_gflops` on the row's threads) and
     ``running_fraction``: the ensembles still integrating after the timed steps (below 1: failed
     ensembles froze, and the rate is overstated unless the layout is ``"packed"``, whose frozen lanes
-    compute on; the row text says which).  ``progress`` gets each row's text, ``on_row`` the row itself
-    as soon as it is measured (to save it before a long run ends).
+    compute on; the row text says which).
+
+    Parameters
+    ----------
+    ns : sequence of int, default (3, 8, 32)
+        Spheres per ensemble N.
+    es : sequence of int, default (1024,)
+        Ensembles E per launch.
+    precisions : sequence of str, default ("float64",)
+        ``"float64"`` and/or ``"float32"``.
+    models : sequence of str, default ("rpy",)
+        Mobility models.
+    device : str or None, default None
+        Warp device name (None: ``"cpu"``).
+    threads : int or None, default None
+        CPU host threads splitting the ensembles (None: all cores).
+    repeats : int, default 5
+        Timed repetitions per row, ``>= 1``.
+    numpy_peer : bool, default True
+        Also time the NumPy peer (and check the kernels against it) where it has the model.
+    progress : callable or None, default print
+        Gets each row's text.
+    layouts : sequence of str, default ("auto",)
+        Kernel layouts of :data:`BENCH_LAYOUTS` to time.
+    jax_peer : bool, default False
+        Also time the JAX peer.
+    cupy_peer : bool, default False
+        Also time the CuPy peer (CUDA).
+    on_row : callable or None, default None
+        Gets the row itself as soon as it is measured (to save it before a long run ends).
+
+    Returns
+    -------
+    dict
+        The record: a header (device, versions, provenance) and its ``rows``.
     """
     unknown = [lay for lay in layouts if lay not in BENCH_LAYOUTS]
     if unknown or not layouts:

@@ -12,8 +12,10 @@ from __future__ import annotations
 import dataclasses
 import math
 import weakref
+from collections.abc import Callable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..model.scene import Scene
 from .simulate import first_kept, simulate, step_plan, warn_shortened
@@ -21,13 +23,45 @@ from .trajectory import Trajectory
 
 
 def frames_done(traj: Trajectory, frame: float) -> int:
-    """How many frames of ``frame`` tau after the start ``traj`` reaches (its first frames may be dropped)."""
+    """Count the frames after the start of the run that ``traj`` reaches (its first frames may be dropped).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        A run (or its kept tail) with frames every ``frame``.
+    frame : float
+        The frame interval, reduced time tau.
+
+    Returns
+    -------
+    int
+        ``round(traj.t[-1] / frame)``.
+    """
     return round(float(traj.t[-1]) / frame)
 
 
-def resumable(traj, x0, most_frames: int, frame: float) -> Trajectory:
-    """``traj`` if it can be the checkpoint of this run (same start where it keeps its first frame, frames
-    every ``frame`` tau, at most ``most_frames`` after the start), else a ValueError saying what differs."""
+def resumable(traj: Trajectory, x0: ArrayLike, most_frames: int, frame: float) -> Trajectory:
+    """Check that ``traj`` can be the checkpoint of this run, and return it.
+
+    It must start at ``x0`` where it keeps its first frame, have frames every ``frame`` tau, and at most
+    ``most_frames`` after the start; a ValueError says what differs (a TypeError if it is no Trajectory).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The checkpointed run.
+    x0 : array_like
+        (E, N, 3) or (N, 3) starting positions of this run, units ``a``.
+    most_frames : int
+        The most frames this run may have after its start.
+    frame : float
+        Its frame interval, reduced time tau.
+
+    Returns
+    -------
+    Trajectory
+        ``traj`` itself.
+    """
     if not isinstance(traj, Trajectory):
         raise TypeError(f"resume must be a Trajectory from a checkpoint, not {type(traj).__name__}")
     start = np.asarray(x0, dtype=np.float64)
@@ -46,7 +80,18 @@ def resumable(traj, x0, most_frames: int, frame: float) -> Trajectory:
 
 
 def continued(traj: Trajectory) -> dict:
-    """The simulate keyword that continues ``traj`` from its last frame as one longer run would."""
+    """Give the simulate keyword that continues ``traj`` from its last frame as one longer run would.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        A run.
+
+    Returns
+    -------
+    dict
+        ``{"first_step": traj.next_step}`` (reduced steps, (E,)) for an adaptive run, ``{}`` otherwise.
+    """
     return {} if traj.next_step is None else {"first_step": traj.next_step}
 
 
@@ -83,10 +128,24 @@ def _appended(head: np.ndarray, tail: np.ndarray) -> np.ndarray:
 
 
 def join(first: Trajectory, more: Trajectory, record_from: float = 0.0) -> Trajectory:
-    """``first`` continued by ``more`` (which started from its last frame); failed ensembles stay frozen.
-    Frames before ``record_from`` (reduced time; :func:`~warp_vortex.engine.simulate.first_kept`) are dropped.
+    """Continue ``first`` by ``more``, which started from its last frame; failed ensembles stay frozen.
 
-    The frames of the result may share memory with ``first``'s (the frames ``first`` has are not changed)."""
+    The frames of the result may share memory with ``first``'s (the frames ``first`` has are not changed).
+
+    Parameters
+    ----------
+    first : Trajectory
+        The run so far.
+    more : Trajectory
+        Its continuation, of the same E ensembles, with its times counted from ``first.t[-1]``.
+    record_from : float, default 0.0
+        Frames before this reduced time are dropped (:func:`~warp_vortex.engine.simulate.first_kept`).
+
+    Returns
+    -------
+    Trajectory
+        One run: the frames, outcomes and step counts of both.
+    """
     first = kept_from(first, record_from)
     frozen = ~first.ok
     t = _appended(first.t, more.t[1:] + first.t[-1])
@@ -105,16 +164,40 @@ def join(first: Trajectory, more: Trajectory, record_from: float = 0.0) -> Traje
 
 
 def kept_from(traj: Trajectory, record_from: float) -> Trajectory:
-    """``traj`` without its frames before ``record_from`` (:func:`~warp_vortex.engine.simulate.first_kept`; a view,
-    no copy); its last frame is always kept."""
+    """Drop the frames of ``traj`` before ``record_from``; its last frame is always kept.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        A run.
+    record_from : float
+        Reduced time tau from which frames are kept (:func:`~warp_vortex.engine.simulate.first_kept`).
+
+    Returns
+    -------
+    Trajectory
+        ``traj`` itself if nothing is dropped, else a copy whose ``t`` and ``positions`` are views (no copy).
+    """
     frame = traj.t[1] - traj.t[0] if len(traj.t) > 1 else 1.0
     skip = min(len(traj.t) - 1, max(0, int(np.searchsorted(traj.t, record_from + 1e-9 * frame, side="right")) - 1))
     return traj if skip == 0 else dataclasses.replace(traj, t=traj.t[skip:], positions=traj.positions[skip:])
 
 
 def compacted(traj: Trajectory) -> Trajectory:
-    """``traj`` with its frames copied out where they are a view into a buffer of joined segments that
-    begins before them: the frames dropped there (``record_from``) would otherwise stay in memory."""
+    """Copy the frames of ``traj`` out of a buffer of joined segments that begins before them.
+
+    The frames dropped there (``record_from``) would otherwise stay in memory.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        A run, possibly made by :func:`join`.
+
+    Returns
+    -------
+    Trajectory
+        ``traj`` itself where its frames own their memory, else a copy with copied ``t`` and ``positions``.
+    """
     def own(frames: np.ndarray) -> np.ndarray:
         buffer = frames.base
         held = isinstance(buffer, np.ndarray) and id(buffer) in _CLAIMED and frames.ctypes.data != buffer.ctypes.data
@@ -124,13 +207,38 @@ def compacted(traj: Trajectory) -> Trajectory:
     return traj if t is traj.t and positions is traj.positions else dataclasses.replace(traj, t=t, positions=positions)
 
 
-def extended(scene: Scene, traj: Trajectory, span: float, dt: float, record_every: int = 1, first_step=None,
-             record_from: float = 0.0, **options) -> Trajectory:
-    """``traj`` continued from its last frame for ``span`` tau (whole frames of ``dt`` and ``record_every``)
-    by :func:`~warp_vortex.engine.simulate.simulate` with ``options``; only the ensembles still running are
-    simulated, the failed ones stay frozen (and warn no more).  ``first_step`` (E,): adaptive methods'
-    first trial step per ensemble (``traj.next_step`` goes on as one longer run would); None: simulate's.
-    ``record_from``: frames before this reduced time (of the whole run) are dropped."""
+def extended(scene: Scene, traj: Trajectory, span: float, dt: float, record_every: int = 1,
+             first_step: ArrayLike | None = None, record_from: float = 0.0, **options) -> Trajectory:
+    """Continue ``traj`` from its last frame for ``span`` tau.
+
+    By :func:`~warp_vortex.engine.simulate.simulate` with ``options``; only the ensembles still running are
+    simulated, the failed ones stay frozen (and warn no more).
+
+    Parameters
+    ----------
+    scene : Scene
+        The ring of ``traj``.
+    traj : Trajectory
+        The run so far.
+    span : float
+        Reduced time tau to add (whole frames of ``dt`` and ``record_every``).
+    dt : float
+        Reduced step ``dtau`` (adaptive: the first trial step where ``first_step`` is None).
+    record_every : int, default 1
+        Steps between recorded frames.
+    first_step : array_like or None, default None
+        (E,) adaptive methods' first reduced trial step per ensemble (``traj.next_step`` goes on as one
+        longer run would); None: simulate's.
+    record_from : float, default 0.0
+        Frames before this reduced time (of the whole run) are dropped.
+    **options
+        Other keywords of :func:`~warp_vortex.engine.simulate.simulate`.
+
+    Returns
+    -------
+    Trajectory
+        The whole run, ``traj`` and its continuation (:func:`join`).
+    """
     running, ensembles = traj.ok, len(traj.ok)
     frames, dtau = step_plan(span, dt, record_every)
     more = dataclasses.replace(
@@ -154,16 +262,43 @@ def extended(scene: Scene, traj: Trajectory, span: float, dt: float, record_ever
     return join(traj, more, record_from)
 
 
-def simulate_in_segments(scene: Scene, initial, t_end: float, segment_time: float, checkpoint=None,
-                         resume: Trajectory | None = None, dt: float | None = None, record_every: int = 1,
-                         record_from: float = 0.0, **options) -> Trajectory:
-    """:func:`~warp_vortex.engine.simulate.simulate` to ``t_end`` in segments of about ``segment_time`` (whole
-    frames), each continued from the last frame with the adaptive controller's next step (:func:`extended`).
+def simulate_in_segments(scene: Scene, initial: ArrayLike, t_end: float, segment_time: float,
+                         checkpoint: Callable[[Trajectory], None] | None = None, resume: Trajectory | None = None,
+                         dt: float | None = None, record_every: int = 1, record_from: float = 0.0,
+                         **options) -> Trajectory:
+    """Simulate to ``t_end`` in segments, each continued from the last frame of the one before.
 
-    ``checkpoint(traj)`` is called with the run so far after each segment; ``resume`` is such a trajectory
-    of the same call, from which the run goes on.  ``dt``, ``record_every`` and ``options`` are
-    simulate's, on one frame grid for the whole run (``max_steps`` is refused: it would count per segment);
-    ``record_from`` too: only the frames from it on are kept (and checkpointed) beyond the current segment.
+    :func:`~warp_vortex.engine.simulate.simulate` runs each segment of about ``segment_time`` (whole
+    frames), continued with the adaptive controller's next step (:func:`extended`), on one frame grid for
+    the whole run: the result agrees with one unsegmented run to rounding.
+
+    Parameters
+    ----------
+    scene : Scene
+        The ring.
+    initial : array_like
+        (E, N, 3) or (N, 3) starting positions in units of ``a``.
+    t_end : float
+        Reduced end time tau.
+    segment_time : float
+        Reduced time tau of a segment (rounded to whole frames).
+    checkpoint : callable or None, default None
+        Called as ``checkpoint(traj)`` with the run so far after each segment.
+    resume : Trajectory or None, default None
+        Such a trajectory of the same call, from which the run goes on.
+    dt : float or None, default None
+        Simulate's reduced step.
+    record_every : int, default 1
+        Simulate's steps between frames.
+    record_from : float, default 0.0
+        Reduced time from which frames are kept (and checkpointed) beyond the current segment.
+    **options
+        Other keywords of simulate (``max_steps`` is refused: it would count per segment).
+
+    Returns
+    -------
+    Trajectory
+        The whole run, frames from ``record_from`` on.
     """
     if "max_steps" in options:
         raise ValueError("max_steps is invalid for a run in segments: the step budget counts per simulate call")

@@ -77,7 +77,7 @@ class EnsembleState:
 
     See Also
     --------
-    Stepper.state : builds a state for a stepper.
+    Stepper.state : Builds a state for a stepper.
     """
 
     def __init__(self, k: Any, xy: np.ndarray, method: Tableau, frames_per_launch: int,

@@ -42,13 +42,18 @@ functions, and only its Agg canvas is used (no pyplot, no global state).
 from __future__ import annotations
 
 import math
+import os
 import pathlib
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..checks import at_least
 from ..io.files import check_output
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 TWO_PI = 2.0 * math.pi
 
@@ -735,12 +740,29 @@ def _size(figure: str, res, width, height) -> tuple[int, int]:
     return int(width or w), int(height or h)
 
 
-def make_figure(results_path, figure: str, width: int | None = None, height: int | None = None,
-                dpi: int = DEFAULT_DPI):
-    """The matplotlib :class:`~matplotlib.figure.Figure` of ``figure`` drawn from ``results_path``.
+def make_figure(results_path: str | os.PathLike, figure: str, width: int | None = None,
+                height: int | None = None, dpi: int = DEFAULT_DPI) -> Figure:
+    """Draw a named figure from a results file into a matplotlib figure.
 
-    ``width``, ``height``: pixels at ``dpi`` (defaults: :data:`DEFAULT_SIZES`).  Raises
-    :class:`PlotError` for an unknown name or a file that lacks what the figure needs.
+    Raises :class:`PlotError` for an unknown name or a file that lacks what the figure needs.
+
+    Parameters
+    ----------
+    results_path : str or os.PathLike
+        A results file of a sweep (``sweeps/fig_*.toml`` make the inputs).
+    figure : str
+        A name of :data:`FIGURES`.
+    width : int or None, default None
+        Pixels at ``dpi`` (None: :data:`DEFAULT_SIZES`).
+    height : int or None, default None
+        Pixels at ``dpi`` (None: :data:`DEFAULT_SIZES`).
+    dpi : int, default DEFAULT_DPI
+        Dots per inch, ``>= 1``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (with a ``pixel_size`` attribute, ``(width, height)``).
     """
     _check_name(figure)
     if not (isinstance(dpi, int) and dpi >= 1):
@@ -766,12 +788,31 @@ def make_figure(results_path, figure: str, width: int | None = None, height: int
     return fig
 
 
-def plot(results_path, figure: str, output_png, width: int | None = None, height: int | None = None,
-         dpi: int = DEFAULT_DPI):
-    """Draw ``figure`` (a name of :data:`FIGURES`) from ``results_path`` into ``output_png``.
+def plot(results_path: str | os.PathLike, figure: str, output_png: str | os.PathLike, width: int | None = None,
+         height: int | None = None, dpi: int = DEFAULT_DPI) -> Figure:
+    """Draw a named figure from a results file into a PNG file.
 
-    The PNG is exactly ``width x height`` pixels (defaults per figure, :data:`DEFAULT_SIZES`).
-    Returns the :class:`~matplotlib.figure.Figure` (its axes can be inspected).
+    The PNG is exactly ``width x height`` pixels.
+
+    Parameters
+    ----------
+    results_path : str or os.PathLike
+        A results file of a sweep (``sweeps/fig_*.toml`` make the inputs).
+    figure : str
+        A name of :data:`FIGURES`.
+    output_png : str or os.PathLike
+        The PNG file to write (its folder must exist).
+    width : int or None, default None
+        Pixels (None: per figure, :data:`DEFAULT_SIZES`).
+    height : int or None, default None
+        Pixels (None: per figure, :data:`DEFAULT_SIZES`).
+    dpi : int, default DEFAULT_DPI
+        Dots per inch, ``>= 1``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn (its axes can be inspected).
     """
     out = check_output(output_png, "output", suffix=".png", error=PlotError)
     fig = make_figure(results_path, figure, width, height, dpi)

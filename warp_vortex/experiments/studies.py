@@ -40,6 +40,8 @@ from __future__ import annotations
 
 import json
 import warnings
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -654,13 +656,32 @@ def _check_paths(path: str, output: str, png: str | None, add_costs: str | None)
             raise ValueError(f"output {output} exists and is not a study result: refusing to overwrite it")
 
 
-def run_study(path: str, output: str, png: str | None = None, progress=print, add_costs: str | None = None) -> dict:
-    """Run the study file at ``path``, write ``output`` (HDF5) and optionally the figure ``png``.
+def run_study(path: str, output: str, png: str | None = None, progress: Callable[[str], Any] | None = print,
+              add_costs: str | None = None) -> dict:
+    """Run a study file, write its HDF5 output and optionally its figure.
 
-    ``add_costs``: a model-accuracy HDF5 file whose per-device costs join this one's (model_accuracy only).
     Paths are checked before anything runs; an existing ``output`` is overwritten only if it is a study
     result.  Each finished case is kept in ``output.unfinished`` as it completes (:class:`Cases`); running
     the same study file again with the same ``output`` computes only the cases it lacks.
+
+    Parameters
+    ----------
+    path : str
+        The study (TOML) file: ``[study] kind`` is ``stability_map``, ``speed_accuracy``, ``model_steps``
+        or ``model_accuracy`` (``sweeps/*.toml``).
+    output : str
+        The HDF5 file written at the end.
+    png : str or None, default None
+        Where to draw the figure (None: no figure).
+    progress : callable or None, default print
+        Called with a line of text per step of the study.
+    add_costs : str or None, default None
+        For a model_accuracy study only: an earlier result whose per-device costs join this one's.
+
+    Returns
+    -------
+    dict
+        The study's result, as written to ``output`` (its keys depend on the kind).
     """
     _check_paths(path, output, png, add_costs)
     text, study = load_toml(path, "study file")

@@ -82,6 +82,7 @@ import difflib
 import inspect
 import itertools
 import math
+import os
 import pathlib
 import sys
 import time
@@ -258,7 +259,33 @@ def _check_scalar(table: str, key: str, value, kind):
 
 
 def parse_sweep(text: str, source: str = "<text>") -> Sweep:
-    """Parse and validate a sweep's TOML ``text``; every scene of the grid is built (SweepError otherwise)."""
+    """Parse and validate a sweep's TOML text; every scene of the grid is built.
+
+    Parameters
+    ----------
+    text : str
+        The sweep file's text (the module docstring's format).
+    source : str, default "<text>"
+        Where the text came from, for the messages.
+
+    Returns
+    -------
+    Sweep
+        The grid of scenes and the ensemble, run and analysis settings.
+
+    Raises
+    ------
+    SweepError
+        For invalid TOML, an unknown table or key, a wrong type, an empty grid or an invalid scene,
+        naming the key.
+
+    Examples
+    --------
+    >>> from warp_vortex.experiments.sweeps import parse_sweep
+    >>> sweep = parse_sweep("[scene]\\nn = 3\\nradius = [10.0, 20.0]\\nstiffness = 10.0\\n[run]\\nt_end = 20.0")
+    >>> len(sweep), [s.radius for s in sweep.scenes]
+    (2, [10.0, 20.0])
+    """
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -440,8 +467,19 @@ def _engine_simulate():
     return importlib.import_module("warp_vortex.engine.simulate").simulate
 
 
-def load_sweep(path) -> Sweep:
-    """Read and parse a sweep file."""
+def load_sweep(path: str | os.PathLike) -> Sweep:
+    """Read and parse a sweep file.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A sweep (TOML) file, UTF-8.
+
+    Returns
+    -------
+    Sweep
+        As :func:`parse_sweep` gives it, with ``source`` the path.
+    """
     path = pathlib.Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -701,16 +739,58 @@ def _open_for_write(output, wait_s: float = 60.0):
             time.sleep(0.2)
 
 
-def run_sweep(path_or_text, output, device: str | None = None, progress: bool = True) -> SweepReport:
-    """Run (or resume) a sweep into the HDF5 file ``output``.
+def run_sweep(path_or_text: str | os.PathLike | Sweep, output: str | os.PathLike, device: str | None = None,
+              progress: bool = True) -> SweepReport:
+    """Run (or resume) a sweep into an HDF5 results file.
 
-    ``path_or_text``: a path (``str`` or ``Path``) to a sweep file, the TOML
-    text itself (a ``str`` with a newline or ``[``), or a :class:`Sweep`.
-    ``device`` overrides ``[run] device``.  Everything is validated before
-    any work: a bad sweep, an unavailable device or an output made from a
-    different sweep raise :class:`SweepError` and leave the output as it
-    was.  Points are computed in index order; each is written and flushed,
-    ``complete`` last, before the next starts.  Returns a :class:`SweepReport`.
+    Everything is validated before any work: a bad sweep, an unavailable device or an output made from a
+    different sweep raise :class:`SweepError` and leave the output as it was.  Points are computed in
+    index order; each is written and flushed, ``complete`` last, before the next starts, so the same call
+    resumes an interrupted sweep.
+
+    Parameters
+    ----------
+    path_or_text : str, os.PathLike or Sweep
+        A path to a sweep file, the TOML text itself (a ``str`` with a newline or ``[``), or a
+        :class:`Sweep`.
+    output : str or os.PathLike
+        The results file (:mod:`warp_vortex.io.results`), created or resumed.
+    device : str or None, default None
+        Warp device name; overrides ``[run] device``.
+    progress : bool, default True
+        Draw a progress line on stderr.
+
+    Returns
+    -------
+    SweepReport
+        The points computed and skipped, the failed ensembles and the wall time.
+
+    Examples
+    --------
+    Two grid points (R/a = 10, 20), two perturbed clusters each, to tau = 20:
+
+    >>> import warp_vortex as wv
+    >>> from warp_vortex.experiments.sweeps import run_sweep
+    >>> text = '''
+    ... [scene]
+    ... n = 3
+    ... radius = [10.0, 20.0]
+    ... stiffness = 10.0
+    ... [ensembles]
+    ... count = 2
+    ... [run]
+    ... t_end = 20.0
+    ... [analysis]
+    ... compute = ["mean_frequency"]
+    ... '''
+    >>> report = run_sweep(text, "sweep.h5", progress=False)
+    >>> report.computed, report.failed_ensembles
+    ([0, 1], 0)
+    >>> run_sweep(text, "sweep.h5", progress=False).skipped
+    2
+    >>> with wv.open_results("sweep.h5") as res:
+    ...     res.summary()[["point", "radius", "ensemble"]].tolist()
+    [(0, 10.0, 0), (0, 10.0, 1), (1, 20.0, 0), (1, 20.0, 1)]
     """
     from ..device import runtime as _warp
     from ..io.results import append_session, create_results, point_name, str_array, write_point

@@ -818,7 +818,7 @@ class Results:
         Returns
         -------
         LazyTrajectory or Trajectory
-            t (T,) in tau, positions (T, E, N, 3) in ``a``, status / fail_time (tau) / min_distance
+            The run: t (T,) in tau, positions (T, E, N, 3) in ``a``, status / fail_time (tau) / min_distance
             (``a``), each (E,); a :class:`LazyTrajectory`, or a Trajectory in memory with ``lazy=False``.
         """
         return read_trajectory(self.group(point), lazy=lazy)
@@ -850,7 +850,7 @@ class Results:
         Returns
         -------
         dict or None
-            omega (F,) in ``Omega_1``, a and b (F, E) in radians and the group's attributes
+            The spectrum: omega (F,) in ``Omega_1``, a and b (F, E) in radians and the group's attributes
             (:func:`read_spectrum`); None if not computed.
         """
         return read_spectrum(self.group(point))

@@ -18,15 +18,39 @@ import contextlib
 import json
 import os
 import warnings
+from collections.abc import Callable, Iterator, Mapping
+from typing import Any
 
 from ..provenance import source_provenance
 from .attributes import plain
 
 
 @contextlib.contextmanager
-def written_beside(path):
-    """Yield ``PATH.writing`` to write ``path``'s new content into (any stale one removed first), and rename it
-    onto ``path`` when the block ends without an error: a reader never sees a half-written file at ``path``."""
+def written_beside(path: str | os.PathLike) -> Iterator[str]:
+    """Write a file beside ``path`` and move it onto ``path`` when the block ends without an error.
+
+    A reader never sees a half-written file at ``path``; a stale ``PATH.writing`` is removed first, and
+    one left by an error stays beside.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to replace (or create).
+
+    Yields
+    ------
+    str
+        ``PATH.writing``, the file to write the new content into.
+
+    Examples
+    --------
+    >>> from warp_vortex.io.resumable import written_beside
+    >>> with written_beside("notes.txt") as partial:
+    ...     with open(partial, "w") as f:
+    ...         _ = f.write("finished")
+    >>> open("notes.txt").read()
+    'finished'
+    """
     partial = f"{path}.writing"
     if os.path.exists(partial):
         os.remove(partial)
@@ -34,9 +58,20 @@ def written_beside(path):
     os.replace(partial, path)
 
 
-def other_code(attrs) -> list[str]:
-    """The keys of :func:`~warp_vortex.provenance.source_provenance` (code, versions) in which the attributes
-    ``attrs`` of kept work differ from the running code, each as ``"key old -> new"``; empty if none."""
+def other_code(attrs: Mapping[str, Any]) -> list[str]:
+    """Name what differs between the code that kept some work and the running code.
+
+    Parameters
+    ----------
+    attrs : mapping
+        The attributes of the kept work (its :func:`~warp_vortex.provenance.source_provenance` keys).
+
+    Returns
+    -------
+    list of str
+        ``"key old -> new"`` for each key of :func:`~warp_vortex.provenance.source_provenance` (code,
+        versions) that differs; empty if none.
+    """
     now = source_provenance()
     return [f"{k} {str(attrs.get(k, '')) or '?'} -> {str(v) or '?'}" for k, v in now.items()
             if str(attrs.get(k, "")) != str(v)]
@@ -53,9 +88,21 @@ class Cases:
     warning if another revision of the code computed its cases).  The finished output keeps its cases too:
     the same study text on a complete output computes nothing and writes the same numbers (and figure)
     again.  With ``output=None`` nothing is written.
+
+    Parameters
+    ----------
+    output : str or None, default None
+        The study's output file; the cases are kept in ``OUTPUT.unfinished`` (None: nowhere).
+    text : str, default ""
+        The study text: the identity of the work (another text's unfinished file is refused).
+    kind : str, default ""
+        The study kind, stored with the cases.
+    progress : callable or None, default None
+        Called with a line of text where cases are resumed.
     """
 
-    def __init__(self, output: str | None = None, text: str = "", kind: str = "", progress=None):
+    def __init__(self, output: str | None = None, text: str = "", kind: str = "",
+                 progress: Callable[[str], Any] | None = None):
         self.path = None if output is None else f"{output}.unfinished"
         self.text, self.kind, self.done = text, kind, {}
         if self.path is None:
@@ -91,7 +138,21 @@ class Cases:
             progress(f"{output} already holds this study ({len(self.done)} cases): nothing to compute, writing "
                      "it again from its cases")
 
-    def case(self, key: str, compute):
+    def case(self, key: str, compute: Callable[[], Any]) -> Any:
+        """Return the value of the case ``key``, computing and keeping it unless it is kept already.
+
+        Parameters
+        ----------
+        key : str
+            The case's name, unique in the study.
+        compute : callable
+            ``compute()`` gives the value: numbers, strings, lists and dicts of them.
+
+        Returns
+        -------
+        object
+            The value after a JSON round trip (the same types fresh or resumed).
+        """
         if key not in self.done:
             text = json.dumps(plain(compute()))
             if self.path is not None:

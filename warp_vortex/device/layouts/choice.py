@@ -16,7 +16,6 @@ from . import KernelLayout, arrays, lanes, packed, registers
 if TYPE_CHECKING:
     import warp as wp
 
-    from ...engine.tableaus import Tableau
     from ...model.scene import Scene
 
 LAYOUTS = {"arrays": arrays.LAYOUT, "registers": registers.LAYOUT, "packed": packed.LAYOUT, "lanes": lanes.LAYOUT}
@@ -86,8 +85,8 @@ def cpu_packed_preferred(mobility: str) -> bool:
     return mobility in packed.MODELS
 
 
-def choose(scene: Scene, method: Tableau, n: int, requested: str, dev: wp.context.Device,
-           ensembles: int) -> KernelLayout:
+# method is a Tableau, not annotated: the engine that defines it is a layer above the device
+def choose(scene: Scene, method, n: int, requested: str, dev: wp.context.Device, ensembles: int) -> KernelLayout:
     """Pick the layout that runs the fixed-step tableau ``method`` for ``n`` spheres of ``scene`` on ``dev``.
 
     Parameters
