@@ -308,3 +308,21 @@ def test_cpu_auto_layout_follows_the_measured_rates():
     scene = wv.Scene(13, 13.0, 10.0)
     traj = wv.simulate(scene, wv.perturbed_clusters(scene, 2, 0.01, seed=0), 0.05, dt=0.01, device="cpu")
     assert traj.provenance["kernel_layout"] == "packed"
+
+
+def test_a_trajectory_shows_its_scene_shapes_span_and_outcome_not_its_arrays():
+    """``repr(Trajectory)`` is one line: the scene in short, E, T, the tau span, the method and the outcome."""
+    scene = wv.Scene(3, 10.0, 10.0)
+    t = np.linspace(0.0, 1200.0, 201)
+    status = np.array([wv.Status.OK, wv.Status.OVERLAP, wv.Status.OK, wv.Status.OK], dtype=np.int32)
+    traj = wv.Trajectory(scene=scene, t=t, positions=np.zeros((201, 4, 3, 3)), status=status,
+                         fail_time=np.array([np.nan, 3.5, np.nan, np.nan]), min_distance=np.full(4, 2.5),
+                         dt=0.05, integrator="rk45", provenance={"created": "now"})
+    assert repr(traj) == ("Trajectory(scene=Scene(n=3, R/a=10, K=10, rpy, float64), ensembles=4, frames=201, "
+                          "tau 0..1200, rk45, 3 OK, 1 OVERLAP)")
+    traj.status = np.zeros(4, dtype=np.int32)
+    traj.t = t + 600.0
+    traj.scene = wv.Scene(4, 12.5, 0.5, mobility="oseen", precision="float32")
+    assert repr(traj) == ("Trajectory(scene=Scene(n=4, R/a=12.5, K=0.5, oseen, float32), ensembles=4, frames=201, "
+                          "tau 600..1800, rk45, 4 OK)")
+    assert "array" not in repr(traj) and len(repr(traj)) < 120
