@@ -167,8 +167,8 @@ def examples(name: str) -> list[doctest.DocTest]:
     """The doctests of the docstring of ``name`` (not those of its members, listed on their own)."""
     obj = resolve(name)
     obj = obj.fget if isinstance(obj, property) else obj
-    finder = doctest.DocTestFinder(recurse=False, exclude_empty=True)
-    return finder.find(obj, name, module=False, globs={})
+    finder = doctest.DocTestFinder(recurse=False)
+    return [test for test in finder.find(obj, name, module=False, globs={}) if test.examples]
 
 
 @pytest.mark.parametrize("name", [n for n in validated_names() if examples(n)])
