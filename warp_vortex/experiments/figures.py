@@ -42,13 +42,18 @@ functions, and only its Agg canvas is used (no pyplot, no global state).
 from __future__ import annotations
 
 import math
+import os
 import pathlib
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..checks import at_least
 from ..io.files import check_output
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 TWO_PI = 2.0 * math.pi
 
@@ -175,7 +180,7 @@ def paper_mode_counts(n: int) -> list[int]:
 def _fig_mode_table(res, fig):
     pts = _points(res, "stability", "mode-table")
     rows = {}
-    for i, scene, g in pts:
+    for _i, scene, g in pts:
         st = g["stability"]
         counts = [int(st.attrs[f"count_{k}"]) for k in TYPES]
         rows.setdefault((scene.mobility, scene.radius, scene.stiffness), {})[scene.n] = counts
@@ -468,7 +473,7 @@ def _fig_spectrum(res, fig):
 
 def _by_stiffness(pts, field):
     out = {}
-    for i, scene, g in pts:
+    for _i, scene, g in pts:
         v = _summary(g, field)
         lc = _summary(g, "limit_cycle")
         ok = np.isfinite(v) if v is not None else np.zeros(0, bool)
@@ -519,7 +524,7 @@ def _fig_cluster_frequencies(res, fig):
     pts = _points(res, "mean_frequency", "cluster-frequencies")
     by_r = {}
     check = 0.0
-    for i, scene, g in pts:
+    for _i, scene, g in pts:
         w = float(np.nanmean(_summary(g, "mean_frequency")))
         by_r.setdefault(scene.radius, []).append((scene.n, w))
         check = max(check, abs(w - regular_frequency(scene)))
@@ -530,7 +535,7 @@ def _fig_cluster_frequencies(res, fig):
         w = np.array([p[1] for p in rows])
         axes[0].plot(n, w, "o-", color=f"C{c}", ms=4, label=f"R/a = {r:g}")
         axes[1].plot(n / (TWO_PI * r), w, "o-", color=f"C{c}", ms=4, label=f"R/a = {r:g}")
-    for ax, letter in zip(axes, "ab"):
+    for ax, _letter in zip(axes, "ab"):
         ax.axhline(1.0, color="0.4", lw=0.8, ls="--")
         ax.set_ylabel(r"$\Omega_N / \Omega_1$")
         ax.grid(alpha=0.3)
@@ -681,7 +686,7 @@ def _fig_four_spheres(res, fig, columns: int = 8):
             lim = scene.radius + 2.0
             th = np.linspace(0.0, TWO_PI, 400)
             xlim, ylim = (-lim, lim), (-lim, lim)
-        for col, (ax, (tk, x, y)) in enumerate(zip(axes, d["shots"])):
+        for col, (ax, (_tk, x, y)) in enumerate(zip(axes, d["shots"])):
             ax.plot(scene.radius * np.cos(th), scene.radius * np.sin(th), ":", color="0.5", lw=0.8)
             if not compact:
                 ax.plot([0.0], [0.0], "+", color="0.5")
@@ -735,12 +740,29 @@ def _size(figure: str, res, width, height) -> tuple[int, int]:
     return int(width or w), int(height or h)
 
 
-def make_figure(results_path, figure: str, width: int | None = None, height: int | None = None,
-                dpi: int = DEFAULT_DPI):
-    """The matplotlib :class:`~matplotlib.figure.Figure` of ``figure`` drawn from ``results_path``.
+def make_figure(results_path: str | os.PathLike, figure: str, width: int | None = None,
+                height: int | None = None, dpi: int = DEFAULT_DPI) -> Figure:
+    """Draw a named figure from a results file into a matplotlib figure.
 
-    ``width``, ``height``: pixels at ``dpi`` (defaults: :data:`DEFAULT_SIZES`).  Raises
-    :class:`PlotError` for an unknown name or a file that lacks what the figure needs.
+    Raises :class:`PlotError` for an unknown name or a file that lacks what the figure needs.
+
+    Parameters
+    ----------
+    results_path : str or os.PathLike
+        A results file of a sweep (``sweeps/fig_*.toml`` make the inputs).
+    figure : str
+        A name of :data:`FIGURES`.
+    width : int or None, default None
+        Pixels at ``dpi`` (None: :data:`DEFAULT_SIZES`).
+    height : int or None, default None
+        Pixels at ``dpi`` (None: :data:`DEFAULT_SIZES`).
+    dpi : int, default DEFAULT_DPI
+        Dots per inch, ``>= 1``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (with a ``pixel_size`` attribute, ``(width, height)``).
     """
     _check_name(figure)
     if not (isinstance(dpi, int) and dpi >= 1):
@@ -766,12 +788,31 @@ def make_figure(results_path, figure: str, width: int | None = None, height: int
     return fig
 
 
-def plot(results_path, figure: str, output_png, width: int | None = None, height: int | None = None,
-         dpi: int = DEFAULT_DPI):
-    """Draw ``figure`` (a name of :data:`FIGURES`) from ``results_path`` into ``output_png``.
+def plot(results_path: str | os.PathLike, figure: str, output_png: str | os.PathLike, width: int | None = None,
+         height: int | None = None, dpi: int = DEFAULT_DPI) -> Figure:
+    """Draw a named figure from a results file into a PNG file.
 
-    The PNG is exactly ``width x height`` pixels (defaults per figure, :data:`DEFAULT_SIZES`).
-    Returns the :class:`~matplotlib.figure.Figure` (its axes can be inspected).
+    The PNG is exactly ``width x height`` pixels.
+
+    Parameters
+    ----------
+    results_path : str or os.PathLike
+        A results file of a sweep (``sweeps/fig_*.toml`` make the inputs).
+    figure : str
+        A name of :data:`FIGURES`.
+    output_png : str or os.PathLike
+        The PNG file to write (its folder must exist).
+    width : int or None, default None
+        Pixels (None: per figure, :data:`DEFAULT_SIZES`).
+    height : int or None, default None
+        Pixels (None: per figure, :data:`DEFAULT_SIZES`).
+    dpi : int, default DEFAULT_DPI
+        Dots per inch, ``>= 1``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure drawn (its axes can be inspected).
     """
     out = check_output(output_png, "output", suffix=".png", error=PlotError)
     fig = make_figure(results_path, figure, width, height, dpi)
