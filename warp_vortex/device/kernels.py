@@ -38,14 +38,11 @@ def kernels(precision: str, model: str, repulsion: bool):
     ``mobility_blocks`` (3x3 blocks of the mobility matrix of one 3D
     configuration); the device functions shared with :mod:`warp_vortex.device.layouts.registers`
     and :mod:`warp_vortex.device.adaptive` and the tableau kernel of :mod:`warp_vortex.device.layouts.arrays`
-    (``velocity_into``, ``rk_stages``,
-    ``check_state``, ``pair_mobility(r, inv_r, table)``,
-    ``pair_repulsion(d, W, m)``,
-    ``pair_velocities(d, r, inv_r, f_i, f_j, table)``,
-    with ``(r, inv_r) = physics.separation(d)``);
-    and the types ``scalar``, ``vec2``, ``vec3``,
-    ``mat33``.  Every kernel that evaluates velocities takes the scene as
-    ``(scene, table)``, ``scene`` a ``SceneArguments`` of (R, K_r, W, m) (:func:`warp_vortex.device.evaluate.scene_arguments`).
+    (``velocity_into``, ``rk_stages``, ``check_state``, ``pair_mobility(r, inv_r, table)``,
+    ``pair_repulsion(d, W, m)``, ``pair_velocities(d, r, inv_r, f_i, f_j, table)``, with
+    ``(r, inv_r) = physics.separation(d)``); the types ``scalar``, ``vec2``, ``vec3``, ``mat33`` and the struct
+    ``SceneArguments``.  Every kernel that evaluates velocities takes the scene as ``(scene, table)``,
+    ``scene`` a ``SceneArguments`` of (R, K_r, W, m) (:func:`warp_vortex.device.evaluate.scene_arguments`).
     """
     scalar = scalar_type(precision)
     vec2 = wp.types.vector(2, dtype=scalar)

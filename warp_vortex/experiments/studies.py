@@ -1,10 +1,12 @@
-"""Integrator studies: where each method fails (stability map) and what accuracy costs (speed-accuracy).
+"""Studies of the methods and models: where each method fails (stability map), what accuracy costs
+(speed-accuracy), and how close each mobility model comes to exact results and at what cost (model accuracy).
 
-Both read a TOML study file (``sweeps/stability_map.toml``, ``sweeps/speed_accuracy.toml``),
-write one HDF5 file (every dataset with ``units`` and ``description``) and draw
-one figure.  Run them with ``warp-vortex study FILE.toml -o OUT.h5 [--png FIG.png]``.  Each finished
-case goes into ``OUT.h5.unfinished`` as it completes (:class:`Cases`); the same command again computes
-only the cases it lacks, and OUT.h5 is written (and the unfinished file removed) when all are done.
+Each reads a TOML study file (``sweeps/stability_map.toml``, ``sweeps/speed_accuracy.toml``,
+``sweeps/model_accuracy.toml``), writes one HDF5 file (every dataset with ``units`` and ``description``)
+and draws one figure.  Run them with ``warp-vortex study FILE.toml -o OUT.h5 [--png FIG.png]``.  Each
+finished case goes into ``OUT.h5.unfinished`` as it completes (:class:`~warp_vortex.io.resumable.Cases`);
+the same command again computes only the cases it lacks, and OUT.h5 is written (and the unfinished file
+removed) when all are done.
 
 **Stability map.**  For N spheres in the limit cycle (the state at the
 cycle's start, prepared per repulsion strength W by a converged adaptive ``rk45``
