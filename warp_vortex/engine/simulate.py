@@ -17,6 +17,7 @@ from ..device import runtime
 from ..device.evaluate import planar
 from ..model.scene import Scene
 from ..provenance import provenance
+from .progress import ProgressLine
 from .stepper import DEFAULT_DT, Stepper, host_slices, host_threads
 from .tableaus import tableau
 from .trajectory import EnsembleFailureWarning, Status, Trajectory
@@ -84,31 +85,6 @@ def _physical_memory() -> int:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (AttributeError, ValueError, OSError):
         return 0
-
-
-class _Progress:
-    """A one-line progress bar on stderr, redrawn at most every ``interval`` seconds."""
-
-    def __init__(self, total: int, enabled: bool, interval: float = 0.25):
-        self.total, self.enabled, self.interval = total, enabled, interval
-        self.start = self.last = time.perf_counter()
-        self.drawn = False
-
-    def update(self, done: int):
-        now = time.perf_counter()
-        if not self.enabled or (done < self.total and now - self.last < self.interval):
-            return
-        if done >= self.total and not self.drawn:
-            return
-        self.last, self.drawn = now, True
-        frac = done / self.total
-        bar = "#" * int(30 * frac)
-        elapsed = now - self.start
-        eta = elapsed / frac - elapsed if frac > 0 else float("nan")
-        sys.stderr.write(f"\r  [{bar:<30}] {100 * frac:5.1f}%  {elapsed:6.1f}s elapsed, ~{eta:5.1f}s left")
-        if done >= self.total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
 
 
 def simulate(
@@ -271,7 +247,7 @@ def simulate(
     if skipped == 0:
         out[0, ..., :2] = xy
     out[..., 2] = 0.0
-    bar = _Progress(frames, sys.stderr.isatty() if progress is None else progress)
+    bar = ProgressLine(frames, sys.stderr.isatty() if progress is None else progress, "frames", interval=0.25)
     start = time.perf_counter()
 
     def advance(ws, count: int, steps_done: int, wanted: slice) -> np.ndarray:
@@ -290,7 +266,8 @@ def simulate(
                 if chunk is not None:
                     out[1 + done + wanted.start - skipped:1 + done + count - skipped, s, :, :2] = chunk
             done += count
-            bar.update(done)
+            bar.draw(done)
+    bar.finish()
     wall = time.perf_counter() - start
 
     def gather(name, dtype=None):

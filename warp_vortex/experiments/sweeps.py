@@ -85,7 +85,6 @@ import json
 import math
 import os
 import pathlib
-import sys
 import time
 import tomllib
 import warnings
@@ -93,6 +92,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ..engine.progress import ProgressLine
 from ..engine.simulate import Status, simulate
 from ..io.files import check_keys
 from ..model.scene import Scene, perturbed_clusters
@@ -655,35 +655,6 @@ class SweepReport:
                 f"[{self.wall_time_s:.1f} s]")
 
 
-class _Bar:
-    """One line on stderr over grid points, redrawn with a carriage return."""
-
-    def __init__(self, total: int, done: int, enabled: bool, stream=None):
-        self.total, self.done0, self.enabled = total, done, enabled
-        self.stream = stream or sys.stderr
-        self.start = time.perf_counter()
-        self.width = 0
-
-    def draw(self, done: int, label: str = "") -> None:
-        if not self.enabled:
-            return
-        frac = done / self.total if self.total else 1.0
-        bar = "#" * int(24 * frac)
-        elapsed = time.perf_counter() - self.start
-        new = done - self.done0
-        eta = f"~{elapsed / new * (self.total - done):.0f} s left" if new > 0 and done < self.total else ""
-        line = f"  sweep [{bar:<24}] {done}/{self.total} points  {elapsed:.1f} s  {eta}  {label}".rstrip()
-        pad = max(0, self.width - len(line))
-        self.width = len(line)
-        self.stream.write("\r" + line + " " * pad)
-        self.stream.flush()
-
-    def finish(self) -> None:
-        if self.enabled and self.width:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
 def _point_label(sweep: Sweep, i: int) -> str:
     s = sweep.scenes[i]
     parts = [f"{name}={getattr(s, name)}" for name, _ in sweep.axes]
@@ -830,7 +801,7 @@ def run_sweep(path_or_text: str | os.PathLike | Sweep, output: str | os.PathLike
     with _open_for_write(output) as f:
         append_session(f, todo[0], dev)
 
-    bar = _Bar(total, skipped, progress)
+    bar = ProgressLine(total, progress, "points", name="sweep", done=skipped)
     finished = skipped
     try:
         for i in todo:
