@@ -3,7 +3,7 @@
 Every velocity-evaluating kernel took ``(ring_radius, trap_constant, strength, exponent, table)``; bundling
 the four scalars into a struct shortens the signatures, and was to be adopted only if it costs nothing
 (it was, after the records of 2026-12-21: the kernels now take ``(scene, table)``,
-:func:`warp_vortex.device.evaluate.scene_arguments`).  Two kernels that differ only there,
+:func:`warp_vortex.device.binding.scene_arguments`).  Two kernels that differ only there,
 each evaluating the velocities ``steps`` times per launch through the shared ``velocity_into`` of
 :func:`warp_vortex.device.kernels.kernels`, are timed interleaved (median of ``--rounds``):
 
@@ -25,7 +25,7 @@ import warp as wp
 import warp_vortex as wv
 from warp_vortex.bench.harness import record_header
 from warp_vortex.device import runtime
-from warp_vortex.device.evaluate import scene_arguments
+from warp_vortex.device.binding import scene_arguments
 from warp_vortex.device.kernels import kernels
 
 

@@ -68,6 +68,6 @@ if __name__ == "__main__":
         install(setattr, float(value), "delay")
     else:
         install(setattr, int(what), value)
-    from warp_vortex.cli.sweeps import main
+    from warp_vortex.cli.sweep_commands import main
 
     sys.exit(main(sys.argv[1:]))

@@ -103,7 +103,7 @@ def test_coincident_centres_and_unknown_names_are_refused_by_name():
         wv.mobility_matrix(x[1], "rpy")
     with pytest.raises(ValueError, match="precision = 'float16' is unknown; allowed: float32, float64"):
         wv.mobility_matrix(x[0], "rpy", precision="float16")
-    from warp_vortex.device.evaluate import model_table
+    from warp_vortex.device.binding import model_table
 
     with pytest.raises(ValueError, match="model = 'foo' is unknown"):
         model_table("foo", "float64", "cpu")

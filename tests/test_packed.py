@@ -9,7 +9,7 @@ import pytest
 
 import warp_vortex as wv
 from warp_vortex.device import runtime as _warp
-from warp_vortex.device.evaluate import scene_arguments, scene_kernels
+from warp_vortex.device.binding import scene_arguments, scene_kernels
 from warp_vortex.device.layouts import choice, packed
 from warp_vortex.device.layouts.registers import register_rk4
 from warp_vortex.engine.tableaus import tableau

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
+from warp_vortex.cli import experiment_commands
 from warp_vortex.experiments import figures as plots
 from warp_vortex.experiments.sweeps import run_sweep
 
@@ -277,7 +278,7 @@ def test_four_spheres_snapshots(files, tmp_path):
 
 def test_command_line(files, tmp_path, capsys):
     parser = argparse.ArgumentParser(prog="warp-vortex")
-    plots.add_commands(parser.add_subparsers(dest="command"))
+    experiment_commands.add_plot(parser.add_subparsers(dest="command"))
     out = tmp_path / "cli.png"
     args = parser.parse_args(["plot", str(files["clusters"]), "--figure", "cluster-frequencies", "-o", str(out),
                               "--size", "640x360"])

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex.cli.sweeps import show_lines
+from warp_vortex.cli.sweep_commands import show_lines
 from warp_vortex.engine import continuation
 from warp_vortex.experiments import cycle_runs as runs
 from warp_vortex.io import checkpoints

@@ -223,7 +223,7 @@ def test_an_interrupted_study_keeps_its_finished_cases_and_resumes_to_the_uninte
     never interrupted, written to another file."""
     import h5py
 
-    from warp_vortex.cli.sweeps import show_lines
+    from warp_vortex.cli.sweep_commands import show_lines
 
     text = ('[study]\nkind = "stability_map"\n[scene]\nn = 3\nradius = 10.0\nstiffness = 10.0\n'
             '[map]\nmodels = ["rpy"]\nmethods = ["rk4", "ros2"]\ngaps = [1e-3, 1e-2]\nprobe_time = 20.0\n'

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
-from warp_vortex.cli import sweeps as sweep_cli
+from warp_vortex.cli import sweep_commands as sweep_cli
 from warp_vortex.experiments import sweeps as sweep
 from warp_vortex.experiments.sweeps import SweepError, parse_sweep, run_sweep
 from warp_vortex.io import results
@@ -480,11 +480,11 @@ def test_sweep_command_runs_and_reports(tmp_path, capsys):
 
 
 def test_module_entry_point(reference):
-    res = subprocess.run([sys.executable, "-m", "warp_vortex.cli.sweeps", "show", str(reference)], cwd=ROOT,
+    res = subprocess.run([sys.executable, "-m", "warp_vortex.cli.sweep_commands", "show", str(reference)], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert "positions" in res.stdout and "[a (sphere radius)]" in res.stdout
-    res = subprocess.run([sys.executable, "-m", "warp_vortex.cli.sweeps", "sweep", "--help"], cwd=ROOT,
+    res = subprocess.run([sys.executable, "-m", "warp_vortex.cli.sweep_commands", "sweep", "--help"], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0 and "resumes" in res.stdout
 

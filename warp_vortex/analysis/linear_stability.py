@@ -28,7 +28,8 @@ import warp as wp
 
 from ..checks import checked
 from ..device import runtime as _warp
-from ..device.evaluate import model_table, regular_frequency, scene_kernels
+from ..device.binding import model_table, scene_kernels
+from ..device.evaluate import regular_frequency
 from ..model.scene import Scene
 
 TYPES = ("i", "ii", "iii", "iv", "v")

@@ -12,7 +12,8 @@ import time
 import numpy as np
 
 from ..checks import at_least, positive_real
-from ..io.files import check_keys, check_output
+from ..io.files import check_output
+from ..io.toml_input import check_keys
 from .dispatch import dispatch
 
 
@@ -272,7 +273,7 @@ BENCH_FLAGS = {"jax": False, "cupy": False, "numpy": True}
 
 def _bench_config(path: str) -> dict:
     """The checked [bench] table of a TOML file."""
-    from ..io.files import load_toml
+    from ..io.toml_input import load_toml
 
     table = load_toml(path, "--config")[1].get("bench")
     if not isinstance(table, dict):
@@ -403,13 +404,11 @@ def build_parser() -> argparse.ArgumentParser:
     stab.add_argument("--device", default="cpu", help="Warp device (default cpu)")
     stab.set_defaults(func=_stability)
 
-    from ..experiments import figures as plots
-    from ..experiments import studies
-    from . import sweeps as sweep_cli
+    from . import experiment_commands, sweep_commands
 
-    sweep_cli.add_commands(sub)
-    plots.add_commands(sub)
-    studies.add_commands(sub)
+    sweep_commands.add_commands(sub)
+    experiment_commands.add_plot(sub)
+    experiment_commands.add_study(sub)
 
     bench = sub.add_parser("bench", help="measure ensemble-steps per second of the RK4 step and velocity kernel",
                            description="Throughput of the fused RK4 step and of one velocity evaluation, "

@@ -2,71 +2,16 @@
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 import warp as wp
 from numpy.typing import ArrayLike
 
 from ..model.mobility import MODELS
-from ..model.scene import Scene, min_pair_distance, regular_cluster
+from ..model.scene import Scene, regular_cluster
 from . import runtime as _warp
 from . import stokesian as stokesian_device
+from .binding import distinct_centres, model_table, planar, scene_arguments, scene_kernels
 from .kernels import kernels
-from .physics import TABLE_LOADERS
-
-
-def distinct_centres(p: np.ndarray) -> None:
-    """ValueError naming the first pair of spheres that share a centre in positions (..., N, D) (units a):
-    every model divides by the centre distance."""
-    shared = min_pair_distance(p) == 0.0
-    if np.any(shared):
-        where = tuple(int(i) for i in np.argwhere(shared)[0]) if shared.ndim else ()
-        q = p[where]
-        d = np.linalg.norm(q[:, None] - q[None, :], axis=-1) + np.diag(np.full(len(q), np.inf))
-        i, j = np.argwhere(d == 0.0)[0]
-        raise ValueError(f"spheres {i} and {j} share a centre" + (f" in configuration {where}" if where else "")
-                         + ": their pair mobility and repulsion are undefined")
-
-
-def planar(positions, n: int | None = None) -> np.ndarray:
-    """Validate positions (..., N, 3) (units a) in the plane z = 0 and return their (x, y) part (..., N, 2)."""
-    p = np.asarray(positions, dtype=np.float64)
-    if p.ndim < 2 or p.shape[-1] != 3 or (n is not None and p.shape[-2] != n):
-        want = f"(E, {n}, 3)" if n is not None else "(..., N, 3)"
-        raise ValueError(f"positions have shape {p.shape}; expected {want}")
-    if not np.all(np.isfinite(p)):
-        raise ValueError("positions contain non-finite values")
-    if np.any(p[..., 2] != 0.0):
-        raise ValueError("positions must lie in the ring plane z = 0 (found z != 0)")
-    return p[..., :2]
-
-
-@functools.cache
-def model_table(model: str, precision: str, device_name: str):
-    """The model's coefficient table on the device (a one-element dummy for models without one)."""
-    if model not in MODELS:
-        raise ValueError(f"model = {model!r} is unknown; allowed: {', '.join(MODELS)}")
-    loader = TABLE_LOADERS[model]
-    data = loader() if loader is not None else np.zeros(1)
-    return wp.array(data.astype(_warp.numpy_dtype(precision)), dtype=_warp.scalar_type(precision),
-                    device=device_name)
-
-
-def scene_arguments(scene: Scene, k, dev) -> list:
-    """Kernel arguments ``[scene, table]`` of a scene: its ``k.SceneArguments`` (R, K_r and W in the kernel's
-    scalar type, the exponent m) and the model's coefficient table on ``dev``."""
-    args = k.SceneArguments()
-    args.ring_radius = k.scalar(scene.radius)
-    args.trap_constant = k.scalar(scene.trap_constant)
-    args.strength = k.scalar(scene.repulsion_strength)
-    args.exponent = int(scene.repulsion_exponent)
-    return [args, model_table(scene.mobility, scene.precision, str(dev))]
-
-
-def scene_kernels(scene: Scene):
-    """The cached kernel family of ``scene``'s precision, mobility model and repulsion (on or off)."""
-    return kernels(scene.precision, scene.mobility, scene.repulsion_strength > 0.0)
 
 
 def velocities(scene: Scene, positions: ArrayLike, device: str | None = None) -> np.ndarray:

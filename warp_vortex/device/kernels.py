@@ -42,7 +42,7 @@ def kernels(precision: str, model: str, repulsion: bool):
     ``pair_repulsion(d, W, m)``, ``pair_velocities(d, r, inv_r, f_i, f_j, table)``, with
     ``(r, inv_r) = physics.separation(d)``); the types ``scalar``, ``vec2``, ``vec3``, ``mat33`` and the struct
     ``SceneArguments``.  Every kernel that evaluates velocities takes the scene as ``(scene, table)``,
-    ``scene`` a ``SceneArguments`` of (R, K_r, W, m) (:func:`warp_vortex.device.evaluate.scene_arguments`).
+    ``scene`` a ``SceneArguments`` of (R, K_r, W, m) (:func:`warp_vortex.device.binding.scene_arguments`).
     """
     scalar = scalar_type(precision)
     vec2 = wp.types.vector(2, dtype=scalar)

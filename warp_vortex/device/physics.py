@@ -196,26 +196,6 @@ def repulsion_slope(r: Any, strength: Any, exponent: int):
     return -strength * m * type(r)(0.25) * x_m2 * ((m + type(r)(1.0)) * x_m + m - type(r)(1.0)) / (den * den * den)
 
 
-@wp.func
-def rk4_stage_input(q: Any, k: Any, stage: int, half: Any, dt: Any):
-    """Where classical RK4 evaluates stage ``stage`` (0..3) from the previous stage's velocity ``k``."""
-    if stage == 3:
-        return q + dt * k
-    if stage > 0:
-        return q + half * k
-    return q
-
-
-@wp.func
-def rk4_stage_sum(total: Any, k: Any, stage: int):
-    """``k1 + 2 k2 + 2 k3`` accumulated as the stages come (the fourth stage is added by the caller)."""
-    if stage == 0:
-        return k
-    if stage < 3:
-        return total + (k + k)
-    return total
-
-
 PAIR_FUNCTIONS: dict[str, Callable | None] = {
     "none": None, "oseen": oseen_pair, "rpy": rpy_pair, "twobody": twobody_pair, "stokesian": None}
 """Each model's pair function ``pair(r, inv_r, table) -> (A, B, A_s, B_s)``; None where it has none (free

@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike
 
 from ..checks import positive_integer, positive_real
 from ..device import runtime
-from ..device.evaluate import planar
+from ..device.binding import planar
 from ..model.scene import Scene
 from ..provenance import provenance
 from .progress import ProgressLine

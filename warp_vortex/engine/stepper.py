@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike
 
 from ..checks import checked
 from ..device import runtime
-from ..device.evaluate import scene_arguments, scene_kernels
+from ..device.binding import scene_arguments, scene_kernels
 from ..device.layouts.choice import choose
 from ..model.scene import Scene
 from .tableaus import Tableau, tableau

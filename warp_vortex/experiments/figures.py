@@ -6,7 +6,7 @@ Every figure is built from one HDF5 file written by :func:`warp_vortex.experimen
     from warp_vortex.experiments.figures import plot
     plot("/tmp/figs/spectrum.h5", "spectrum", "docs/figures/spectrum.png")
 
-or on the command line (:func:`add_commands` adds the sub-command)::
+or on the command line (``warp-vortex plot``, :mod:`warp_vortex.cli.experiment_commands`)::
 
     warp-vortex plot OUT.h5 --figure spectrum -o FIG.png [--size 1200x800 --dpi 100]
 
@@ -44,12 +44,10 @@ from __future__ import annotations
 import math
 import os
 import pathlib
-import sys
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..checks import at_least
 from ..io.files import check_output
 
 if TYPE_CHECKING:
@@ -820,47 +818,5 @@ def plot(results_path: str | os.PathLike, figure: str, output_png: str | os.Path
     return fig
 
 
-# --------------------------------------------------------------------------- command line
-
-def _parse_size(text: str) -> tuple[int, int]:
-    import argparse
-
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-        if w < 1 or h < 1:
-            raise ValueError
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--size {text!r}: expected WIDTHxHEIGHT in pixels, e.g. 1200x800") from None
-    return w, h
-
-
-def _plot_command(args) -> int:
-    w, h = args.size if args.size else (None, None)
-    try:
-        plot(args.file, args.figure, args.output, width=w, height=h, dpi=args.dpi)
-    except PlotError as err:
-        print(f"warp-vortex: error: {err}", file=sys.stderr)
-        return 2
-    print(f"wrote {args.output} ({args.figure} from {args.file})")
-    return 0
-
-
-def add_commands(subparsers) -> None:
-    """Add ``plot OUT.h5 --figure NAME -o FIG.png`` to ``subparsers`` (``ArgumentParser.add_subparsers()``)."""
-    lines = "; ".join(f"{k}: {v[1]}" for k, v in FIGURES.items())
-    p = subparsers.add_parser(
-        "plot", help="draw a figure of the paper from a sweep results file",
-        description=f"Draw a named figure from an HDF5 file written by `sweep` (sweeps/fig_*.toml make the "
-                    f"inputs). Figures: {lines}.")
-    p.add_argument("file", metavar="OUT.h5", help="results file written by `sweep`")
-    p.add_argument("--figure", required=True, metavar="NAME",
-                   help=f"one of: {', '.join(FIGURES)}")
-    p.add_argument("-o", "--output", required=True, metavar="FIG.png", help="PNG file to write")
-    p.add_argument("--size", type=_parse_size, default=None, metavar="WxH",
-                   help="image size in pixels (default per figure)")
-    p.add_argument("--dpi", type=at_least(1), default=DEFAULT_DPI, help=f"dots per inch (default {DEFAULT_DPI})")
-    p.set_defaults(func=_plot_command)
-
-
-__all__ = ["DEFAULT_SIZES", "FIGURES", "PlotError", "add_commands", "make_figure", "mode_theory",
+__all__ = ["DEFAULT_SIZES", "FIGURES", "PlotError", "make_figure", "mode_theory",
            "paper_mode_counts", "plot", "velocity_table"]

@@ -51,8 +51,9 @@ from .. import analysis
 from ..checks import positive_integer, positive_real
 from ..engine.simulate import DEFAULT_DT, EnsembleFailureWarning, Status, simulate
 from ..io.attributes import annotate
-from ..io.files import check_input, check_keys, check_output, load_toml
+from ..io.files import check_input, check_output
 from ..io.resumable import Cases, written_beside
+from ..io.toml_input import check_keys, load_toml
 from ..model.scene import Scene, default_repulsion_strength
 from .cycle_runs import RECORD_INTERVAL, limit_cycle_run
 
@@ -704,19 +705,3 @@ def run_study(path: str, output: str, png: str | None = None, progress: Callable
         plot(result, kind, png, f"N={spec['n']} R/a={spec['radius']:g}"
              + (f" K={spec['stiffness']:g}" if "stiffness" in spec else "") if spec else "")
     return result
-
-
-def add_commands(subparsers) -> None:
-    p = subparsers.add_parser("study", help="run a study file (stability map, speed-accuracy, model accuracy)",
-                              description="Run a study TOML file (sweeps/stability_map.toml, speed_accuracy.toml, "
-                                          "model_steps.toml, model_accuracy.toml): HDF5 results and a figure.")
-    p.add_argument("file", help="study TOML file")
-    p.add_argument("-o", "--output", required=True,
-                   help="HDF5 output file, written at the end; finished cases are kept in OUTPUT.unfinished "
-                        "meanwhile, and the same command resumes from them; on a finished output of the same "
-                        "study it computes nothing and writes the file and the figure again")
-    p.add_argument("--png", default=None, help="write the figure here")
-    p.add_argument("--add-costs", default=None, metavar="H5",
-                   help="model_accuracy only: add the per-device costs of this earlier result "
-                        "(e.g. from a GPU machine)")
-    p.set_defaults(func=lambda args: (run_study(args.file, args.output, args.png, add_costs=args.add_costs), 0)[1])

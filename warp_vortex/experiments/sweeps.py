@@ -94,7 +94,7 @@ import numpy as np
 
 from ..engine.progress import ProgressLine
 from ..engine.simulate import Status, simulate
-from ..io.files import check_keys
+from ..io.toml_input import check_keys
 from ..model.scene import Scene, perturbed_clusters
 
 

@@ -131,7 +131,7 @@ import warp as wp
 from ...model.mobility import MODELS
 from .. import physics
 from ..kernels import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, kernels
-from . import KernelLayout
+from . import KernelLayout, rk4_stages
 
 WARP = 32
 """Threads of a CUDA warp: one-warp blocks (N <= 10, N = 16, 32) exchange by warp shuffles, each pair once."""
@@ -550,14 +550,14 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int, split: int = 
                     total = vec2(scalar(0.0), scalar(0.0))  # k1 + 2 k2 + 2 k3, summed as the stages come
                     kv = vec2(scalar(0.0), scalar(0.0))
                     for st in range(stages):
-                        x = physics.rk4_stage_input(q, kv, st, half, dt)
+                        x = rk4_stages.rk4_stage_input(q, kv, st, half, dt)
                         if wp.static(exchanged):
                             kv = stage_velocity_exchanged(x, lane, first, i, active, grouped, ring_radius,
                                                           trap_constant, strength, exponent, table)
                         else:
                             kv = stage_velocity(x, lane, slot, first, i, k, active, P, PF, ring_radius,
                                                 trap_constant, strength, exponent, table)
-                        total = physics.rk4_stage_sum(total, kv, st)
+                        total = rk4_stages.rk4_stage_sum(total, kv, st)
                     trial = q + sixth * (total + kv)
                     P[slot] = trial  # barrier
                     nearest = scalar(1.0e30)
@@ -631,7 +631,7 @@ def launch_lanes(info: LaneKernel, q, dt, steps_per_frame: int, start_time, fram
 
     Same arrays and semantics as :func:`warp_vortex.device.layouts.registers.register_rk4`;
     ``args`` is ``[scene, table]`` of
-    :func:`warp_vortex.device.evaluate.scene_arguments`.  Any E works: the last
+    :func:`warp_vortex.device.binding.scene_arguments`.  Any E works: the last
     block is partly masked.
     """
     e, n = q.shape

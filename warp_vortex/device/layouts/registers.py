@@ -17,7 +17,7 @@ import warp as wp
 from .. import physics
 from .. import runtime as _warp
 from ..kernels import STATUS_NONFINITE, STATUS_OK, STATUS_OVERLAP, kernels
-from . import KernelLayout
+from . import KernelLayout, rk4_stages
 
 MAX_N = 16
 """Largest N compiled with register-resident state (pair loops unrolled up to Warp's max_unroll)."""
@@ -164,9 +164,9 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: 
                         k = state()
                         total = state()
                         for st in range(stages):
-                            k = velocity(physics.rk4_stage_input(q, k, st, half, dt), ring_radius, trap_constant,
+                            k = velocity(rk4_stages.rk4_stage_input(q, k, st, half, dt), ring_radius, trap_constant,
                                          strength, exponent, table)
-                            total = physics.rk4_stage_sum(total, k, st)
+                            total = rk4_stages.rk4_stage_sum(total, k, st)
                     trial = q + sixth * (total + k)
                     c, r_min = check(trial)
                     if c != STATUS_OK:

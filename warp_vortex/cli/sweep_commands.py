@@ -1,7 +1,7 @@
 """Command-line front end of sweeps: ``sweep FILE.toml -o OUT.h5`` and ``show OUT.h5 [GROUP]``.
 
 :func:`add_commands` adds both to an ``argparse`` sub-parser collection
-(``warp-vortex``'s); ``python -m warp_vortex.cli.sweeps`` runs them alone.
+(``warp-vortex``'s); ``python -m warp_vortex.cli.sweep_commands`` runs them alone.
 """
 
 from __future__ import annotations
@@ -309,7 +309,7 @@ def add_commands(subparsers) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m warp_vortex.cli.sweeps",
+    parser = argparse.ArgumentParser(prog="python -m warp_vortex.cli.sweep_commands",
                                      description="Parameter sweeps of warp_vortex into HDF5 files.")
     add_commands(parser.add_subparsers(dest="command", metavar="COMMAND"))
     return parser
