@@ -42,9 +42,12 @@ def device(name: str | None = None):
         raise ValueError(f"device = {name!r} is not available here; available devices: {available}") from err
 
 
-def preload(kernel, dev) -> None:
-    """Compile or load ``kernel``'s module on ``dev`` now, before threads launch it."""
-    wp.load_module(kernel.module, device=dev)
+def preload(kernel, dev, ensembles: int | None = None) -> None:
+    """Compile or load ``kernel``'s module on ``dev`` now, before threads launch it: for launches of one
+    thread an ensemble over ``ensembles`` (the block size of :func:`ensemble_block_dim`), or with Warp's
+    default block size (None)."""
+    block = {} if ensembles is None else {"block_dim": ensemble_block_dim(ensembles, dev)}
+    wp.load_module(kernel.module, device=dev, **block)
 
 
 SLP_DEPTH_CAP = re.compile(r"\s*-mllvm[= ]-slp-recursion-max-depth=\d+")

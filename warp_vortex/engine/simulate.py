@@ -198,9 +198,10 @@ def simulate(
         raise ValueError(f"adaptive = {adaptive!r} is invalid: must be True, False or None (the method's default)")
     adaptive = None if adaptive is None else bool(adaptive)
     fixed = method.adaptive and adaptive is False
+    controlled = method.adaptive and not fixed  # an adaptive method with its error control
     controls = [name for name, value in (("rtol", rtol), ("atol", atol), ("h_min", h_min), ("max_steps", max_steps),
                                          ("first_step", first_step)) if value is not None]
-    if controls and not (method.adaptive and not fixed):
+    if controls and not controlled:
         raise ValueError(f"{', '.join(controls)} {'is' if len(controls) == 1 else 'are'} only for adaptive steps; "
                          f"integrator {integrator!r} "
                          + ("runs at the fixed step dt here (adaptive = False)" if fixed else "has a fixed step"))
@@ -222,7 +223,7 @@ def simulate(
     first_step = np.full(xy.shape[0], dtau) if first_step is None else _first_steps(first_step, xy.shape[0])
     for name, value in (("rtol", rtol), ("atol", atol)):
         positive_real(name, value)
-    warn_shortened(dt, dtau, frames, record_every, t_end, method.adaptive and not fixed, stacklevel=3)
+    warn_shortened(dt, dtau, frames, record_every, t_end, controlled, stacklevel=3)
     kept = frames + 1 - skipped
     trajectory_bytes = kept * xy.shape[0] * scene.n * 3 * 8
     memory = _physical_memory()
@@ -231,14 +232,14 @@ def simulate(
                          f"({trajectory_bytes / 2**30:.3g} GiB), more than this machine's {memory / 2**30:.3g} GiB; "
                          f"raise record_every or dt, shorten t_end, or keep only the last frames (record_from)")
     e_total, n = xy.shape[:2]
-    stepper_options = dict(fixed=fixed, rtol=rtol, atol=atol, h_min=h_min, max_steps=max_steps)
     dev = runtime.device(device)
     threads = host_threads(threads, e_total, dev)
     pair_steps = max(1, n * n) * record_every * max(1, e_total // threads)
     frames_per_launch = int(min(frames, max(1, 2.0e6 // pair_steps), max(1, math.ceil(frames / 100))))
     slices = host_slices(e_total, threads, dev)
     largest = max(s.stop - s.start for s in slices)
-    stepper = Stepper(scene, method, dev, kernel_layout, largest, **stepper_options)
+    stepper = Stepper(scene, method, dev, kernel_layout, largest, fixed=fixed, rtol=rtol, atol=atol, h_min=h_min,
+                      max_steps=max_steps)
     spaces = [stepper.state(xy[s], frames_per_launch, first_step[s]) for s in slices]
     for ws in spaces:
         stepper.check(ws)
@@ -275,9 +276,8 @@ def simulate(
         return arr if dtype is None else arr.astype(dtype)
 
     status = gather("status")
-    time_scale = scene.radius  # physical time per unit tau
-    fail_time = np.where(status != Status.OK, gather("fail_time", np.float64) / time_scale, np.nan)
-    if method.adaptive and not fixed:
+    fail_time = np.where(status != Status.OK, gather("fail_time", np.float64) / stepper.time_scale, np.nan)
+    if controlled:
         steps, rejected = gather("accepted", np.int64), gather("rejected", np.int64)
     else:
         steps = np.where(status == Status.OK, frames * record_every,
@@ -293,13 +293,12 @@ def simulate(
         dt=dtau,
         integrator=method.name + (" (fixed step)" if fixed else ""),
         provenance=provenance(dev, wall_time=wall, steps=int(steps.sum()), threads=threads,
-                                  kernel_layout=stepper.layout,
-                                  device_bytes_per_ensemble=sum(ws.nbytes for ws in spaces) / e_total,
-                                  rtol=rtol if method.adaptive and not fixed else None,
-                                  atol=atol if method.adaptive and not fixed else None),
+                              kernel_layout=stepper.layout,
+                              device_bytes_per_ensemble=sum(ws.nbytes for ws in spaces) / e_total,
+                              rtol=rtol if controlled else None, atol=atol if controlled else None),
         steps=steps,
         rejected=rejected,
-        next_step=gather("step", np.float64) / time_scale if method.adaptive and not fixed else None,
+        next_step=gather("step", np.float64) / stepper.time_scale if controlled else None,
     )
     failed = traj.failures()
     if failed:

@@ -177,7 +177,6 @@ class Stepper:
         self.dev = runtime.device(device)
         self.family = scene_kernels(scene)
         self.fixed = bool(fixed)
-        self.adaptive = self.method.adaptive and not self.fixed
         self.rtol, self.atol, self.h_min, self.max_steps = rtol, atol, h_min, max_steps
         self.time_scale = scene.radius  # physical time per unit tau
         k = self.family
@@ -247,11 +246,7 @@ class Stepper:
         ensembles : int
             Ensembles a launch takes (sets the block size).
         """
-        if self._layout is None:
-            wp.load_module(self.kernel.module, device=self.dev,
-                           block_dim=runtime.ensemble_block_dim(ensembles, self.dev))
-        else:
-            self._layout.preload(self.kernel, self.dev, ensembles)
+        (runtime.preload if self._layout is None else self._layout.preload)(self.kernel, self.dev, ensembles)
 
     def advance(self, state: EnsembleState, frames: wp.array, dt: float, steps_per_frame: int,
                 steps_done: int) -> None:

@@ -90,9 +90,4 @@ def launch(kernel, state, a, b, dt, steps_per_frame: int, start_time, frames, ar
                       state.status, state.fail_time, state.min_distance, *args])
 
 
-def preload(kernel, dev, ensembles: int) -> None:
-    """Compile or load the kernel's module for launches of ``ensembles`` threads."""
-    wp.load_module(kernel.module, device=dev, block_dim=runtime.ensemble_block_dim(ensembles, dev))
-
-
-LAYOUT = KernelLayout("arrays", scratch=True, build=build, launch=launch, preload=preload)
+LAYOUT = KernelLayout("arrays", scratch=True, build=build, launch=launch, preload=runtime.preload)

@@ -653,7 +653,7 @@ def launch_lanes(info: LaneKernel, q, dt, steps_per_frame: int, start_time, fram
 
 def build(scene, method, n: int, dev, ensembles: int) -> LaneKernel:
     """:func:`lanes_rk4` for ``scene``, with :func:`split_for` lanes a sphere on CUDA (one on the CPU)."""
-    split = split_for(n, ensembles or 1, dev.sm_count if dev is not None and dev.is_cuda else 0)
+    split = split_for(n, ensembles, dev.sm_count if dev.is_cuda else 0)
     return lanes_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0.0, n, split)
 
 

@@ -222,9 +222,4 @@ def launch(kernel, state, a, b, dt, steps_per_frame: int, start_time, frames, ar
                       state.min_distance, *args])
 
 
-def preload(kernel, dev, ensembles: int) -> None:
-    """Compile or load the kernel's module."""
-    wp.load_module(kernel.module, device=dev, block_dim=_warp.ensemble_block_dim(ensembles, dev))
-
-
-LAYOUT = KernelLayout("packed", scratch=False, build=build, launch=launch, preload=preload)
+LAYOUT = KernelLayout("packed", scratch=False, build=build, launch=launch, preload=_warp.preload)
