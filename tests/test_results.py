@@ -261,3 +261,23 @@ def test_not_a_results_file_is_refused(tmp_path):
         f["x"] = 1
     with pytest.raises(ValueError, match="not a warp_vortex results file"):
         results.open_results(path)
+
+
+def test_a_results_file_of_the_flat_layout_opens_and_resumes(tmp_path):
+    """``tests/data/sweep_a935cd9.h5`` was written by ``run_sweep`` at a935cd9, before the package moved into
+    subpackages (from ``tests/data/sweep_a935cd9.toml``): it still opens, and the same sweep on it computes
+    nothing, warns that other code computed its point, and leaves it as it was."""
+    import shutil
+
+    from warp_vortex.experiments.sweeps import run_sweep
+
+    data = pathlib.Path(__file__).parent / "data"
+    path = tmp_path / "old.h5"
+    shutil.copyfile(data / "sweep_a935cd9.h5", path)
+    with results.open_results(path) as res:
+        assert res.points() == [0] and res.trajectory(0).shape == (7, 2, 3, 3)  # 6 frames of 20 steps
+    before = path.read_bytes()
+    with pytest.warns(UserWarning, match="computed by other code .*source_sha256 80d318e1"):
+        report = run_sweep(data / "sweep_a935cd9.toml", path, progress=False)
+    assert report.computed == [] and report.skipped == 1
+    assert path.read_bytes() == before

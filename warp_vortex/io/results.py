@@ -13,7 +13,7 @@ Layout (``layout_version = 1``)
 
     /                                 root attributes: provenance
         layout_version       int      1 (this layout)
-        creator              str      "warp_vortex.io.results"
+        creator              str      "warp_vortex.results"
         warp_vortex_version  str      package version that created the file
         warp_version         str      NVIDIA Warp version
         h5py_version, hdf5_version, numpy_version   str
@@ -130,7 +130,9 @@ if TYPE_CHECKING:
     from ..model.scene import Scene
 
 LAYOUT_VERSION = 1
-CREATOR = "warp_vortex.io.results"
+CREATOR = "warp_vortex.results"
+"""The ``creator`` of every results file, layout version 1: a name of the format (files written before the
+package moved into subpackages carry it too), not the path of this module."""
 POINTS = "points"
 INDEX_DIGITS = 6
 
