@@ -8,9 +8,6 @@ Units: sphere radius ``a = 1``, Stokes mobility ``mu_t = 1``, drive
 
 from __future__ import annotations
 
-import os
-from typing import TYPE_CHECKING
-
 from .analysis import (
     Stability,
     angle,
@@ -36,9 +33,6 @@ from .model.mobility import mobility_models
 from .model.scene import Scene, TwoBodyWarning, default_repulsion_strength, perturbed_clusters, regular_cluster
 from .version import __version__
 
-if TYPE_CHECKING:
-    from .io.results import Results
-
 __all__ = [
     "__version__", "CycleRun", "limit_cycle_run", "DEFAULT_DT", "EnsembleFailureWarning", "Scene", "TwoBodyWarning",
     "Status", "TABLEAUS", "Tableau", "Trajectory",
@@ -50,33 +44,11 @@ __all__ = [
 ]
 
 
-def open_results(path: str | os.PathLike) -> Results:
-    """Open a results file read-only for browsing (see :mod:`warp_vortex.io.results`; needs h5py).
+def __getattr__(name: str):
+    """``open_results`` is :func:`warp_vortex.io.results.open_results`, imported on first use: it needs h5py,
+    which ``import warp_vortex`` does not load."""
+    if name == "open_results":
+        from .io.results import open_results
 
-    Parameters
-    ----------
-    path : str or os.PathLike
-        A results file (of a sweep, ``warp-vortex run -o``, :meth:`CycleRun.write` or
-        :func:`warp_vortex.io.results.create_results`).
-
-    Returns
-    -------
-    warp_vortex.io.results.Results
-        The browser; use it as a context manager.
-
-    Examples
-    --------
-    >>> import warp_vortex as wv
-    >>> from warp_vortex.io.results import create_results, write_point
-    >>> scene = wv.Scene(3, 10.0, 10.0)
-    >>> traj = wv.simulate(scene, wv.perturbed_clusters(scene, 2, 0.01), 10.0, dt=0.05, record_every=20)
-    >>> create_results("out.h5", "a note in place of the sweep text")
-    >>> write_point("out.h5", 0, scene, traj, {"mean_frequency": wv.mean_frequency(traj)})
-    '000000'
-    >>> with wv.open_results("out.h5") as res:
-    ...     res.points(), res.scene(0).n, res.trajectory(0).shape
-    ([0], 3, (11, 2, 3, 3))
-    """
-    from .io.results import open_results as _open
-
-    return _open(path)
+        return open_results
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
