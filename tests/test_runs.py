@@ -287,16 +287,16 @@ def test_a_checkpoint_writes_each_frame_once_and_survives_an_interruption_betwee
     inode = first_part.stat().st_ino
     checkpoints.save_checkpoint(path, upto(9), "the run")
 
-    def stop_at_main_file(target):
+    def stop_at_main_file(target, **kwargs):
         if target == path:
             raise KeyboardInterrupt
-        return original(target)
+        return original(target, **kwargs)
 
-    original = checkpoints.written_beside
-    monkeypatch.setattr(checkpoints, "written_beside", stop_at_main_file)
+    original = checkpoints.written_h5
+    monkeypatch.setattr(checkpoints, "written_h5", stop_at_main_file)
     with pytest.raises(KeyboardInterrupt):
         checkpoints.save_checkpoint(path, upto(12), "the run")
-    monkeypatch.setattr(checkpoints, "written_beside", original)
+    monkeypatch.setattr(checkpoints, "written_h5", original)
     kept = checkpoints.load_checkpoint(path, "the run", SCENE)
     np.testing.assert_array_equal(kept.positions, whole.positions[:9])
     np.testing.assert_array_equal(kept.t, whole.t[:9])
@@ -339,12 +339,12 @@ def test_a_checkpoint_of_a_run_that_dropped_its_first_frames_starts_afresh_and_s
     frames = lambda a, b: dataclasses.replace(whole, t=whole.t[a:b], positions=whole.positions[a:b])
     path = str(tmp_path / "run.unfinished")
     checkpoints.save_checkpoint(path, frames(0, 5), "the run")
-    original = checkpoints.written_beside
-    monkeypatch.setattr(checkpoints, "written_beside",
-                        lambda target: (_ for _ in ()).throw(KeyboardInterrupt) if target == path else original(target))
+    original = checkpoints.written_h5
+    monkeypatch.setattr(checkpoints, "written_h5", lambda target, **kw: (_ for _ in ()).throw(KeyboardInterrupt)
+                        if target == path else original(target, **kw))
     with pytest.raises(KeyboardInterrupt):
         checkpoints.save_checkpoint(path, frames(7, 12), "the run")
-    monkeypatch.setattr(checkpoints, "written_beside", original)
+    monkeypatch.setattr(checkpoints, "written_h5", original)
     np.testing.assert_array_equal(checkpoints.load_checkpoint(path, "the run", SCENE).positions, whole.positions[:5])
     checkpoints.save_checkpoint(path, frames(7, 12), "the run")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.unfinished", "run.unfinished.frames-1"]

@@ -310,7 +310,8 @@ def test_resume_redoes_a_point_left_unfinished_mid_write(tmp_path, sweep_file, r
         with pytest.raises(InjectedCrash):
             run_sweep(sweep_file, out, progress=False)
     with h5py.File(out, "r") as f:
-        assert "positions" in f["points/000001"] and "complete" not in f["points/000001"].attrs
+        assert list(f["points"]) == ["000000"]   # the point being written never reaches the index
+    assert not list(tmp_path.glob("out.h5.d/points/000001.*"))   # nor is its partial file left
     assert complete_points(out) == [0]
     assert run_sweep(sweep_file, out, progress=False).computed == [1, 2]
     assert_same_contents(out, reference)
@@ -410,15 +411,19 @@ def test_an_output_that_is_not_a_sweep_file_is_refused(tmp_path, no_work):
     assert digest(other) == before
 
 
-def test_a_browser_open_in_this_process_is_a_clear_error(tmp_path, monkeypatch, no_work):
-    out = tmp_path / "out.h5"
+def test_a_browser_open_while_the_sweep_runs_neither_blocks_it_nor_sees_half_a_point(tmp_path, monkeypatch):
+    """The sweep never writes its output in place (it replaces it whole), so a browser open on it in this
+    process keeps what it opened, and one opened afterwards sees every point."""
+    out, text = tmp_path / "out.h5", sweep_text(scene="n = 3\nradius = [10.0, 12.0, 14.0]\nstiffness = 10.0\n")
     with monkeypatch.context() as crash:
-        crashes.install(crash.setattr, 0, "raise")      # create the file, then stop before any point
+        crashes.install(crash.setattr, 1, "raise")      # one point, then stop
         with pytest.raises(InjectedCrash):
-            run_sweep(sweep_text(), out, progress=False)
-    with results.open_results(out):
-        with pytest.raises(SweepError, match="close it"):
-            run_sweep(sweep_text(), out, progress=False)
+            run_sweep(text, out, progress=False)
+    with results.open_results(out) as before:
+        assert run_sweep(text, out, progress=False).computed == [1, 2]
+        assert before.points() == [0] and before.trajectory(0).load().positions.shape[2] == 3
+    with results.open_results(out) as after:
+        assert after.points() == [0, 1, 2]
 
 
 def test_progress_is_one_line_redrawn_on_stderr(tmp_path, capsys):
@@ -516,7 +521,7 @@ record_every = 3
 
 def test_a_point_interrupted_between_checkpoints_resumes_and_ends_as_the_uninterrupted_sweep(tmp_path, monkeypatch):
     """checkpoint_every = 2 tau: Ctrl-C after the first checkpoint of point 1 leaves point 0 complete and
-    point 1's run so far in OUT.h5.point-1.unfinished; the same call again finishes, removes it, and stores
+    point 1's run so far in OUT.h5.d/points/000001.unfinished; the same call again finishes, removes it, and stores
     the trajectories of an uninterrupted checkpointed sweep bit for bit, and those of a sweep in one go to
     rounding."""
     from warp_vortex.io import checkpoints
@@ -529,24 +534,25 @@ def test_a_point_interrupted_between_checkpoints_resumes_and_ends_as_the_uninter
     def save_then_stop(path, traj, identity):
         save(path, traj, identity)
         calls.append(path)
-        if path.endswith("point-1.unfinished"):
+        if path.endswith("000001.unfinished"):
             raise KeyboardInterrupt
 
     monkeypatch.setattr(checkpoints, "save_checkpoint", save_then_stop)
     out = tmp_path / "out.h5"
     with pytest.raises(KeyboardInterrupt):
         run_sweep(text, out, progress=False)
-    assert calls.count(str(tmp_path / "out.h5.point-0.unfinished")) == 4  # 38, 38, 38 and 1 of 115 frames
-    assert calls[-1] == str(tmp_path / "out.h5.point-1.unfinished") and os.path.exists(calls[-1])
+    kept = tmp_path / "out.h5.d" / "points"
+    assert calls.count(str(kept / "000000.unfinished")) == 4  # 38, 38, 38 and 1 of 115 frames
+    assert calls[-1] == str(kept / "000001.unfinished") and os.path.exists(calls[-1])
     shown = sweep_cli.show_lines(str(out))
-    assert shown[0].endswith("1 of 2 points complete")
-    assert shown[1].startswith(f"  running when interrupted: {calls[-1]} keeps tau 0..{38 * 6.0 / 115:g} ")
-    assert not (tmp_path / "out.h5.point-0.unfinished").exists()
+    assert shown[0].endswith("1 of 2 points complete") and shown[1].startswith("  an unfinished sweep")
+    assert shown[2].startswith(f"  running when interrupted: {calls[-1]} keeps tau 0..{38 * 6.0 / 115:g} ")
+    assert not (kept / "000000.unfinished").exists()
     again = []
     monkeypatch.setattr(checkpoints, "save_checkpoint", lambda *args: (save(*args), again.append(args[0])))
     report = run_sweep(text, out, progress=False)
     assert report.computed == [1] and again == [calls[-1]] * 3  # goes on from the first segment
-    assert not list(tmp_path.glob("out.h5.point-*"))  # nor any of its part files
+    assert not (tmp_path / "out.h5.d").exists()  # nor any of its part files: the sweep is packed
     with results.open_results(out) as res, results.open_results(tmp_path / "whole.h5") as whole, \
             results.open_results(tmp_path / "plain.h5") as plain:
         for i in (0, 1):

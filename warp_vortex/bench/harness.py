@@ -23,7 +23,7 @@ from ..device import runtime as _warp
 from ..engine.simulate import KERNEL_LAYOUTS
 from ..engine.stepper import DEFAULT_DT, host_threads
 from ..engine.timing import TimedEnsembles, calibrated_times
-from ..io.resumable import written_beside
+from ..io.durable import written_beside
 from ..model import reference as peers
 from ..model.scene import Scene
 from ..provenance import provenance

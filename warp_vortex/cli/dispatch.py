@@ -9,7 +9,8 @@ import warnings
 
 
 def dispatch(parser: argparse.ArgumentParser, argv=None) -> int:
-    """Parse ``argv`` and run the chosen command; a ValueError becomes a one-line error and exit code 2,
+    """Parse ``argv`` and run the chosen command; a ValueError becomes a one-line error and exit code 2 (an
+    OSError one with code 1),
     Ctrl-C a one-line note and exit code 130 (``sweep`` keeps its finished points and says so itself);
     warnings print as one line, without the source line that raised them."""
     args = parser.parse_args(argv)
@@ -24,6 +25,10 @@ def dispatch(parser: argparse.ArgumentParser, argv=None) -> int:
     except ValueError as err:
         print(f"{parser.prog}: error: {err}", file=sys.stderr)
         return 2
+    except OSError as err:   # a failure of the system (a file, the disk) that no command turned into its message
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"{parser.prog}: error: {where}{err.strerror or err}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"\n{parser.prog}: interrupted", file=sys.stderr)
         return 130

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import pathlib
@@ -202,15 +203,25 @@ CYCLE_IDENTITY = ("n", "radius", "stiffness", "mobility", "repulsion_strength", 
 
 
 def _cycle(args) -> int:
+    if not args.output:
+        return _cycle_run(args)
+    from ..io.durable import exclusive
+
+    check_output(args.output, "-o")
+    with exclusive(args.output, args.command_line):
+        return _cycle_run(args)
+
+
+def _cycle_run(args) -> int:
     from ..experiments.cycle_runs import limit_cycle_run
     from ..io import checkpoints
+    from ..io.durable import describe_os_error
 
     scene = _scene(args)
     tolerances = _tolerances(args)
     options = {"integrator": args.integrator, **tolerances}
     checkpoint = resume = None
     if args.output:
-        check_output(args.output, "-o")
         if pathlib.Path(args.output).exists():
             raise ValueError(f"-o {args.output} exists: cycle writes a new file (remove it or choose another name)")
         unfinished = f"{args.output}.unfinished"
@@ -219,7 +230,7 @@ def _cycle(args) -> int:
         resume = checkpoints.load_checkpoint(unfinished, identity, scene)
         if resume is not None:
             print(f"resuming {unfinished}: tau 0..{resume.t[-1]:g} already computed")
-        checkpoint = lambda traj: checkpoints.save_checkpoint(unfinished, traj, identity)
+        checkpoint = checkpoints.keeper(unfinished, identity)
     try:
         result = limit_cycle_run(scene, count=args.ensembles, amplitude=args.amplitude, seed=args.seed,
                                  t_end=args.t_end, device=args.device, progress=not args.quiet,
@@ -239,7 +250,12 @@ def _cycle(args) -> int:
           f"{len(traj.steps)} ensembles")
     print("\n".join(result.table()))
     if args.output:
-        result.write(args.output, f"# written by: {args.command_line}\n# (a limit-cycle run, not a sweep file)\n")
+        try:
+            result.write(args.output, f"# written by: {args.command_line}\n# (a limit-cycle run, not a sweep file)\n")
+        except OSError as err:
+            kept = f"the whole run is kept in {unfinished}" if checkpoint else "nothing is kept"
+            raise ValueError(f"writing {args.output} failed ({describe_os_error(err)}); {kept}: run the same "
+                             "command again to write it") from None
         checkpoints.remove_checkpoint(unfinished)
         print(f"wrote {args.output} (warp-vortex show {args.output})")
     return 0 if traj.ok.all() else 1
@@ -304,14 +320,17 @@ def _bench(args) -> int:
             rows.append(row)
             write_record({**header, "rows": rows}, args.output)
 
-    record = run_bench(device=args.device, threads=args.threads, ns=_ints(value["n"]), es=_ints(value["ensembles"]),
-                       precisions=_strs(value["precision"]), models=_strs(value["mobility"]),
-                       repeats=value["repeats"], layouts=_strs(value["layout"]),
-                       jax_peer=args.jax or flags["jax"], cupy_peer=args.cupy or flags["cupy"],
-                       numpy_peer=not args.no_numpy and flags["numpy"], on_row=on_row)
-    if args.output:
-        write_record({**record, "complete": True}, args.output)
-        print(f"wrote {args.output}")
+    from ..io.durable import exclusive
+
+    with exclusive(args.output, args.command_line) if args.output else contextlib.nullcontext():
+        record = run_bench(device=args.device, threads=args.threads, ns=_ints(value["n"]),
+                           es=_ints(value["ensembles"]), precisions=_strs(value["precision"]),
+                           models=_strs(value["mobility"]), repeats=value["repeats"], layouts=_strs(value["layout"]),
+                           jax_peer=args.jax or flags["jax"], cupy_peer=args.cupy or flags["cupy"],
+                           numpy_peer=not args.no_numpy and flags["numpy"], on_row=on_row)
+        if args.output:
+            write_record({**record, "complete": True}, args.output)
+            print(f"wrote {args.output}")
     return 0
 
 
@@ -356,7 +375,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also store the trajectories and the means in this HDF5 file, as a one-point sweep "
                         "(the same command again on it resumes; another run's file is refused)")
     g.add_argument("--checkpoint-every", type=float, default=None, metavar="TAU",
-                   help="with -o: keep the run so far in OUT.h5.point-0.unfinished every TAU, from which the "
+                   help="with -o: keep the run so far in OUT.h5.d/points/000000.unfinished every TAU, from which the "
                         "same command goes on after an interruption (default: the run goes in one piece)")
     run.set_defaults(func=_run)
 

@@ -203,7 +203,7 @@ def show_lines(path, group: str | None = None, points: int = 1, rows: int = 40, 
 
     check_input(path, "results file")
     try:
-        f = h5py.File(path, "r")
+        f = h5py.File(path, "r", locking=False)
     except OSError as err:
         raise ValueError(f"{path} is not a readable HDF5 file ({err})") from None
     with f:
@@ -221,11 +221,14 @@ def show_lines(path, group: str | None = None, points: int = 1, rows: int = 40, 
         n_done, total = len(res.points()), res.points_total
         out.append(f"{path}: warp_vortex results, layout_version {prov.get('layout_version')}, "
                    f"{n_done} of {total} points complete")
+        if "points_stored_in" in prov:
+            out.append(f"  an unfinished sweep: its points are in {prov['points_stored_in']}/, packed into this file "
+                       "when the sweep is complete")
         from ..experiments.sweeps import unfinished_points
         from ..io.checkpoints import checkpoint_extent
 
         for partial in unfinished_points(path):
-            with h5py.File(partial, "r") as kept:
+            with h5py.File(partial, "r", locking=False) as kept:
                 reached = checkpoint_extent(kept)["tau_end"]
                 out.append(f"  running when interrupted: {partial} keeps tau 0..{reached:g} "
                            "(the same sweep command goes on from it)")

@@ -41,7 +41,7 @@ from ..device.evaluate import regular_frequency
 from ..engine.continuation import compacted, extended, frames_done, kept_from, resumable, simulate_in_segments
 from ..engine.simulate import DEFAULT_DT, Trajectory, simulate, step_plan
 from ..engine.tableaus import tableau
-from ..io.resumable import written_beside
+from ..io.durable import written_h5
 from ..model.scene import Scene, perturbed_clusters
 
 LIMIT_CYCLE_RUN = {"integrator": "rk45", "rtol": 1e-8, "atol": 1e-10}
@@ -141,10 +141,10 @@ class CycleRun:
             summaries[f"velocity_{which}"] = Summary(self.velocity_range[:, k], "Omega_1",
                                                      f"{which} of the mean angular velocity dPhi/dtau in the cycle",
                                                      window)
-        with written_beside(path) as partial:
-            create_results(partial, note, device=traj.provenance.get("device"), precision=scene.precision,
+        with written_h5(path, track_order=True) as f:
+            create_results(f, note, device=traj.provenance.get("device"), precision=scene.precision,
                            integrator=traj.integrator, points_total=1)
-            write_point(partial, 0, scene, traj, summaries,
+            write_point(f, 0, scene, traj, summaries,
                         attrs={"t_end": float(traj.t[-1]), "omega_n": self.omega_n, "cycle_start": self.start})
 
     def table(self) -> list[str]:

@@ -51,8 +51,9 @@ from .. import analysis
 from ..checks import positive_integer, positive_real
 from ..engine.simulate import DEFAULT_DT, EnsembleFailureWarning, Status, simulate
 from ..io.attributes import annotate
+from ..io.durable import exclusive, written_h5
 from ..io.files import check_input, check_output
-from ..io.resumable import Cases, written_beside
+from ..io.resumable import Cases
 from ..io.toml_input import check_keys, load_toml
 from ..model.scene import Scene, default_repulsion_strength
 from .cycle_runs import RECORD_INTERVAL, limit_cycle_run
@@ -383,11 +384,9 @@ def write(result: dict, kind: str, study_text: str, path: str, cases: dict | Non
     The file is written beside ``path`` and then renamed onto it, so an interruption here leaves ``path``
     as it was (an unfinished study's finished cases stay).
     """
-    import h5py
-
     from ..provenance import provenance
 
-    with written_beside(path) as partial, h5py.File(partial, "w") as f:
+    with written_h5(path) as f:
         f.attrs.update({"study": kind, "study_text": study_text, "complete": True, **provenance()})
         if cases:
             f.create_group("cases").attrs.update({k: json.dumps(v) for k, v in cases.items()})
@@ -577,7 +576,7 @@ def model_accuracy_costs(path: str) -> dict:
     "cost": {model: {device: {n: s}}}}."""
     import h5py
 
-    with h5py.File(path, "r") as f:
+    with h5py.File(path, "r", locking=False) as f:
         if f.attrs.get("study") != "model_accuracy":
             raise ValueError(f"{path} is not a model_accuracy study file (study = {f.attrs.get('study')!r})")
         if not f.attrs.get("complete", True):
@@ -651,7 +650,7 @@ def _check_paths(path: str, output: str, png: str | None, add_costs: str | None)
         import h5py
 
         try:
-            with h5py.File(out, "r") as f:
+            with h5py.File(out, "r", locking=False) as f:
                 is_study = "study" in f.attrs
         except OSError:
             is_study = False
@@ -694,12 +693,13 @@ def run_study(path: str, output: str, png: str | None = None, progress: Callable
     _check_keys(study, kind, path)
     if add_costs and kind != "model_accuracy":
         raise ValueError(f"--add-costs is for model_accuracy studies; {path} is a {kind} study")
-    cases = Cases(output, text, kind, progress)
-    result = KINDS[kind](study, progress=progress, cases=cases)
-    if add_costs:
-        _add_costs(result, add_costs)
-    write(result, kind, text, output, cases.done)
-    cases.finish()
+    with exclusive(output, f"study {path}"):
+        cases = Cases(output, text, kind, progress)
+        result = KINDS[kind](study, progress=progress, cases=cases)
+        if add_costs:
+            _add_costs(result, add_costs)
+        write(result, kind, text, output, cases.done)
+        cases.finish()
     if png:
         spec = study.get("scene", {})
         plot(result, kind, png, f"N={spec['n']} R/a={spec['radius']:g}"

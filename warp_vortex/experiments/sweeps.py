@@ -62,16 +62,16 @@ work.  ``min_gap`` is always stored.
 Running and resuming
 --------------------
 :func:`run_sweep` (command line: ``sweep FILE.toml -o OUT.h5``) computes
-one grid point at a time and writes each finished point (``complete =
-True`` last) and flushes before starting the next; the file is open only
-while a point is written, so killing the process leaves every finished
-point intact.  Running the same sweep again on the same output resumes:
-finished points are skipped (never rewritten), an unfinished group is
-deleted and redone.  A file made from a different sweep text (compared
-exactly, comments and spacing included) is refused and left untouched;
-so is a file that is not a results file.  Two runs of the same sweep on
-one output at the same time waste work but stay correct: HDF5 file locks
-serialise the writes and a point found finished is not written again.
+one grid point at a time; each finished point is written into a file of
+its own and named in the index ``OUT.h5`` before the next starts, and the
+finished sweep is packed into one file (:mod:`warp_vortex.io.sweep_store`),
+so neither a killed process nor a failed write (no space, an I/O error)
+costs a finished point.  Running the same sweep again on the same output
+resumes: finished points are skipped, never rewritten.  A file made from a
+different sweep text (compared exactly, comments and spacing included) is
+refused and left untouched; so is a file that is not a results file.  One
+process at a time writes an output: a second sweep on it is refused at once
+(:func:`warp_vortex.io.durable.exclusive`).
 A progress line over the grid points is redrawn on stderr.
 """
 
@@ -661,62 +661,87 @@ def _point_label(sweep: Sweep, i: int) -> str:
     return f"point {i}" + (f" ({', '.join(parts)})" if parts else "")
 
 
-def _check_existing(output: pathlib.Path, sweep: Sweep) -> set[int]:
-    """Validate an existing output against the sweep; the indices of its finished points."""
+def _check_existing(attrs: dict, where: str, sweep: Sweep) -> None:
+    """Refuse to go on from results (root attributes ``attrs``, kept in ``where``) of another sweep."""
+    from ..io.results import CREATOR, LAYOUT_VERSION
+
+    if attrs.get("creator") != CREATOR or "sweep_text" not in attrs:
+        raise SweepError(f"{where} exists and is not a warp_vortex sweep results file; refusing to touch it")
+    version = int(attrs.get("layout_version", -1))
+    if version != LAYOUT_VERSION:
+        raise SweepError(f"{where} has layout_version {version}; this version writes {LAYOUT_VERSION}; "
+                         "use a new output file")
+    stored = attrs["sweep_text"]
+    stored = stored.decode() if isinstance(stored, bytes) else str(stored)
+    if stored != sweep.text:
+        diff = list(difflib.unified_diff(stored.splitlines(), sweep.text.splitlines(), "stored in " + str(where),
+                                         sweep.source, lineterm="", n=0))
+        shown = "\n".join(diff[:12]) + ("\n..." if len(diff) > 12 else "")
+        raise OtherSweepError(f"{where} was made by a different sweep text; refusing to resume or overwrite it "
+                              f"(use another output file, or the sweep file it was made from):\n{shown}")
+
+
+def _root_attributes(path: pathlib.Path) -> dict:
     import h5py
 
-    from ..io.results import CREATOR, LAYOUT_VERSION, POINTS, is_complete
-    from ..io.resumable import other_code
-
     try:
-        f = h5py.File(output, "r", locking=False)
+        with h5py.File(path, "r", locking=False) as f:
+            return dict(f.attrs)
     except OSError as err:
-        raise SweepError(f"{output} exists but cannot be read as HDF5 ({err}); refusing to touch it") from None
-    with f:
-        if f.attrs.get("creator") != CREATOR or "sweep_text" not in f.attrs:
-            raise SweepError(f"{output} exists and is not a warp_vortex sweep results file; refusing to touch it")
-        version = int(f.attrs.get("layout_version", -1))
-        if version != LAYOUT_VERSION:
-            raise SweepError(f"{output} has layout_version {version}; this version writes {LAYOUT_VERSION}; "
-                             "use a new output file")
-        stored = f.attrs["sweep_text"]
-        stored = stored.decode() if isinstance(stored, bytes) else str(stored)
-        if stored != sweep.text:
-            diff = list(difflib.unified_diff(stored.splitlines(), sweep.text.splitlines(), "stored in " + str(output),
-                                             sweep.source, lineterm="", n=0))
-            shown = "\n".join(diff[:12]) + ("\n..." if len(diff) > 12 else "")
-            raise OtherSweepError(f"{output} was made by a different sweep text; refusing to resume or overwrite it "
-                             f"(use another output file, or the sweep file it was made from):\n{shown}")
-        pts = f.get(POINTS)
-        done = {int(k) for k, g in pts.items() if is_complete(g)} if pts is not None else set()
-        sessions = json.loads(f.attrs.get("sessions", "[]"))
+        raise SweepError(f"{path} exists but cannot be read as HDF5 ({err}); refusing to touch it") from None
+
+
+def _open_store(output: pathlib.Path, sweep: Sweep, dev: str):
+    """The store of the sweep into ``output``, created, resumed or adopted from a results file; and the
+    indices of the points it holds finished.  Other sweeps' results are refused before anything changes."""
+    from ..io.results import create_results
+    from ..io.resumable import other_code
+    from ..io.sweep_store import SweepStore
+
+    store = SweepStore(output)
+    if store.running:
+        attrs = store.header_attributes()
+        _check_existing(attrs, str(output), sweep)
+        store.recover()
+        done = set(store.finished())
+    elif output.exists():
+        attrs = _root_attributes(output)
+        _check_existing(attrs, str(output), sweep)
+        store.remove()   # a leftover of a sweep that was packed
+        done = set(_whole_file_points(output))
+        if set(range(len(sweep))) - done:
+            store.adopt()
+    else:
+        store.remove()
+        store.start(lambda f: create_results(f, sweep.text, device=dev, precision=sweep.precision,
+                                             integrator=sweep.run.integrator, grid_axes=sweep.axes,
+                                             points_total=len(sweep)))
+        attrs, done = {}, set()
+    sessions = json.loads(attrs.get("sessions", "[]"))
     changed = other_code(sessions[-1]) if done and sessions else []
     if changed:
         warnings.warn(f"resuming {output}: its {len(done)} finished points were computed by other code "
                       f"({'; '.join(changed)}); use a new output file to compute every point with this one",
-                      stacklevel=3)
-    return done
+                      stacklevel=4)
+    return store, done
 
 
-def _open_for_write(output, wait_s: float = 60.0):
-    """``h5py.File(output, "a")``, waiting while another writer holds the HDF5 file lock."""
+def _whole_file_points(path: pathlib.Path) -> list[int]:
     import h5py
 
-    deadline = time.monotonic() + wait_s
-    while True:
-        try:
-            return h5py.File(output, "a")
-        except (OSError, BlockingIOError) as err:
-            if "already open" in str(err):
-                raise SweepError(f"{output} is open in this process (an open_results browser or h5py.File?); "
-                                 "close it before running the sweep") from None
-            if "lock" not in str(err).lower():
-                raise
-            if time.monotonic() > deadline:
-                raise SweepError(f"{output} stayed locked by another process for {wait_s:g} s (an h5py.File "
-                                 "open on it? warp_vortex.io.results.open_results does not lock); the finished "
-                                 "points are kept: run the same command again to resume") from None
-            time.sleep(0.2)
+    from ..io.results import POINTS, is_complete
+
+    with h5py.File(path, "r", locking=False) as f:
+        return [int(k) for k, g in f.get(POINTS, {}).items() if is_complete(g)]
+
+
+def _write_failed(err: OSError, what: str, output, finished: int | None) -> SweepError:
+    """The error of a failed write: what failed, why, and what is kept (``finished`` points; None: unknown)."""
+    from ..io.durable import describe_os_error
+
+    kept = "whatever was finished is kept" if finished is None else (
+        f"the {finished} finished points are kept in {output}" if finished else "no point was finished yet")
+    return SweepError(f"{what} failed ({describe_os_error(err)}); {kept}: run the same command again to go on")
 
 
 def run_sweep(path_or_text: str | os.PathLike | Sweep, output: str | os.PathLike, device: str | None = None,
@@ -773,7 +798,8 @@ def run_sweep(path_or_text: str | os.PathLike | Sweep, output: str | os.PathLike
     [(0, 10.0, 0), (0, 10.0, 1), (1, 20.0, 0), (1, 20.0, 1)]
     """
     from ..device import runtime as _warp
-    from ..io.results import append_session, create_results, point_name, str_array, write_point
+    from ..io.durable import exclusive
+    from ..io.results import session_entry
 
     start = time.perf_counter()
     sweep = _coerce(path_or_text)
@@ -783,26 +809,36 @@ def run_sweep(path_or_text: str | os.PathLike | Sweep, output: str | os.PathLike
     except ValueError as err:
         raise SweepError(f"[run] device: {err}") from None
     output = pathlib.Path(output)
-
-    done = _check_existing(output, sweep) if output.exists() else None
     total = len(sweep)
-    todo = [i for i in range(total) if done is None or i not in done]
-    skipped = total - len(todo)
-    report = SweepReport(str(output), total, [], skipped, 0, 0.0)
-    if not todo:
-        report.wall_time_s = time.perf_counter() - start
-        return report
-    if done is None:
+    with exclusive(output, f"sweep {sweep.source}"):
         try:
-            create_results(output, sweep.text, device=dev, precision=sweep.precision,
-                           integrator=sweep.run.integrator, grid_axes=sweep.axes, points_total=total)
-        except (OSError, FileExistsError) as err:
-            raise SweepError(f"cannot create {output}: {err}") from None
-    with _open_for_write(output) as f:
-        append_session(f, todo[0], dev)
+            store, done = _open_store(output, sweep, dev)
+            todo = [i for i in range(total) if i not in done]
+            if todo:
+                store.update_header(lambda a: {**a, "sessions": json.dumps(
+                    json.loads(a.get("sessions", "[]")) + [session_entry(todo[0], dev)])})
+        except OSError as err:
+            raise _write_failed(err, f"starting the sweep into {output}", output, None) from None
+        report = SweepReport(str(output), total, [], total - len(todo), 0, 0.0)
+        if todo:
+            _run_points(sweep, store, todo, dev, report, progress)
+        if store.running:
+            try:
+                store.pack()
+            except OSError as err:
+                raise SweepError(f"packing the finished sweep into one file failed ({err.strerror or err}); "
+                                 f"every point is kept in {output} (an index over {store.work}): run the same "
+                                 "command again to pack them") from None
+    report.wall_time_s = time.perf_counter() - start
+    return report
 
-    bar = ProgressLine(total, progress, "points", name="sweep", done=skipped)
-    finished = skipped
+
+def _run_points(sweep: Sweep, store, todo: list[int], dev: str, report: SweepReport, progress: bool) -> None:
+    """Compute the points ``todo`` of ``sweep`` one at a time, each written into ``store`` as it finishes."""
+    from ..io.results import str_array, write_point
+
+    bar = ProgressLine(report.total, progress, "points", name="sweep", done=report.skipped)
+    finished = report.skipped
     try:
         for i in todo:
             bar.draw(finished, "running " + _point_label(sweep, i))
@@ -817,68 +853,58 @@ def run_sweep(path_or_text: str | os.PathLike | Sweep, output: str | os.PathLike
                 if sweep.run.checkpoint_every is None:
                     traj = simulate(scene, initial, sweep.run.t_end, **options)
                 else:
-                    traj = _checkpointed_point(sweep, output, i, scene, initial, options)
+                    traj = _checkpointed_point(sweep, store, i, scene, initial, options)
             try:
                 summaries, stab, spec = analyse_point(sweep, traj, device=dev)
             except Exception as err:
                 raise SweepError(f"{_point_label(sweep, i)}: an analysis failed ({type(err).__name__}: {err}); "
-                                 f"the {finished} finished points are kept in {output}") from err
+                                 f"the {finished} finished points are kept in {store.output}") from err
             traj.provenance["wall_time"] = time.perf_counter() - t0
             attrs = {"t_end": sweep.run.t_end, "record_every": sweep.run.record_every,
                      **({"record_from": sweep.run.record_from} if sweep.run.record_from else {}),
                      "analyses": str_array(sweep.analysis.compute), **dict(sweep.run.engine_options),
                      **sweep.ensembles.attrs()}
-            with _open_for_write(output) as f:
-                grp = f.get(f"points/{point_name(i)}")
-                if grp is not None and grp.attrs.get("complete", False):
-                    skipped += 1  # finished meanwhile by another run of the same sweep
-                else:
-                    write_point(f, i, scene, traj, summaries, stab, spectrum=spec, attrs=attrs,
-                                grid_index=sweep.grid_indices[i])
-                    report.computed.append(i)
-                    report.failed_ensembles += int(np.sum(traj.status != Status.OK))
+            try:
+                store.write_point(i, lambda f: write_point(f, i, scene, traj, summaries, stab, spectrum=spec,
+                                                           attrs=attrs, grid_index=sweep.grid_indices[i]))
+            except OSError as err:
+                raise _write_failed(err, f"writing {_point_label(sweep, i)} to {store.point_file(i)}",
+                                    store.output, finished) from None
+            report.computed.append(i)
+            report.failed_ensembles += int(np.sum(traj.status != Status.OK))
             if sweep.run.checkpoint_every is not None:
                 from ..io.checkpoints import remove_checkpoint
 
-                remove_checkpoint(_point_checkpoint(output, i))
+                remove_checkpoint(store.checkpoint(i))
             finished += 1
             bar.draw(finished, "done " + _point_label(sweep, i))
     finally:
         bar.finish()
-    report.skipped = skipped
-    report.wall_time_s = time.perf_counter() - start
-    return report
-
-
-def _point_checkpoint(output, i: int) -> str:
-    """Where point ``i`` of a sweep into ``output`` keeps its run so far (``[run] checkpoint_every``)."""
-    return f"{output}.point-{i}.unfinished"
 
 
 def unfinished_points(output) -> list[str]:
     """The checkpoint files of the points that an interrupted sweep into ``output`` left running."""
-    import glob
+    from ..io.sweep_store import SweepStore
 
-    return sorted(glob.glob(glob.escape(str(output)) + ".point-*.unfinished"))
+    return SweepStore(output).checkpoints()
 
 
-def _checkpointed_point(sweep: Sweep, output, i: int, scene, initial, options: dict):
+def _checkpointed_point(sweep: Sweep, store, i: int, scene, initial, options: dict):
     """Point ``i``'s trajectory, run in segments of ``checkpoint_every`` with a checkpoint after each, resumed
     from the checkpoint an interrupted run left."""
     import hashlib
 
     from ..engine.continuation import simulate_in_segments
-    from ..io.checkpoints import load_checkpoint, save_checkpoint
+    from ..io.checkpoints import keeper, load_checkpoint
 
-    path = _point_checkpoint(output, i)
+    path = store.checkpoint(i)
     identity = f"point {i} of the sweep text with sha256 {hashlib.sha256(sweep.text.encode()).hexdigest()}"
     try:
         resume = load_checkpoint(path, identity, scene)
     except ValueError as err:
         raise SweepError(f"{err} (another sweep's point)") from None
     return simulate_in_segments(scene, initial, sweep.run.t_end, sweep.run.checkpoint_every,
-                                checkpoint=lambda traj: save_checkpoint(path, traj, identity), resume=resume,
-                                **options)
+                                checkpoint=keeper(path, identity), resume=resume, **options)
 
 
 def _failure_warning():

@@ -6,12 +6,14 @@ from __future__ import annotations
 import json
 import os
 import warnings
+from collections.abc import Callable
 
 import numpy as np
 
 from ..engine.trajectory import Trajectory
 from ..model.scene import Scene
-from .resumable import other_code, written_beside
+from .durable import describe_os_error, written_h5
+from .resumable import other_code
 
 CHECKPOINT_FIELDS = ("status", "fail_time", "min_distance", "steps", "rejected", "next_step")
 """The per-ensemble Trajectory arrays a checkpoint keeps in its main file (with ``dt``, ``integrator`` and
@@ -22,14 +24,23 @@ def _part(path: str, k: int) -> str:
     return f"{path}.frames-{k}"
 
 
+def _open(path: str, checkpoint: str | None = None):
+    """``path`` (the checkpoint ``checkpoint``'s file) open for reading; a ValueError naming it if unreadable."""
+    import h5py
+
+    try:
+        return h5py.File(path, "r", locking=False)
+    except OSError as err:
+        raise ValueError(f"{path} cannot be read ({err.strerror or err}); it keeps the run so far of an interrupted "
+                         f"run: remove {checkpoint or path} to start that run again") from None
+
+
 def _saved(path: str, identity: str) -> tuple[int, list[int], float, float]:
     """(index of the first part file, frame counts of the part files, tau of the first and of the last frame
     saved) of the checkpoint ``path`` of the run ``identity``; no parts if there is none, or it is another
     run's."""
-    import h5py
-
     if os.path.exists(path):
-        with h5py.File(path, "r") as f:
+        with _open(path) as f:
             a = f.attrs
             if a.get("checkpoint_of") == identity and "parts" in a:
                 return (int(a.get("first_part", 0)), [int(c) for c in a["parts"]], float(a.get("tau_start", 0.0)),
@@ -47,8 +58,6 @@ def save_checkpoint(path: str, traj: Trajectory, identity: str) -> None:
     ``record_from`` dropped since), the parts start afresh under new file names and the old ones are deleted
     once ``path`` no longer lists them.  Every file replaces its predecessor only once it is whole, so an
     interruption at any point leaves the previous checkpoint readable."""
-    import h5py
-
     from ..provenance import source_provenance
 
     first, parts, tau_start, tau_end = _saved(path, identity)
@@ -58,11 +67,11 @@ def save_checkpoint(path: str, traj: Trajectory, identity: str) -> None:
         obsolete = range(first, first + len(parts))
         first, parts, fresh, tau_start = obsolete.stop, [], 0, float(traj.t[0])
     if fresh < len(traj.t):
-        with written_beside(_part(path, first + len(parts))) as partial, h5py.File(partial, "w") as f:
+        with written_h5(_part(path, first + len(parts))) as f:
             f.create_dataset("t", data=traj.t[fresh:])
             f.create_dataset("positions", data=traj.positions[fresh:])
         parts.append(len(traj.t) - fresh)
-    with written_beside(path) as partial, h5py.File(partial, "w") as f:
+    with written_h5(path) as f:
         f.attrs.update({"checkpoint_of": identity, "dt": traj.dt, "integrator": traj.integrator,
                         "provenance": json.dumps(traj.provenance, default=str), **source_provenance(),
                         "first_part": first, "parts": np.asarray(parts, dtype=np.int64), "frames": sum(parts),
@@ -78,15 +87,26 @@ def save_checkpoint(path: str, traj: Trajectory, identity: str) -> None:
             os.remove(_part(path, k))
 
 
+def keeper(path: str, identity: str) -> Callable[[Trajectory], None]:
+    """``traj -> save_checkpoint(path, traj, identity)``, for ``simulate_in_segments(checkpoint=...)``; a failed
+    write (no space, an I/O error) is a ValueError naming the file, the cause and what is kept."""
+    def keep(traj: Trajectory) -> None:
+        try:
+            save_checkpoint(path, traj, identity)
+        except OSError as err:
+            raise ValueError(f"keeping the run so far in {path} failed ({describe_os_error(err)}); the run up to "
+                             "its checkpoint before is kept: run the same command again to go on") from None
+
+    return keep
+
+
 def load_checkpoint(path: str, identity: str, scene: Scene) -> Trajectory | None:
     """The trajectory that :func:`save_checkpoint` kept for the run named ``identity`` (None if ``path`` does
     not exist); a ValueError if it is another run's or a part file is missing, a warning if other code
     wrote it."""
-    import h5py
-
     if not os.path.exists(path):
         return None
-    with h5py.File(path, "r") as f:
+    with _open(path) as f:
         if f.attrs.get("checkpoint_of") != identity:
             raise ValueError(f"{path} holds the unfinished run of other options; remove it or choose another output")
         arrays = {name: f[name][()] if name in f else None for name in CHECKPOINT_FIELDS}
@@ -96,7 +116,7 @@ def load_checkpoint(path: str, identity: str, scene: Scene) -> Trajectory | None
         part = _part(path, k)
         if not os.path.exists(part):
             raise ValueError(f"{path} lists the frames in {part}, which is missing; remove {path} to start again")
-        with h5py.File(part, "r") as f:
+        with _open(part, path) as f:
             if len(f["t"]) != count:
                 raise ValueError(f"{part} holds {len(f['t'])} frames, {path} lists {count}; remove {path} to "
                                  "start again")

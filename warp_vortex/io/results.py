@@ -85,12 +85,11 @@ Layout (``layout_version = 1``)
         spectrum/     ("spectrum") of phi_p(tau) - <Omega> tau; attributes particle, window
             omega (F,) float64 Omega_1 (dimension scale "omega"); a, b (F, E) float64 radians
 
-Writing: :func:`create_results` makes a new file with the root
-attributes; :func:`write_point` adds one finished point and flushes,
-setting ``complete`` last.  :func:`warp_vortex.experiments.sweeps.run_sweep` opens the
-file (``h5py.File(path, "a")``) only while it writes a point, so a process
-killed at any moment leaves every finished point readable.  Deleting an
-unfinished group does not shrink the file (``h5repack`` does).
+Writing: :func:`create_results` writes the root attributes into a new file; :func:`write_point` adds one
+finished point, setting ``complete`` last.  A sweep writes each point into a file of its own and keeps
+``OUT.h5`` an index of external links over them until it packs them into one file
+(:mod:`warp_vortex.io.sweep_store`); every file is written beside its name and moved into place when whole
+(:mod:`warp_vortex.io.durable`), so a failed or killed write never costs a finished point.
 
 Reading: :func:`open_results` gives a read-only :class:`Results` browser::
 
@@ -102,8 +101,9 @@ Reading: :func:`open_results` gives a read-only :class:`Results` browser::
         res.trajectory(3).load()       # a warp_vortex.Trajectory in memory
         res.stability(3)               # dict: eigenvalues, types, modes, jacobian, counts
 
-The browser opens the file without HDF5 file locking, so it never blocks a
-sweep that is still writing; it sees the points finished when it was opened.
+The browser opens the file without HDF5 file locking and never blocks a
+sweep that is still writing; it sees the points finished when it was opened
+(those of an index stay readable after the sweep packs them).
 """
 
 from __future__ import annotations
@@ -255,15 +255,15 @@ def str_array(values) -> np.ndarray:
     return np.array([str(v) for v in values], dtype=h5py.string_dtype())
 
 
-def create_results(path: str | os.PathLike, sweep_text: str, *, device: str | None = None, precision: str = "",
-                   integrator: str = "", grid_axes: Iterable[tuple[str, Sequence]] = (),
+def create_results(path: str | os.PathLike | h5py.File, sweep_text: str, *, device: str | None = None,
+                   precision: str = "", integrator: str = "", grid_axes: Iterable[tuple[str, Sequence]] = (),
                    points_total: int = 1) -> None:
     """Create a new results file with the root provenance attributes (the module docstring's layout).
 
     Parameters
     ----------
-    path : str or os.PathLike
-        The new HDF5 file; an existing file is refused.
+    path : str, os.PathLike or h5py.File
+        The new HDF5 file (an existing file is refused), or a new file open for writing.
     sweep_text : str
         The full text of the sweep file (or a note in its place).
     device : str or None, default None
@@ -293,36 +293,37 @@ def create_results(path: str | os.PathLike, sweep_text: str, *, device: str | No
     if not isinstance(sweep_text, str):
         raise ValueError(f"sweep_text = {sweep_text!r} is invalid: must be the sweep file's text (str)")
     checked("points_total", points_total, numbers.Integral, lambda v: v >= 1, "must be an integer >= 1")
+    if not isinstance(path, h5py.File):
+        with h5py.File(path, "w-", track_order=True) as f:
+            create_results(f, sweep_text, device=device, precision=precision, integrator=integrator,
+                           grid_axes=grid_axes, points_total=points_total)
+        return
     prov = session_provenance(device)
-    with h5py.File(path, "w-", track_order=True) as f:
-        f.attrs["layout_version"] = LAYOUT_VERSION
-        f.attrs["creator"] = CREATOR
-        for key, value in prov.items():
-            f.attrs[key] = value
-        f.attrs["precision"] = precision
-        f.attrs["integrator"] = integrator
-        f.attrs["created"] = _now()
-        f.attrs["sweep_text"] = sweep_text
-        f.attrs["sweep_sha256"] = hashlib.sha256(sweep_text.encode()).hexdigest()
-        f.attrs["points_total"] = int(points_total)
-        axes = [[name, list(values)] for name, values in grid_axes]
-        f.attrs["grid_axes"] = json.dumps(axes)
-        f.attrs["grid_shape"] = np.array([len(v) for _, v in axes], dtype=np.int64)
-        f.attrs["sessions"] = "[]"
-        pts = f.create_group(POINTS, track_order=True)
-        pts.attrs["points_total"] = int(points_total)
-        pts.attrs["description"] = ("one group per grid point, named by its zero-padded index; a group is "
-                                    "finished only when its attribute complete = True")
-        f.flush()
+    f = path
+    f.attrs["layout_version"] = LAYOUT_VERSION
+    f.attrs["creator"] = CREATOR
+    for key, value in prov.items():
+        f.attrs[key] = value
+    f.attrs["precision"] = precision
+    f.attrs["integrator"] = integrator
+    f.attrs["created"] = _now()
+    f.attrs["sweep_text"] = sweep_text
+    f.attrs["sweep_sha256"] = hashlib.sha256(sweep_text.encode()).hexdigest()
+    f.attrs["points_total"] = int(points_total)
+    axes = [[name, list(values)] for name, values in grid_axes]
+    f.attrs["grid_axes"] = json.dumps(axes)
+    f.attrs["grid_shape"] = np.array([len(v) for _, v in axes], dtype=np.int64)
+    f.attrs["sessions"] = "[]"
+    pts = f.create_group(POINTS, track_order=True)
+    pts.attrs["points_total"] = int(points_total)
+    pts.attrs["description"] = ("one group per grid point, named by its zero-padded index; a group is "
+                                "finished only when its attribute complete = True")
+    f.flush()
 
 
-def append_session(file: h5py.File, first_point: int, device: str | None = None) -> None:
-    """Record in the root ``sessions`` attribute that a run starts computing at ``first_point``."""
-    sessions = json.loads(file.attrs.get("sessions", "[]"))
-    entry = {"started": _now(), "first_point": int(first_point)}
-    entry.update(session_provenance(device))
-    sessions.append(entry)
-    file.attrs["sessions"] = json.dumps(sessions)
+def session_entry(first_point: int, device: str | None = None) -> dict:
+    """The entry of the root ``sessions`` attribute for a run that starts computing at ``first_point``."""
+    return {"started": _now(), "first_point": int(first_point), **session_provenance(device)}
 
 
 def _positions_chunks(shape, itemsize: int = 8, target: int = 1 << 19) -> tuple:
@@ -681,10 +682,22 @@ class Results:
 
     def __init__(self, path: str | os.PathLike):
         self.path = str(path)
-        self.file = h5py.File(self.path, "r", locking=False)
-        if self.file.attrs.get("creator") != CREATOR:
-            self.file.close()
-            raise ValueError(f"{self.path} is not a warp_vortex results file (no creator = {CREATOR!r})")
+        for attempt in range(5):
+            self.file = h5py.File(self.path, "r", locking=False)
+            if self.file.attrs.get("creator") != CREATOR:
+                self.file.close()
+                raise ValueError(f"{self.path} is not a warp_vortex results file (no creator = {CREATOR!r})")
+            self._linked: dict[str, h5py.Group] = {}
+            if "points_stored_in" not in self.file.attrs:
+                break
+            try:   # the index of a running sweep: hold its point files open, so that they stay readable
+                pts = self.file[POINTS]   # once the sweep packs them into one file
+                self._linked = {name: pts[name] for name in pts}
+                break
+            except KeyError:   # packed and removed since the index was opened: the file is whole now
+                self.file.close()
+                if attempt == 4:
+                    raise
 
     # context manager
     def __enter__(self):
@@ -727,6 +740,9 @@ class Results:
             return []
         return sorted(self.file[POINTS].keys(), key=int)
 
+    def _point(self, name: str) -> h5py.Group:
+        return self._linked[name] if name in self._linked else self.file[POINTS][name]
+
     def points(self, complete_only: bool = True) -> list[int]:
         """List the indices of the stored points.
 
@@ -740,8 +756,7 @@ class Results:
         list of int
             Flat grid indices, ascending.
         """
-        pts = self.file.get(POINTS)
-        return [int(n) for n in self._names() if not complete_only or is_complete(pts[n])]
+        return [int(n) for n in self._names() if not complete_only or is_complete(self._point(n))]
 
     def missing(self) -> list[int]:
         """List the indices of grid points not (or not completely) written yet.
@@ -770,7 +785,7 @@ class Results:
         name = point_name(int(point)) if isinstance(point, str) and point.isdigit() and len(point) < INDEX_DIGITS \
             else (point if isinstance(point, str) else point_name(point))
         try:
-            return self.file[POINTS][name]
+            return self._point(name)
         except KeyError:
             raise KeyError(f"no point {name!r} in {self.path}; stored: {', '.join(self._names()) or 'none'}") from None
 

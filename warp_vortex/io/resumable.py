@@ -3,10 +3,12 @@ work goes on from what is kept.
 
 Every output of the package follows one rule:
 
-* a file is replaced only by a whole new one (:func:`written_beside`), so a reader never sees half a file;
+* a file is replaced only by a whole new one (:func:`~.durable.written_beside`), so a reader never sees half
+  a file and a failed write leaves the previous one;
+* one process at a time writes an output (:func:`~.durable.exclusive`);
 * the units of work that are finished are kept as they finish, under the identity of the work (its sweep or
-  study text, its run options): points in a sweep file (each with ``complete = True``, written last), the
-  cases of a study (:class:`Cases`, in ``OUTPUT.unfinished``), the run so far of a checkpointed trajectory
+  study text, its run options): the points of a sweep (:mod:`warp_vortex.io.sweep_store`), the cases of a
+  study (:class:`Cases`, in ``OUTPUT.unfinished``), the run so far of a checkpointed trajectory
   (:mod:`warp_vortex.io.checkpoints`);
 * a run of the same identity goes on from them, a run of another identity is refused, and where other code
   (:func:`warp_vortex.provenance.source_provenance`) kept them, the resumed run warns (:func:`other_code`).
@@ -14,48 +16,26 @@ Every output of the package follows one rule:
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import warnings
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 from ..provenance import source_provenance
 from .attributes import plain
+from .durable import written_h5
 
 
-@contextlib.contextmanager
-def written_beside(path: str | os.PathLike) -> Iterator[str]:
-    """Write a file beside ``path`` and move it onto ``path`` when the block ends without an error.
+def _read_cases(path: str) -> tuple[dict, dict]:
+    """(attributes, cases) of the study file or unfinished file ``path``; a ValueError naming it if unreadable."""
+    import h5py
 
-    A reader never sees a half-written file at ``path``; a stale ``PATH.writing`` is removed first, and
-    one left by an error stays beside.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        The file to replace (or create).
-
-    Yields
-    ------
-    str
-        ``PATH.writing``, the file to write the new content into.
-
-    Examples
-    --------
-    >>> from warp_vortex.io.resumable import written_beside
-    >>> with written_beside("notes.txt") as partial:
-    ...     with open(partial, "w") as f:
-    ...         _ = f.write("finished")
-    >>> open("notes.txt").read()
-    'finished'
-    """
-    partial = f"{path}.writing"
-    if os.path.exists(partial):
-        os.remove(partial)
-    yield partial
-    os.replace(partial, path)
+    try:
+        with h5py.File(path, "r", locking=False) as f:
+            return dict(f.attrs), {k: json.loads(v) for k, v in f["cases"].attrs.items()} if "cases" in f else {}
+    except (OSError, ValueError) as err:
+        raise ValueError(f"{path} cannot be read ({err}): remove it to compute its cases again") from None
 
 
 def other_code(attrs: Mapping[str, Any]) -> list[str]:
@@ -107,17 +87,14 @@ class Cases:
         self.text, self.kind, self.done = text, kind, {}
         if self.path is None:
             return
-        import h5py
-
         if not os.path.exists(self.path):
             self._finished(output, progress)
             return
-        with h5py.File(self.path, "r") as f:
-            if f.attrs.get("study_text") != text:
-                raise ValueError(f"{self.path} holds the unfinished cases of a different study text; remove it "
-                                 "or choose another output")
-            self.done = {k: json.loads(v) for k, v in f["cases"].attrs.items()}
-            changed = other_code(f.attrs)
+        attrs, self.done = _read_cases(self.path)
+        if attrs.get("study_text") != text:
+            raise ValueError(f"{self.path} holds the unfinished cases of a different study text; remove it "
+                             "or choose another output")
+        changed = other_code(attrs)
         if changed:
             warnings.warn(f"resuming {self.path}: its {len(self.done)} cases were computed by other code "
                           f"({'; '.join(changed)}); remove it to compute every case with this one", stacklevel=3)
@@ -126,14 +103,12 @@ class Cases:
 
     def _finished(self, output: str, progress) -> None:
         """Take the cases of a complete ``output`` of the same study text (none where it is another's)."""
-        import h5py
-
         if not os.path.exists(output):
             return
-        with h5py.File(output, "r") as f:
-            if f.attrs.get("study_text") != self.text or not f.attrs.get("complete", False) or "cases" not in f:
-                return
-            self.done = {k: json.loads(v) for k, v in f["cases"].attrs.items()}
+        attrs, done = _read_cases(output)
+        if attrs.get("study_text") != self.text or not attrs.get("complete", False) or not done:
+            return
+        self.done = done
         if progress:
             progress(f"{output} already holds this study ({len(self.done)} cases): nothing to compute, writing "
                      "it again from its cases")
@@ -154,24 +129,21 @@ class Cases:
             The value after a JSON round trip (the same types fresh or resumed).
         """
         if key not in self.done:
-            text = json.dumps(plain(compute()))
+            value = json.loads(json.dumps(plain(compute())))
             if self.path is not None:
-                self._store(key, text)
-            self.done[key] = json.loads(text)
+                self._store({**self.done, key: value})
+            self.done[key] = value
         return self.done[key]
 
-    def _store(self, key: str, text: str) -> None:
-        import h5py
-
+    def _store(self, cases: dict) -> None:
+        """Replace the unfinished file by one of ``cases`` (whole, so a failed write loses no earlier case)."""
         from ..provenance import provenance
 
-        with h5py.File(self.path, "a") as f:
-            if "cases" not in f:
-                f.attrs.update({"study": self.kind, "study_text": self.text, "complete": False, **provenance(),
-                                "unfinished": "the attributes of /cases are the finished cases (JSON each); run "
-                                              "the same study file again with the same output to compute the rest"})
-                f.create_group("cases")
-            f["cases"].attrs[key] = text
+        with written_h5(self.path) as f:
+            f.attrs.update({"study": self.kind, "study_text": self.text, "complete": False, **provenance(),
+                            "unfinished": "the attributes of /cases are the finished cases (JSON each); run "
+                                          "the same study file again with the same output to compute the rest"})
+            f.create_group("cases").attrs.update({k: json.dumps(v) for k, v in cases.items()})
 
     def finish(self) -> None:
         """Remove the unfinished file (the final output has been written)."""
