@@ -36,6 +36,8 @@ def make_rk4(n, model, precision, radius, trap_constant, strength, exponent, bat
     import jax.numpy as jnp
     import numpy as np
 
+    from ..model.reference import repulsion_magnitude
+
     if batch not in BATCH_AXES:
         raise ValueError(f"batch = {batch!r}: allowed are {', '.join(BATCH_AXES)}")
     if unroll < 1:
@@ -56,9 +58,7 @@ def make_rk4(n, model, precision, radius, trap_constant, strength, exponent, bat
         d = q[:, None, :] - q[None, :, :]
         dist = jnp.where(eye, 4.0, jnp.sqrt(jnp.sum(d * d, axis=-1)))
         if strength > 0:
-            x = 0.5 * dist
-            xm1 = x ** (exponent - 1)
-            mag = jnp.where(eye, 0.0, strength * exponent * xm1 / (2.0 * (xm1 * x - 1.0) ** 2))
+            mag = jnp.where(eye, 0.0, repulsion_magnitude(dist, strength, exponent, jnp))
             f = f + jnp.sum((mag / dist)[..., None] * d, axis=1)
         if model == "none":
             return f

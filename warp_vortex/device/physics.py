@@ -122,11 +122,36 @@ def integer_power(x: Any, m: int):
     return result
 
 
+FAR_POWER = {"float32": 2.0**40, "float64": 2.0**120}
+"""The switch point of the repulsion's far form, in ``X = x^m`` (``x = r/2``), per precision: beyond it the
+near form's ``(X - 1)^2`` (float32 slope: ``(X - 1)^3``) could overflow, and ``1 / X`` is below rounding."""
+
+
+@wp.func
+def far_power(x: Any):
+    """:data:`FAR_POWER` of ``x``'s precision: 2^40 in float32 (``1 + 2^-30`` rounds to 1 there), 2^120 in
+    float64 (and for Python floats)."""
+    one = type(x)(1.0)
+    coarse = one + type(x)(9.313225746154785e-10) == one  # 2^-30
+    return type(x)(1099511627776.0) if coarse else type(x)(1.329227995784916e36)  # 2^40, 2^120
+
+
 @wp.func
 def repulsion_from_power(r: Any, x: Any, x_m1: Any, strength: Any, exponent: int):
-    """:func:`repulsion_over_r` given x = r/2 and x^(m-1): ``W m x^(m-1) / (2 r (x^m - 1)^2)``."""
-    den = x_m1 * x - type(r)(1.0)
-    return strength * type(r)(exponent) * x_m1 / (type(r)(2.0) * den * den * r)
+    """:func:`repulsion_over_r` given x = r/2 and x^(m-1).
+
+    With ``X = x^m``: the near form ``W m x^(m-1) / (2 r (X - 1)^2)`` up to ``X = ``:func:`far_power`, beyond
+    it the far form ``W m / (2 r x X)``, which drops ``(1 - 1/X)^-2`` (below rounding there) and cannot
+    overflow: a power or product that overflows to inf gives 0, the true value being below
+    ``W m`` times the smallest normal number.  One select, one division.
+    """
+    x_m = x_m1 * x
+    den = x_m - type(r)(1.0)
+    far = x_m > far_power(r)
+    num = type(r)(1.0) if far else x_m1
+    a = x if far else den
+    b = x_m if far else den
+    return strength * type(r)(exponent) * num / (type(r)(2.0) * a * b * r)
 
 
 @functools.cache
@@ -176,7 +201,9 @@ def static_repulsion_over_r(exponent: int):
 def repulsion_over_r(r: Any, strength: Any, exponent: int):
     """``-(dV/dr) / r`` of ``V = W [(r/2)^m - 1]^-1`` (positive: repulsive), units ``F_phi / a``.
 
-    The repulsive force on sphere i from j is this times ``r_i - r_j``; one division.
+    The repulsive force on sphere i from j is this times ``r_i - r_j``; one division.  Finite for every
+    ``r > 2`` in both precisions (:func:`repulsion_from_power`: the far form beyond ``(r/2)^m = ``
+    :func:`far_power`, 0 where the true value is below ``W m`` times the smallest normal number).
     """
     x = r * type(r)(0.5)
     return repulsion_from_power(r, x, integer_power(x, exponent - 1), strength, exponent)
@@ -186,14 +213,21 @@ def repulsion_over_r(r: Any, strength: Any, exponent: int):
 def repulsion_slope(r: Any, strength: Any, exponent: int):
     """d/dr of the repulsion magnitude ``-dV/dr`` (negative), units ``F_phi / a``.
 
-    With x = r/2: ``-(W m / 4) x^(m-2) [(m+1) x^m + (m-1)] / (x^m - 1)^3``.
+    With x = r/2 and X = x^m: ``-(W m / 4) x^(m-2) [(m+1) X + (m-1)] / (X - 1)^3`` up to
+    ``X = ``:func:`far_power`, beyond it ``-W m (m+1) / (4 x^2 X)`` (relative terms ``~4/X`` below rounding
+    dropped), which cannot overflow, as in :func:`repulsion_from_power`.
     """
     x = r * type(r)(0.5)
     x_m2 = integer_power(x, exponent - 2)
     x_m = x_m2 * x * x
     den = x_m - type(r)(1.0)
     m = type(r)(exponent)
-    return -strength * m * type(r)(0.25) * x_m2 * ((m + type(r)(1.0)) * x_m + m - type(r)(1.0)) / (den * den * den)
+    far = x_m > far_power(r)
+    c = type(r)(1.0) if far else x_m2
+    bracket = m + type(r)(1.0) if far else (m + type(r)(1.0)) * x_m + m - type(r)(1.0)
+    a = x if far else den
+    b = x_m if far else den
+    return -strength * m * type(r)(0.25) * c * bracket / (a * a * b)
 
 
 PAIR_FUNCTIONS: dict[str, Callable | None] = {

@@ -23,6 +23,24 @@ def _pair_coefficients(r, model, xp=np):
     return a, b
 
 
+def repulsion_magnitude(dist, strength, exponent, xp=np):
+    """``-dV/dr`` of ``V = W [(r/2)^m - 1]^-1`` at centre distances ``dist`` (units a), in ``F_phi``.
+
+    As the device (:func:`warp_vortex.device.physics.repulsion_from_power`): with x = r/2 and X = x^m, the
+    near form ``W m x^(m-1) / (2 (X - 1)^2)`` up to X = ``FAR_POWER`` of the array's precision (2^40 in
+    float32, 2^120 in float64), beyond it ``W m / (2 x X)``, which cannot overflow (an overflowing power
+    gives 0).
+    """
+    x = 0.5 * dist
+    with np.errstate(over="ignore"):  # x^(m-1), x^m or 2 x X may overflow to inf where the force is ~0
+        xm1 = x ** (exponent - 1)
+        xm = xm1 * x
+        far = xm > (2.0**40 if np.finfo(x.dtype).eps > 2.0**-30 else 2.0**120)
+        den = xm - 1.0
+        a, b = xp.where(far, x, den), xp.where(far, xm, den)
+        return strength * exponent * xp.where(far, 1.0, xm1) / (2.0 * a * b)
+
+
 def velocities(q, radius, trap_constant, strength, exponent, model, xp=np):
     """dr/dt for positions q (E, N, 2), in units mu_t F_phi."""
     if model not in PEER_MODELS:
@@ -39,9 +57,7 @@ def velocities(q, radius, trap_constant, strength, exponent, model, xp=np):
     self_pair = xp.eye(n, dtype=bool)
     dist[:, self_pair] = 4.0  # any finite distance: self terms are masked out below
     if strength > 0:
-        x = 0.5 * dist
-        xm1 = x ** (exponent - 1)
-        mag = xp.where(self_pair, 0.0, strength * exponent * xm1 / (2.0 * (xm1 * x - 1.0) ** 2))
+        mag = xp.where(self_pair, 0.0, repulsion_magnitude(dist, strength, exponent, xp))
         f = f + xp.sum((mag / dist)[..., None] * d, axis=2)
     if model == "none":
         return f
