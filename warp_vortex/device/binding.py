@@ -28,17 +28,46 @@ def distinct_centres(p: np.ndarray) -> None:
                          + ": their pair mobility and repulsion are undefined")
 
 
+def refuse_overlap(p: np.ndarray, allowed: str, touching: bool = False, ensembles: bool = False) -> None:
+    """ValueError naming the first configuration, pair and centre distance in positions (..., N, D) (units a)
+    where two spheres overlap (centres closer than 2a; also exactly 2a with ``touching``), ending with
+    ``allowed``; ``ensembles``: the leading axis of a (E, N, D) array names an ensemble."""
+    closest = min_pair_distance(p)
+    bad = (closest <= 2.0) if touching else (closest < 2.0)
+    if not np.any(bad):
+        return
+    where = tuple(int(i) for i in np.argwhere(bad)[0]) if bad.ndim else ()
+    q = p[where]
+    d = np.linalg.norm(q[:, None] - q[None, :], axis=-1) + np.diag(np.full(len(q), np.inf))
+    i, j = (int(k) for k in np.unravel_index(np.argmin(d), d.shape))
+    i, j = min(i, j), max(i, j)
+    if ensembles and len(where) == 1:
+        place = f" of ensemble {where[0]}"
+    else:
+        place = f" in configuration {where}" if where else ""
+    raise ValueError(f"spheres {i} and {j}{place} overlap: centre distance {d[i, j]:.17g} a "
+                     f"{'<=' if touching else '<'} 2a; {allowed}")
+
+
 def planar(positions, n: int | None = None) -> np.ndarray:
     """Validate positions (..., N, 3) (units a) in the plane z = 0 and return their (x, y) part (..., N, 2)."""
     p = np.asarray(positions, dtype=np.float64)
     if p.ndim < 2 or p.shape[-1] != 3 or (n is not None and p.shape[-2] != n):
         want = f"(E, {n}, 3)" if n is not None else "(..., N, 3)"
         raise ValueError(f"positions have shape {p.shape}; expected {want}")
-    if not np.all(np.isfinite(p)):
-        raise ValueError("positions contain non-finite values")
+    finite_positions(p)
     if np.any(p[..., 2] != 0.0):
         raise ValueError("positions must lie in the ring plane z = 0 (found z != 0)")
     return p[..., :2]
+
+
+def finite_positions(p: np.ndarray) -> None:
+    """ValueError naming the first non-finite coordinate (NaN or inf) of positions (..., N, D)."""
+    bad = ~np.isfinite(p)
+    if np.any(bad):
+        index = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise ValueError(f"positions contain non-finite values: positions[{', '.join(map(str, index))}] = "
+                         f"{float(p[index])!r}; every coordinate must be a finite number (units a)")
 
 
 @functools.cache

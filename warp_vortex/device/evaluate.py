@@ -10,7 +10,15 @@ from ..model.mobility import MODELS
 from ..model.scene import Scene, regular_cluster
 from . import runtime as _warp
 from . import stokesian as stokesian_device
-from .binding import distinct_centres, model_table, planar, scene_arguments, scene_kernels
+from .binding import (
+    distinct_centres,
+    finite_positions,
+    model_table,
+    planar,
+    refuse_overlap,
+    scene_arguments,
+    scene_kernels,
+)
 from .kernels import kernels
 
 
@@ -25,7 +33,9 @@ def velocities(scene: Scene, positions: ArrayLike, device: str | None = None) ->
     scene : Scene
         The ring (forces and mobility model).
     positions : array_like
-        (E, N, 3) positions in units of ``a`` in the plane z = 0, or a single configuration (N, 3).
+        (E, N, 3) positions in units of ``a`` in the plane z = 0, or a single configuration (N, 3):
+        finite, with the centres more than ``2a`` apart (exactly ``2a`` only with the repulsion off);
+        an overlapping pair raises a ValueError naming its ensemble, spheres and distance.
     device : str or None, default None
         Warp device name (None: ``"cpu"``).
 
@@ -50,6 +60,12 @@ def velocities(scene: Scene, positions: ArrayLike, device: str | None = None) ->
     xy = planar(p, scene.n)
     xy = xy[None] if single else xy
     distinct_centres(xy)
+    repulsion = scene.repulsion_strength > 0.0
+    refuse_overlap(xy[0] if single else xy, touching=repulsion, ensembles=not single, allowed=(
+        "velocities takes configurations whose centres are all more than 2a apart"
+        + (" (the repulsion W [(r/2)^m - 1]^-1 is infinite at contact and attractive inside it)" if repulsion
+           else " (2a with the repulsion off)")
+        + "; simulate stops such an ensemble with status OVERLAP"))
     dev = _warp.device(device)
     k = scene_kernels(scene)
     e, n = xy.shape[:2]
@@ -72,7 +88,10 @@ def mobility_matrix(positions: ArrayLike, model: str, precision: str = "float64"
     Parameters
     ----------
     positions : array_like
-        (N, 3) sphere centres in units of ``a``, finite and distinct.
+        (N, 3) sphere centres in units of ``a``, finite and distinct.  Overlapping spheres (centres
+        closer than ``2a``) take each model's overlap form: none: no coupling; oseen: the point-force
+        tensor, defined at any distance; rpy: its regularised form ``A = 1 - 9r/32, B = 3r/32``;
+        twobody: the contact limit; stokesian has none and raises a ValueError naming the pair.
     model : str
         A model of :func:`warp_vortex.mobility_models` (``"none"``, ``"oseen"``, ``"rpy"``,
         ``"twobody"``, ``"stokesian"``).
@@ -100,9 +119,14 @@ def mobility_matrix(positions: ArrayLike, model: str, precision: str = "float64"
     if model not in MODELS:
         raise ValueError(f"model = {model!r} is unknown; allowed: {', '.join(MODELS)}")
     p = np.asarray(positions, dtype=np.float64)
-    if p.ndim != 2 or p.shape[1] != 3 or not np.all(np.isfinite(p)):
+    if p.ndim != 2 or p.shape[1] != 3:
         raise ValueError(f"positions must be a finite (N, 3) array, got shape {p.shape}")
+    finite_positions(p)
     distinct_centres(p)
+    if model == "stokesian":
+        refuse_overlap(p, "Stokesian dynamics has no overlap form (its resistance matrix is not positive "
+                       "definite there): allowed are centre distances >= 2a, or a model with one "
+                       "(none, oseen, rpy, twobody)")
     n = p.shape[0]
     dev = _warp.device(device)
     table = model_table(model, precision, str(dev))
