@@ -9,7 +9,7 @@ import numpy as np
 import warp as wp
 
 from ..model.mobility import MODELS
-from ..model.scene import Scene, min_pair_distance
+from ..model.scene import CLUSTER_BLOCK, Scene, min_pair_distance
 from . import runtime as _warp
 from .kernels import kernels
 from .physics import TABLE_LOADERS
@@ -34,10 +34,13 @@ def planar(positions, n: int | None = None) -> np.ndarray:
     if p.ndim < 2 or p.shape[-1] != 3 or (n is not None and p.shape[-2] != n):
         want = f"(E, {n}, 3)" if n is not None else "(..., N, 3)"
         raise ValueError(f"positions have shape {p.shape}; expected {want}")
-    if not np.all(np.isfinite(p)):
-        raise ValueError("positions contain non-finite values")
-    if np.any(p[..., 2] != 0.0):
-        raise ValueError("positions must lie in the ring plane z = 0 (found z != 0)")
+    rows = p.reshape(-1, *p.shape[-2:]) if p.ndim > 3 else p[None] if p.ndim == 2 else p
+    for lo in range(0, len(rows), CLUSTER_BLOCK):  # in blocks: no temporary as large as the positions
+        block = rows[lo:lo + CLUSTER_BLOCK]
+        if not np.all(np.isfinite(block)):
+            raise ValueError("positions contain non-finite values")
+        if np.any(block[..., 2] != 0.0):
+            raise ValueError("positions must lie in the ring plane z = 0 (found z != 0)")
     return p[..., :2]
 
 

@@ -253,6 +253,11 @@ def min_pair_distance(positions, chunk: int = 4096) -> np.ndarray:
     return out.reshape(p.shape[:-2])
 
 
+CLUSTER_BLOCK = 1 << 14
+"""Clusters that :func:`perturbed_clusters` and the checks of positions treat at a time: their temporaries
+do not grow with E."""
+
+
 def perturbed_clusters(scene: Scene, count: int, amplitude: float,
                        seed: int | np.random.SeedSequence | np.random.Generator | None = 0) -> np.ndarray:
     """Displace ``count`` regular clusters at random, radially and in angle.
@@ -297,12 +302,25 @@ def perturbed_clusters(scene: Scene, count: int, amplitude: float,
         raise ValueError(f"seed = {seed!r} is invalid: must be an integer >= 0, a numpy SeedSequence or "
                          "Generator, or None for fresh entropy")
     rng = np.random.default_rng(seed)
-    u = rng.uniform(-1.0, 1.0, size=(count, scene.n))
-    v = rng.uniform(-1.0, 1.0, size=(count, scene.n))
-    r = scene.radius * (1.0 + amplitude * u)
-    phi = 2.0 * np.pi / scene.n * (np.arange(scene.n) + amplitude * v)
-    x = np.stack([r * np.cos(phi), r * np.sin(phi), np.zeros_like(r)], axis=-1)
-    overlapping = int(np.count_nonzero(min_pair_distance(x) < 2.0))
+    n = scene.n
+    x = np.empty((count, n, 3))
+    # u is drawn whole, then v, as rng.uniform(-1, 1, (count, n)) twice would (uniform is -1 + 2 * random,
+    # exact): u waits in the last third of x, which the clusters reach only after its rows are used, so
+    # that no temporary of (E, N) is made; the clusters are written CLUSTER_BLOCK at a time
+    waiting = x.reshape(-1)[2 * count * n:]
+    rng.random(out=waiting)
+    overlapping = 0
+    for lo in range(0, count, CLUSTER_BLOCK):
+        hi = min(count, lo + CLUSTER_BLOCK)
+        u = -1.0 + 2.0 * waiting[lo * n:hi * n].reshape(hi - lo, n)
+        v = rng.uniform(-1.0, 1.0, size=(hi - lo, n))
+        r = scene.radius * (1.0 + amplitude * u)
+        phi = 2.0 * np.pi / n * (np.arange(n) + amplitude * v)
+        block = x[lo:hi]
+        block[..., 0] = r * np.cos(phi)
+        block[..., 1] = r * np.sin(phi)
+        block[..., 2] = 0.0
+        overlapping += int(np.count_nonzero(min_pair_distance(block) < 2.0))
     if overlapping:
         warnings.warn(f"{overlapping} of {count} perturbed clusters start with overlapping spheres (centres < 2a "
                       f"apart; amplitude {amplitude:g} at neighbour distance {scene.neighbour_distance:.4g} a): "
