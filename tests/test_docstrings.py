@@ -46,6 +46,8 @@ EXTENSIONS = [
     "warp_vortex.device.layouts.choice.choose", "warp_vortex.device.layouts.choice.lanes_preferred",
     "warp_vortex.device.layouts.choice.cpu_packed_preferred",
     "warp_vortex.engine.tableaus.tableau",
+    "warp_vortex.engine.memory.memory_estimate", "warp_vortex.engine.memory.MemoryEstimate",
+    "warp_vortex.engine.memory.require_memory",
     "warp_vortex.model.mobility.MobilityModel",
     "warp_vortex.engine.continuation.frames_done", "warp_vortex.engine.continuation.resumable",
     "warp_vortex.engine.continuation.continued", "warp_vortex.engine.continuation.join",
@@ -73,6 +75,7 @@ PUBLIC = TOP_LEVEL + EXTENSIONS
 EXAMPLES = set(TOP_LEVEL) | {
     "warp_vortex.engine.stepper.Stepper", "warp_vortex.experiments.sweeps.run_sweep",
     "warp_vortex.io.results.open_results", "warp_vortex.device.layouts.choice.choose",
+    "warp_vortex.engine.memory.memory_estimate",
 }
 """Objects that must show an Examples section (EX01); their methods need none."""
 

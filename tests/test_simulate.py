@@ -128,7 +128,7 @@ def test_initial_overlap_is_reported_at_time_zero():
     ({"integrator": "rk45", "first_step": -0.1}, "first_step = -0.1 is invalid"),
     ({"integrator": "rk45", "adaptive": "no"}, "adaptive = 'no' is invalid"), ({"threads": True}, "threads = True"),
     ({"initial": np.zeros((0, 2, 3))}, r"initial has shape \(0, 2, 3\); expected \(E, 2, 3\) with E >= 1"),
-    ({"t_end": 5.0, "dt": 1e-12}, r"the trajectory would hold 5000000000001 frames .* GiB"),
+    ({"t_end": 5.0, "dt": 1e-12}, r"simulate would need about .* GiB of host memory .* 5000000000001 kept frames"),
     ({"record_from": -0.5}, r"record_from = -0.5 is invalid: .* in \[0, t_end = 1\]"),
     ({"record_from": 1.5}, "record_from = 1.5 is invalid"), ({"record_from": True}, "record_from = True"),
     ({"record_from": float("nan")}, "record_from = nan is invalid"), ({"record_from": "end"}, "record_from = 'end'"),

@@ -98,6 +98,7 @@ def _say_kept(checkpoint: str) -> None:
 def _run(args) -> int:
     from ..analysis import frames_in_window, mean_frequency
     from ..device.evaluate import regular_frequency
+    from ..engine.memory import memory_estimate, require_memory
     from ..engine.simulate import simulate
     from ..engine.trajectory import Status
     from ..model.scene import perturbed_clusters
@@ -136,6 +137,8 @@ def _run(args) -> int:
         with open_results(args.output) as res:
             traj = res.trajectory(0).load()
     else:
+        require_memory(memory_estimate(scene, args.ensembles, args.t_end, args.dt, args.integrator, args.record_every,
+                                       args.record_from, args.device, analyses=("mean_frequency",)), "the run")
         initial = perturbed_clusters(scene, args.ensembles, args.amplitude, args.seed)
         traj = simulate(scene, initial, args.t_end, dt=args.dt, integrator=args.integrator,
                            record_every=args.record_every, device=args.device, progress=not args.quiet,

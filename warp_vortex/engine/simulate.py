@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import concurrent.futures
-import math
-import os
 import sys
 import time
 import warnings
@@ -17,6 +15,8 @@ from ..device import runtime
 from ..device.binding import planar
 from ..model.scene import Scene
 from ..provenance import provenance
+from .memory import memory_estimate, require_memory
+from .plan import first_kept, launch_frames, step_plan
 from .progress import ProgressLine
 from .stepper import DEFAULT_DT, Stepper, host_slices, host_threads
 from .tableaus import tableau
@@ -24,32 +24,6 @@ from .trajectory import EnsembleFailureWarning, Status, Trajectory
 
 KERNEL_LAYOUTS = ("auto", "arrays", "lanes")
 """Values of ``simulate(kernel_layout=...)``."""
-
-
-def step_plan(t_end: float, dt: float | None, record_every: int) -> tuple[int, float]:
-    """(frames after the first, reduced step): whole frames of ``record_every`` steps end at ``t_end``.
-
-    A ``t_end`` that is a whole number of frames to rounding (1e-12) keeps ``dt`` exactly, so that a run
-    continued for whole frames steps as one longer run would."""
-    t_end = positive_real("t_end", t_end, "must be a finite reduced time > 0")
-    dt = positive_real("dt", DEFAULT_DT if dt is None else dt, "must be a finite reduced step > 0")
-    record_every = positive_integer("record_every", record_every)
-    ratio = t_end / (dt * record_every)
-    if ratio >= 0.5 and abs(ratio - round(ratio)) <= 1e-12 * ratio:
-        return round(ratio), dt
-    frames = max(1, math.ceil(ratio - 1e-9))
-    return frames, t_end / (frames * record_every)
-
-
-def first_kept(record_from: float, frame: float, frames: int, t_end: float) -> int:
-    """Index of the first frame kept from ``record_from`` on, of the frames ``k * frame`` (k = 0 ..
-    ``frames``) of a run to ``t_end``: the last at or before it (to 1e-9 of a frame), so that the kept frames
-    cover ``[record_from, t_end]``.  A ValueError unless ``0 <= record_from <= t_end``."""
-    if isinstance(record_from, (bool, np.bool_)) or not isinstance(record_from, (int, float, np.integer, np.floating)) \
-            or not 0.0 <= record_from <= t_end:
-        raise ValueError(f"record_from = {record_from!r} is invalid: frames are kept from a reduced time in "
-                         f"[0, t_end = {t_end:g}]")
-    return min(frames, math.floor(record_from / frame + 1e-9))
 
 
 SHORTENED_STEP_WARNING = 0.1
@@ -77,14 +51,6 @@ def _first_steps(first_step, ensembles: int) -> np.ndarray:
         raise ValueError(f"first_step = {first_step!r} is invalid: the first trial steps must be finite reduced "
                          f"steps > 0, a number or one per ensemble, shape ({ensembles},)")
     return np.broadcast_to(steps, (ensembles,)).copy()
-
-
-def _physical_memory() -> int:
-    """Bytes of physical memory, 0 where unknown."""
-    try:
-        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
-    except (AttributeError, ValueError, OSError):
-        return 0
 
 
 def simulate(
@@ -216,26 +182,22 @@ def simulate(
     p = np.asarray(initial, dtype=np.float64)
     if p.ndim not in (2, 3) or p.shape[0] == 0:
         raise ValueError(f"initial has shape {p.shape}; expected (E, {scene.n}, 3) with E >= 1, or ({scene.n}, 3)")
-    xy = planar(p, scene.n)
-    xy = xy[None] if p.ndim == 2 else xy
     frames, dtau = step_plan(t_end, dt, record_every)
     skipped = first_kept(record_from, dtau * record_every, frames, t_end)
-    first_step = np.full(xy.shape[0], dtau) if first_step is None else _first_steps(first_step, xy.shape[0])
     for name, value in (("rtol", rtol), ("atol", atol)):
         positive_real(name, value)
+    estimate = memory_estimate(scene, p.shape[0] if p.ndim == 3 else 1, t_end, dt, integrator, record_every,
+                               record_from, device, threads, adaptive, kernel_layout)
+    require_memory(estimate, "simulate", allocated=estimate.parts["initial positions"])
+    xy = planar(p, scene.n)
+    xy = xy[None] if p.ndim == 2 else xy
+    first_step = np.full(xy.shape[0], dtau) if first_step is None else _first_steps(first_step, xy.shape[0])
     warn_shortened(dt, dtau, frames, record_every, t_end, controlled, stacklevel=3)
     kept = frames + 1 - skipped
-    trajectory_bytes = kept * xy.shape[0] * scene.n * 3 * 8
-    memory = _physical_memory()
-    if memory and trajectory_bytes > memory:
-        raise ValueError(f"the trajectory would hold {kept} frames of {xy.shape[0]} ensembles "
-                         f"({trajectory_bytes / 2**30:.3g} GiB), more than this machine's {memory / 2**30:.3g} GiB; "
-                         f"raise record_every or dt, shorten t_end, or keep only the last frames (record_from)")
     e_total, n = xy.shape[:2]
     dev = runtime.device(device)
     threads = host_threads(threads, e_total, dev)
-    pair_steps = max(1, n * n) * record_every * max(1, e_total // threads)
-    frames_per_launch = int(min(frames, max(1, 2.0e6 // pair_steps), max(1, math.ceil(frames / 100))))
+    frames_per_launch = launch_frames(frames, n, record_every, e_total, threads)
     slices = host_slices(e_total, threads, dev)
     largest = max(s.stop - s.start for s in slices)
     stepper = Stepper(scene, method, dev, kernel_layout, largest, fixed=fixed, rtol=rtol, atol=atol, h_min=h_min,

@@ -39,12 +39,15 @@ from ..analysis.linear_stability import stability
 from ..checks import positive_real
 from ..device.evaluate import regular_frequency
 from ..engine.continuation import compacted, extended, frames_done, kept_from, resumable, simulate_in_segments
+from ..engine.memory import memory_estimate, require_memory
 from ..engine.simulate import DEFAULT_DT, Trajectory, simulate, step_plan
 from ..engine.tableaus import tableau
 from ..io.resumable import written_beside
 from ..model.scene import Scene, perturbed_clusters
 
 LIMIT_CYCLE_RUN = {"integrator": "rk45", "rtol": 1e-8, "atol": 1e-10}
+CYCLE_ANALYSES = ("limit_cycle", "cycle_type", "characteristic_frequency", "harmonic_ratios")
+"""The analyses of a limit-cycle run, for its memory estimate."""
 RECORD_INTERVAL = 6 * DEFAULT_DT
 """Frames every 6 degrees of a lone sphere's orbit (0.105 tau): a whole number of steps for
 ``dt = DEFAULT_DT / k``, so runs at different steps share one frame grid and the analysis
@@ -275,6 +278,12 @@ def limit_cycle_run(scene: Scene, count: int = 1, amplitude: float = 0.01, seed:
     if cycle_window < 6 * every * dt:
         raise ValueError(f"cycle_window = {cycle_window!r} is invalid: the analysis needs at least 6 frames and "
                          f"frames come every {every * dt:.4g} tau, so cycle_window >= {6 * every * dt:.4g}")
+    longest = t_end + (extensions * cycle_window if automatic else 0.0)  # the run with every extension
+    require_memory(memory_estimate(
+        scene, count if initial is None else len(np.reshape(initial, (-1, scene.n, 3))), longest, dt,
+        options["integrator"], every, 0.0 if keep_transient is True else max(0.0, longest - cycle_window), device,
+        options.get("threads"), options.get("adaptive"), options.get("kernel_layout", "auto"), CYCLE_ANALYSES,
+        cycle_window if automatic or checkpoint is not None or resume is not None else None), "the cycle run")
     x0 = perturbed_clusters(scene, count, amplitude, seed) if initial is None else initial
     if not isinstance(keep_transient, (bool, np.bool_)):
         raise ValueError(f"keep_transient = {keep_transient!r} is invalid: must be True (all frames) or False "

@@ -92,6 +92,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ..engine.memory import memory_estimate, require_memory
 from ..engine.progress import ProgressLine
 from ..engine.simulate import Status, simulate
 from ..io.toml_input import check_keys
@@ -792,6 +793,13 @@ def run_sweep(path_or_text: str | os.PathLike | Sweep, output: str | os.PathLike
     if not todo:
         report.wall_time_s = time.perf_counter() - start
         return report
+    for i in todo:  # every point's memory, before the output is made or a point runs
+        run = sweep.run
+        require_memory(memory_estimate(sweep.scenes[i], sweep.ensembles.count, run.t_end, run.dt, run.integrator,
+                                       run.record_every, run.record_from, dev,
+                                       adaptive=dict(run.engine_options).get("adaptive"),
+                                       analyses=sweep.analysis.compute, segment_time=run.checkpoint_every),
+                       _point_label(sweep, i))
     if done is None:
         try:
             create_results(output, sweep.text, device=dev, precision=sweep.precision,
