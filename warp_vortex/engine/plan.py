@@ -11,6 +11,9 @@ import numpy as np
 from ..checks import positive_integer, positive_real
 from .stepper import DEFAULT_DT
 
+MAX_FRAMES = float(2**53)
+"""More frames than this cannot be counted exactly in float64 (the frame times)."""
+
 
 def step_plan(t_end: float, dt: float | None, record_every: int) -> tuple[int, float]:
     """(frames after the first, reduced step): whole frames of ``record_every`` steps end at ``t_end``.
@@ -21,6 +24,10 @@ def step_plan(t_end: float, dt: float | None, record_every: int) -> tuple[int, f
     dt = positive_real("dt", DEFAULT_DT if dt is None else dt, "must be a finite reduced step > 0")
     record_every = positive_integer("record_every", record_every)
     ratio = t_end / (dt * record_every)
+    if not ratio < MAX_FRAMES:
+        raise ValueError(f"t_end = {t_end:g} in frames of record_every = {record_every} steps of dt = {dt:.3g} is "
+                         f"{ratio:.3g} frames, more than the {MAX_FRAMES:.3g} a run can count: raise dt or "
+                         "record_every, or shorten t_end")
     if ratio >= 0.5 and abs(ratio - round(ratio)) <= 1e-12 * ratio:
         return round(ratio), dt
     frames = max(1, math.ceil(ratio - 1e-9))

@@ -487,6 +487,9 @@ def load_sweep(path: str | os.PathLike) -> Sweep:
         text = path.read_text(encoding="utf-8")
     except OSError as err:
         raise SweepError(f"cannot read the sweep file {path}: {err.strerror or err}") from None
+    except UnicodeDecodeError as err:
+        raise SweepError(f"{path} is not a UTF-8 text file (byte {err.start}: {err.reason}); sweep files are "
+                         "UTF-8 TOML") from None
     return parse_sweep(text, source=str(path))
 
 

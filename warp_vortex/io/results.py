@@ -551,7 +551,11 @@ def read_scene(group):
         if f.name in group.attrs:   # files written before a Scene field existed get its default
             v = plain(group.attrs[f.name])
             kwargs[f.name] = None if v == "None" else v
-    return Scene(**kwargs)
+    try:
+        return Scene(**kwargs)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{group.file.filename}:{group.name} holds no valid scene ({err}); it was not written by "
+                         "warp_vortex, or is damaged") from None
 
 
 def is_complete(group) -> bool:

@@ -9,7 +9,11 @@ from .files import check_input
 
 def load_toml(path, what: str) -> tuple[str, dict]:
     """(text, table) of the TOML file at ``path``; ValueError naming it if it is missing or does not parse."""
-    text = check_input(path, what).read_text()
+    try:
+        text = check_input(path, what).read_text(encoding="utf-8")
+    except UnicodeDecodeError as err:
+        raise ValueError(f"{path} is not a UTF-8 text file (byte {err.start}: {err.reason}); TOML files are "
+                         "UTF-8") from None
     try:
         return text, tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
