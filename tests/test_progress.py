@@ -1,59 +1,94 @@
-"""The progress line of simulate and of sweeps, on a fake clock: what it draws, when, and its estimate."""
+"""The progress bars of simulate and of sweeps (tqdm), on a fake clock: where they draw, and what they
+estimate; and that the commands write no redraws into a log."""
 
 import io
+import subprocess
+import sys
+
+import pytest
+import tqdm.std
 
 from warp_vortex.engine import progress
 
 
-def line_at(monkeypatch, **options):
-    clock = [100.0]
-    monkeypatch.setattr(progress.time, "perf_counter", lambda: clock[0])
-    stream = io.StringIO()
-    return progress.ProgressLine(stream=stream, **options), clock, stream
+class Terminal(io.StringIO):
+    def isatty(self):
+        return True
 
 
-def test_the_estimate_counts_only_this_runs_work(monkeypatch):
-    """3 of 10 points were done before; 2 more in 4 s leave 5 at 2 s each: 10 s."""
-    bar, clock, stream = line_at(monkeypatch, total=10, enabled=True, unit="points", name="sweep", done=3)
+@pytest.fixture
+def clock(monkeypatch):
+    now = [1000.0]
+    monkeypatch.setattr(tqdm.std, "time", lambda: now[0])
+    monkeypatch.delenv(progress.ENVIRONMENT, raising=False)
+    return now
+
+
+def remaining(bar) -> str:
+    """The time left as the bar prints it."""
+    return tqdm.std.tqdm.format_meter(**bar.bar.format_dict).split("<")[1].split(",")[0]
+
+
+def test_the_estimate_ignores_the_compile_before_restart(clock):
+    """1 of 10 frames after a 30 s compile, then 2 more in 2 s: 7 frames at 1 s each are left, not the
+    7 x 32 / 3 s that counting the compile would say."""
+    for restart, left in ((True, "00:07"), (False, "01:14")):
+        clock[0] = 1000.0
+        bar = progress.Progress(10, True, "frames", stream=Terminal())
+        clock[0] += 30.0
+        bar.update_to(1)
+        if restart:
+            bar.restart()
+        clock[0] += 2.0
+        bar.update_to(3)
+        assert remaining(bar) == left
+
+
+def test_a_resumed_sweep_counts_only_this_runs_points(clock):
+    stream = Terminal()
+    bar = progress.Progress(10, True, "points", name="sweep", done=3, stream=stream)
     clock[0] += 4.0
-    bar.draw(5, "running point 5")
-    want = "\r  sweep [" + "#" * 15 + " " * 15 + "] 5/10 points  4.0 s, ~10.0 s left  running point 5"
-    assert stream.getvalue() == want
-    bar.draw(10, "done")
-    bar.finish()
-    last = stream.getvalue().split("\r")[-1]
-    assert last.startswith("  sweep [" + "#" * 30 + "] 10/10 points  4.0 s  done") and last.endswith("\n")
-    assert "left" not in last
+    bar.update_to(5, "running point 5")
+    assert remaining(bar) == "00:10"   # 2 points in 4 s, 5 left
+    bar.close()
+    assert "sweep" in stream.getvalue() and "5/10" in stream.getvalue() and "running point 5" in stream.getvalue()
 
 
-def test_a_shorter_line_overwrites_the_longer_one_before_it(monkeypatch):
-    bar, clock, stream = line_at(monkeypatch, total=4, enabled=True)
-    bar.draw(1, "a long label that the next line does not have")
-    bar.draw(2)
-    first, second = stream.getvalue().split("\r")[1:]
-    assert len(second) == len(first) and second.rstrip() == second[:len(second.rstrip())]
+def test_no_bar_into_a_file_unless_asked_for(clock, monkeypatch):
+    for stream, wish, drawn in ((io.StringIO(), True, False), (io.StringIO(), "always", True),
+                                (Terminal(), True, True), (Terminal(), False, False)):
+        bar = progress.Progress(4, wish, "frames", stream=stream)
+        clock[0] += 1.0
+        bar.update_to(4)
+        bar.close()
+        assert bool(stream.getvalue()) == drawn, (wish, type(stream).__name__)
+    monkeypatch.setenv(progress.ENVIRONMENT, "always")
+    assert progress.shown(True, io.StringIO())
+    monkeypatch.setenv(progress.ENVIRONMENT, "never")
+    assert not progress.shown("always", Terminal())
 
 
-def test_redraws_wait_for_the_interval_and_a_quick_run_leaves_no_line(monkeypatch):
-    bar, clock, stream = line_at(monkeypatch, total=100, enabled=True, unit="frames", interval=0.25)
-    clock[0] += 0.1
-    bar.draw(10)
-    bar.draw(100)          # ended within its first interval
-    bar.finish()
+def test_a_quick_run_leaves_no_bar(clock):
+    stream = Terminal()
+    bar = progress.Progress(100, True, "frames", stream=stream)
+    clock[0] += 0.2
+    bar.update_to(50)
+    bar.update_to(100)
+    bar.close()
     assert stream.getvalue() == ""
-    bar, clock, stream = line_at(monkeypatch, total=100, enabled=True, unit="frames", interval=0.25)
-    for done, at in ((10, 0.3), (20, 0.4), (30, 0.6), (100, 0.65)):
-        clock[0] = 100.0 + at
-        bar.draw(done)
-    bar.finish()
-    drawn = [part.split("]")[1].split()[0] for part in stream.getvalue().split("\r")[1:]]
-    assert drawn == ["10/100", "30/100", "100/100"]   # 20 came 0.1 s after 10; the last count is always drawn
-    assert stream.getvalue().endswith("\n") and stream.getvalue().count("\n") == 1
 
 
-def test_a_disabled_line_draws_nothing(monkeypatch):
-    bar, clock, stream = line_at(monkeypatch, total=2, enabled=False)
-    bar.draw(1)
-    bar.draw(2)
-    bar.finish()
-    assert stream.getvalue() == ""
+def test_a_bad_wish_is_refused():
+    with pytest.raises(ValueError, match="progress = 'yes' is invalid"):
+        progress.shown("yes")
+
+
+@pytest.mark.parametrize("command", [["run", "--t-end", "40", "--ensembles", "2"],
+                                     ["sweep", "sweeps/example_small.toml", "-o", "{out}"]])
+def test_the_commands_write_no_redraws_into_a_log(tmp_path, command):
+    from .conftest import ROOT
+
+    args = [a.format(out=tmp_path / "out.h5") for a in command]
+    res = subprocess.run([sys.executable, "-m", "warp_vortex", *args], capture_output=True, text=True, cwd=ROOT)
+    assert res.returncode == 0, res.stderr
+    assert "\r" not in res.stderr and "frames" not in res.stderr and "points" not in res.stderr

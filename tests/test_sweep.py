@@ -426,11 +426,19 @@ def test_a_browser_open_while_the_sweep_runs_neither_blocks_it_nor_sees_half_a_p
         assert after.points() == [0, 1, 2]
 
 
-def test_progress_is_one_line_redrawn_on_stderr(tmp_path, capsys):
-    run_sweep(sweep_text(scene="n = 3\nradius = [10.0, 12.0]\nstiffness = 10.0\n"), tmp_path / "p.h5")
+def test_progress_counts_the_points_with_their_labels(tmp_path, capsys, monkeypatch):
+    """Asked for into a file (stderr here is not a terminal), on a clock that moves a second a reading."""
+    import tqdm.std
+
+    now = [0.0]
+    monkeypatch.setattr(tqdm.std, "time", lambda: now.__setitem__(0, now[0] + 1.0) or now[0])
+    run_sweep(sweep_text(scene="n = 3\nradius = [10.0, 12.0]\nstiffness = 10.0\n"), tmp_path / "p.h5",
+              progress="always")
     err = capsys.readouterr().err
-    assert err.count("\r") >= 2 and err.endswith("\n") and err.count("\n") == 1
-    assert "2/2 points" in err
+    assert "sweep" in err and "| 2/2 [" in err and "points" in err and err.endswith("\n")
+    assert "done point 1 (radius=12.0)" in err
+    assert run_sweep(sweep_text(scene="n = 3\nradius = [10.0, 12.0]\nstiffness = 10.0\n"), tmp_path / "q.h5")
+    assert capsys.readouterr().err == ""   # where nobody watches, no bar
 
 
 # --------------------------------------------------------------------------- command line

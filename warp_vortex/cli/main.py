@@ -16,6 +16,7 @@ from ..checks import at_least, positive_real
 from ..io.files import check_output
 from ..io.toml_input import check_keys
 from .dispatch import dispatch
+from .report import Report
 
 
 def _add_scene_arguments(p: argparse.ArgumentParser, n=3, radius=10.0, stiffness=10.0, precision=True):
@@ -113,9 +114,11 @@ def _run(args) -> int:
     if args.record_from != 0.0 and not 0.0 <= args.record_from <= 0.5 * args.t_end:
         raise ValueError(f"--record-from {args.record_from:g} is invalid: the means are over the second half, so "
                          f"frames must be kept from a reduced time in [0, t_end / 2 = {0.5 * args.t_end:g}]")
-    print(f"scene: N={scene.n}  R/a={scene.radius:g}  K={scene.stiffness:g}  mobility={scene.mobility}  "
-          f"W={scene.repulsion_strength:.4g}  m={scene.repulsion_exponent}  precision={scene.precision}")
-    print(f"ensembles: {args.ensembles} regular clusters perturbed by {args.amplitude:g} (seed {args.seed})")
+    out = Report("run", args.json)
+    out.add(scene=scene.as_dict(), ensembles={"count": args.ensembles, "amplitude": args.amplitude, "seed": args.seed})
+    out.line(f"scene: N={scene.n}  R/a={scene.radius:g}  K={scene.stiffness:g}  mobility={scene.mobility}  "
+             f"W={scene.repulsion_strength:.4g}  m={scene.repulsion_exponent}  precision={scene.precision}")
+    out.line(f"ensembles: {args.ensembles} regular clusters perturbed by {args.amplitude:g} (seed {args.seed})")
     start = time.perf_counter()
     if args.output:
         from ..experiments.sweeps import OtherSweepError, run_sweep
@@ -134,7 +137,7 @@ def _run(args) -> int:
                 _say_kept(path)
             raise
         if not report.computed:
-            print(f"{args.output} already holds this run: nothing simulated, the numbers below are read from it")
+            out.note(f"{args.output} already holds this run: nothing simulated, the numbers below are read from it")
         with open_results(args.output) as res:
             traj = res.trajectory(0).load()
     else:
@@ -155,17 +158,28 @@ def _run(args) -> int:
     cost = "" if args.output and not report.computed else (
         f" in {wall:.2f} s wall ({per_ensemble.sum() / wall:.3g} ensemble-steps/s incl. compile"
         f"{' and writing' if args.output else ''})")
-    print(f"run: {counts} {traj.integrator} steps per ensemble ({step_text}) to tau={traj.t[-1]:g} "
-          f"on {traj.provenance['device']}{cost}")
-    print(f"Omega_N/Omega_1 of the regular cluster: {omega_n:.9f}")
+    out.line(f"run: {counts} {traj.integrator} steps per ensemble ({step_text}) to tau={traj.t[-1]:g} "
+             f"on {traj.provenance['device']}{cost}")
+    out.line(f"Omega_N/Omega_1 of the regular cluster: {omega_n:.9f}")
     for e, (w, s, d, ft) in enumerate(zip(omega, traj.status, traj.min_distance, traj.fail_time)):
         speed = f"{w:.6f} Omega_1" if s == Status.OK else f"n/a (frozen at tau = {ft:.1f})"
         if s == Status.OK and not averaged:
             speed = f"n/a ({len(traj.t)} frames: raise --t-end or lower --record-every)"
-        print(f"  ensemble {e}: mean angular velocity over the second half {speed}, "
-              f"smallest gap {d - 2:.3e} a, status {Status(s).name}")
+        out.line(f"  ensemble {e}: mean angular velocity over the second half {speed}, "
+                 f"smallest gap {d - 2:.3e} a, status {Status(s).name}")
+    simulated = not (args.output and not report.computed)
+    out.add(integrator=traj.integrator, dt=traj.dt, rtol=tolerances.get("rtol"), t_end=float(traj.t[-1]),
+            device=traj.provenance["device"], steps_per_ensemble=per_ensemble,
+            wall_time_s=wall if simulated else None,
+            ensemble_steps_per_s=per_ensemble.sum() / wall if simulated else None, omega_n=omega_n,
+            mean_frequency_from=0.5 * args.t_end,
+            per_ensemble=[{"mean_frequency": w if s == Status.OK and averaged else None, "min_gap": d - 2,
+                           "status": Status(s).name, "fail_time": ft}
+                          for w, s, d, ft in zip(omega, traj.status, traj.min_distance, traj.fail_time)],
+            output=args.output)
     if args.output and report.computed:
-        print(f"wrote {args.output} (a one-point sweep file: warp-vortex show {args.output})")
+        out.note(f"wrote {args.output} (a one-point sweep file: warp-vortex show {args.output})")
+    out.finish()
     return 0 if traj.ok.all() else 1
 
 
@@ -175,13 +189,19 @@ def _stability(args) -> int:
     if args.method not in METHODS:
         raise ValueError(f"method = {args.method!r} is unknown; allowed: {', '.join(METHODS)}")
     model = args.mobility if args.method == "numeric" else "oseen without repulsion (analytic Jacobian)"
+    out = Report("stability", args.json)
+    out.add(mobility=model, method=args.method, radius=args.radius)
     if not args.scan:
         result = stability_many([_scene(args)], args.method, args.device)[0]
-        print(f"N={args.n}  R/a={args.radius:g}  K={args.stiffness:g}  mobility={model}  "
-              f"method={args.method}  (rates in Omega_1, tolerance {result.tolerance:.2e})")
+        out.line(f"N={args.n}  R/a={args.radius:g}  K={args.stiffness:g}  mobility={model}  "
+                 f"method={args.method}  (rates in Omega_1, tolerance {result.tolerance:.2e})")
         for k, (lam, kind) in enumerate(zip(result.eigenvalues, result.types)):
-            print(f"  {k:3d}  {lam.real:+.10e} {lam.imag:+.10e}i   type {kind}")
-        print("counts: " + "  ".join(f"({t}) {c}" for t, c in result.counts.items()))
+            out.line(f"  {k:3d}  {lam.real:+.10e} {lam.imag:+.10e}i   type {kind}")
+        out.line("counts: " + "  ".join(f"({t}) {c}" for t, c in result.counts.items()))
+        out.add(n=args.n, stiffness=args.stiffness, tolerance=result.tolerance,
+                eigenvalues=[{"real": lam.real, "imag": lam.imag, "type": str(kind)}
+                             for lam, kind in zip(result.eigenvalues, result.types)], counts=dict(result.counts))
+        out.finish()
         return 0
     if not 2 <= args.scan_n[0] <= args.scan_n[1]:
         raise ValueError(f"--scan-n {args.scan_n[0]} {args.scan_n[1]} is invalid: need 2 <= FROM <= TO")
@@ -189,14 +209,19 @@ def _stability(args) -> int:
     ks = [float(k) for k in args.scan_k.split(",")]
     scenes = [_scene(args, n=n, stiffness=k) for n in ns for k in ks]
     results = stability_many(scenes, args.method, args.device)
-    print(f"mode table  R/a={args.radius:g}  mobility={model}  method={args.method}")
-    print(f"{'N':>3} {'K':>7} " + " ".join(f"{'(' + t + ')':>5}" for t in TYPES) + "   paper")
+    out.line(f"mode table  R/a={args.radius:g}  mobility={model}  method={args.method}")
+    out.line(f"{'N':>3} {'K':>7} " + " ".join(f"{'(' + t + ')':>5}" for t in TYPES) + "   paper")
+    rows = []
     for scene, res in zip(scenes, results):
         n = scene.n
         paper = (1, 1, 0, n - 1, n - 1) if n % 2 else (1, 2, 1, n - 2, n - 2)
         counts = tuple(res.counts.values())
         mark = "ok" if counts == paper else f"differs from {paper}"
-        print(f"{n:3d} {scene.stiffness:7g} " + " ".join(f"{c:5d}" for c in counts) + f"   {mark}")
+        out.line(f"{n:3d} {scene.stiffness:7g} " + " ".join(f"{c:5d}" for c in counts) + f"   {mark}")
+        rows.append({"n": n, "stiffness": scene.stiffness, "counts": dict(res.counts), "paper": dict(zip(TYPES, paper)),
+                     "as_paper": counts == paper})
+    out.add(mode_table=rows)
+    out.finish()
     return 0
 
 
@@ -216,6 +241,7 @@ def _cycle(args) -> int:
 
 
 def _cycle_run(args) -> int:
+    from ..engine.trajectory import Status
     from ..experiments.cycle_runs import limit_cycle_run
     from ..io import checkpoints
     from ..io.durable import describe_os_error
@@ -232,7 +258,8 @@ def _cycle_run(args) -> int:
                               | ({"window_only": True} if args.window_only else {}))
         resume = checkpoints.load_checkpoint(unfinished, identity, scene)
         if resume is not None:
-            print(f"resuming {unfinished}: tau 0..{resume.t[-1]:g} already computed")
+            print(f"resuming {unfinished}: tau 0..{resume.t[-1]:g} already computed",
+                  file=sys.stderr if args.json else sys.stdout)
         checkpoint = checkpoints.keeper(unfinished, identity)
     try:
         result = limit_cycle_run(scene, count=args.ensembles, amplitude=args.amplitude, seed=args.seed,
@@ -244,14 +271,24 @@ def _cycle_run(args) -> int:
             _say_kept(unfinished)
         raise
     traj = result.traj
+    out = Report("cycle", args.json)
     rtol_text = f" rtol={tolerances['rtol']:g}" if tolerances else ""
-    print(f"N={scene.n}  R/a={scene.radius:g}  K={scene.stiffness:g}  mobility={scene.mobility}  "
-          f"integrator={traj.integrator}{rtol_text}  tau 0..{traj.t[-1]:g}, cycle analysed from {result.start:g}"
-          + (f" (frames kept from {traj.t[0]:g})" if traj.t[0] > 0 else ""))
-    print(f"Omega_N/Omega_1 of the regular cluster: {result.omega_n:.6f}")
-    print(f"cost: {result.wall_time:.2f} s wall, {int(traj.steps.sum())} accepted steps over the "
-          f"{len(traj.steps)} ensembles")
-    print("\n".join(result.table()))
+    out.line(f"N={scene.n}  R/a={scene.radius:g}  K={scene.stiffness:g}  mobility={scene.mobility}  "
+             f"integrator={traj.integrator}{rtol_text}  tau 0..{traj.t[-1]:g}, cycle analysed from {result.start:g}"
+             + (f" (frames kept from {traj.t[0]:g})" if traj.t[0] > 0 else ""))
+    out.line(f"Omega_N/Omega_1 of the regular cluster: {result.omega_n:.6f}")
+    out.line(f"cost: {result.wall_time:.2f} s wall, {int(traj.steps.sum())} accepted steps over the "
+             f"{len(traj.steps)} ensembles")
+    for text in result.table():
+        out.line(text)
+    out.add(scene=scene.as_dict(), integrator=traj.integrator, rtol=tolerances.get("rtol"), t_end=float(traj.t[-1]),
+            frames_from=float(traj.t[0]), cycle_from=result.start, omega_n=result.omega_n,
+            wall_time_s=result.wall_time, accepted_steps=int(traj.steps.sum()),
+            per_ensemble=[{"cycle_type": str(result.cycle_type[e]), "mean_frequency": result.mean_frequency[e],
+                           "velocity_range": result.velocity_range[e], "period": result.period[e],
+                           "omega_star": result.omega_star[e], "harmonic_ratios": result.harmonic_ratios[e],
+                           "transition_time": result.transition_time[e], "status": Status(traj.status[e]).name}
+                          for e in range(len(result.periodic))], output=args.output)
     if args.output:
         try:
             result.write(args.output, f"# written by: {args.command_line}\n# (a limit-cycle run, not a sweep file)\n")
@@ -260,7 +297,8 @@ def _cycle_run(args) -> int:
             raise ValueError(f"writing {args.output} failed ({describe_os_error(err)}); {kept}: run the same "
                              "command again to write it") from None
         checkpoints.remove_checkpoint(unfinished)
-        print(f"wrote {args.output} (warp-vortex show {args.output})")
+        out.note(f"wrote {args.output} (warp-vortex show {args.output})")
+    out.finish()
     return 0 if traj.ok.all() else 1
 
 
@@ -374,6 +412,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "second half): for many ensembles whose frames would not fit in memory (default 0: all)")
     g.add_argument("--device", default="cpu", help="Warp device, e.g. cpu or cuda:0 (default cpu)")
     g.add_argument("--quiet", action="store_true", help="no progress bar")
+    g.add_argument("--json", action="store_true",
+                   help="print one JSON object with every number of the text (notes go to stderr)")
     g.add_argument("-o", "--output", default=None, metavar="OUT.h5",
                    help="also store the trajectories and the means in this HDF5 file, as a one-point sweep "
                         "(the same command again on it resumes; another run's file is refused)")
@@ -401,6 +441,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="relative tolerance of adaptive methods (default 1e-8; atol = rtol / 100 in a)")
     cyc.add_argument("--device", default="cpu", help="Warp device (default cpu)")
     cyc.add_argument("--quiet", action="store_true", help="no progress bar")
+    cyc.add_argument("--json", action="store_true",
+                     help="print one JSON object with every number of the text (notes go to stderr)")
     cyc.add_argument("--window-only", action="store_true",
                      help="keep (and store) only the frames of the analysed window, not the transient: for many "
                           "ensembles whose frames would not fit in memory; the transition time is then not "
@@ -424,6 +466,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="range of N for --scan (default 2 12)")
     stab.add_argument("--scan-k", default="1,10,100", help="comma-separated K for --scan (default 1,10,100)")
     stab.add_argument("--device", default="cpu", help="Warp device (default cpu)")
+    stab.add_argument("--json", action="store_true", help="print one JSON object with every number of the text")
     stab.set_defaults(func=_stability)
 
     from . import experiment_commands, sweep_commands

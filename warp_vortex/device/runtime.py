@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 import re
+import sys
+import tempfile
 
 import numpy as np
 import warp as wp
@@ -19,15 +21,48 @@ if os.environ.get("WARP_VORTEX_KERNEL_CACHE"):
     wp.config.kernel_cache_dir = os.environ["WARP_VORTEX_KERNEL_CACHE"]
 
 
+NO_DRIVER = "Could not find or load the NVIDIA CUDA driver"
+"""What Warp's native library prints on a machine without a GPU driver."""
+_driver_note = ""
+
+
+def _init_without_driver_note() -> str:
+    """``wp.init()`` with what its native library writes to stderr caught: the note that there is no CUDA
+    driver is returned (for an error when a CUDA device is asked for), anything else written on."""
+    sys.stderr.flush()
+    try:
+        saved = os.dup(2)
+    except OSError:
+        wp.init()
+        return ""
+    with tempfile.TemporaryFile() as caught:
+        os.dup2(caught.fileno(), 2)
+        try:
+            wp.init()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        caught.seek(0)
+        lines = caught.read().decode(errors="replace").splitlines()
+    others = [line for line in lines if NO_DRIVER not in line]
+    if others:
+        sys.stderr.write("\n".join(others) + "\n")
+    return next((line.strip() for line in lines if NO_DRIVER in line), "")
+
+
 def init() -> None:
     """Initialise Warp once, quietly unless ``WARP_VORTEX_VERBOSE`` is set.
 
+    On a machine without a CUDA driver, Warp's note about it is held back until a CUDA device is asked for.
     ``WARP_VORTEX_KERNEL_CACHE`` selects the kernel cache directory.
     """
-    global _initialised
+    global _initialised, _driver_note
     if _initialised:
         return
-    wp.init()
+    if os.environ.get("WARP_VORTEX_VERBOSE"):
+        wp.init()
+    else:
+        _driver_note = _init_without_driver_note()
     _initialised = True
 
 
@@ -39,7 +74,8 @@ def device(name: str | None = None):
         return wp.get_device(name)
     except (RuntimeError, ValueError) as err:
         available = ", ".join(str(d) for d in wp.get_devices())
-        raise ValueError(f"device = {name!r} is not available here; available devices: {available}") from err
+        why = f" ({_driver_note})" if name.startswith("cuda") and _driver_note else ""
+        raise ValueError(f"device = {name!r} is not available here{why}; available devices: {available}") from err
 
 
 def preload(kernel, dev, ensembles: int | None = None) -> None:

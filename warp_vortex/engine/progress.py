@@ -1,73 +1,89 @@
-"""Progress of a long run: one line on stderr, redrawn in place, with a bar, the count, the time so far and
-an estimate of the time left.  ``simulate`` counts frames with it, a sweep its grid points."""
+"""Progress of a long run, through tqdm (``tqdm.auto``: a text bar on a terminal, a widget in Jupyter).
+
+``simulate`` counts frames with it, a sweep its grid points.  A bar is shown only where someone watches:
+stderr is a terminal, or the code runs in a Jupyter kernel; piped into a log file it writes nothing, unless
+asked for with ``progress="always"`` or the environment variable ``WARP_VORTEX_PROGRESS=always``
+(``never`` turns every bar off).  The estimate of the time left counts from :meth:`Progress.restart`, which
+the callers invoke once the kernels are compiled, so a compile does not inflate it.
+"""
 
 from __future__ import annotations
 
+import os
 import sys
-import time
+from typing import Any
+
+ENVIRONMENT = "WARP_VORTEX_PROGRESS"
+"""``always`` / ``never`` / ``auto`` (the default): override where bars are shown."""
 
 
-class ProgressLine:
-    """One line on ``stream`` (default stderr) redrawn with a carriage return.
+def _in_notebook() -> bool:
+    shell = sys.modules.get("IPython")
+    ip = getattr(shell, "get_ipython", lambda: None)() if shell else None
+    return ip is not None and "IPKernelApp" in getattr(ip, "config", {})
+
+
+def shown(progress: Any, stream=None) -> bool:
+    """Whether a bar asked for with ``progress`` (True/None: where someone watches, False: never,
+    ``"always"``: also into files) is drawn on ``stream`` (default stderr)."""
+    if progress is False:
+        return False
+    wish = os.environ.get(ENVIRONMENT, "auto").strip().lower()
+    if wish == "never":
+        return False
+    if progress == "always" or wish == "always":
+        return True
+    if progress not in (True, None):
+        raise ValueError(f"progress = {progress!r} is invalid: allowed are True (where someone watches), False "
+                         "and 'always'")
+    stream = sys.stderr if stream is None else stream
+    return bool(getattr(stream, "isatty", lambda: False)()) or _in_notebook()
+
+
+class Progress:
+    """A progress bar over ``total`` units, or nothing where :func:`shown` says so.
 
     Parameters
     ----------
     total : int
         The count at which the work is done.
-    enabled : bool
-        Draw at all (False: every call does nothing).
-    unit : str
+    progress : bool, None or "always"
+        Whether to draw (see :func:`shown`).
+    unit : str, default ""
         What is counted (``"frames"``, ``"points"``).
-    name : str
-        A word before the bar (``"sweep"``), or nothing.
-    done : int
-        The count already done when the line starts (resumed work): the estimate of the time left counts
-        only what this run does.
-    interval : float
-        Seconds between redraws (the last count is always drawn, if anything was drawn before: a run that
-        ends within its first interval leaves no line).
-    stream : file or None
-        Where the line goes (None: ``sys.stderr`` at each draw).
+    name : str, default ""
+        A word before the bar (``"sweep"``).
+    done : int, default 0
+        The count already done when the bar starts (resumed work).
+    stream : file or None, default None
+        Where a text bar goes (None: stderr).
     """
 
-    WIDTH = 30
-    """Characters of the bar."""
-
-    def __init__(self, total: int, enabled: bool, unit: str = "", name: str = "", done: int = 0,
-                 interval: float = 0.0, stream=None):
-        self.total, self.enabled, self.unit, self.name = total, enabled, unit, name
-        self.done0, self.interval, self.stream = done, interval, stream
-        self.start = self.last = time.perf_counter()
-        self.drawn, self.width = False, 0
-
-    def draw(self, done: int, label: str = "") -> None:
-        """Redraw the line at the count ``done``, with ``label`` after it."""
-        if not self.enabled:
+    def __init__(self, total: int, progress: Any = True, unit: str = "", name: str = "", done: int = 0,
+                 stream=None):
+        self.bar = None
+        if not shown(progress, stream):
             return
-        now = time.perf_counter()
-        final = done >= self.total
-        if self.drawn:
-            if not final and now - self.last < self.interval:
-                return
-        elif self.interval > 0 and (final or now - self.start < self.interval):
-            return
-        self.last, self.drawn = now, True
-        frac = done / self.total if self.total else 1.0
-        elapsed = now - self.start
-        new = done - self.done0
-        eta = f", ~{elapsed / new * (self.total - done):.1f} s left" if new > 0 and not final else ""
-        head = f"{self.name} " if self.name else ""
-        line = (f"  {head}[{'#' * int(self.WIDTH * frac):<{self.WIDTH}}] {done}/{self.total} {self.unit}  "
-                f"{elapsed:.1f} s{eta}  {label}").rstrip()
-        stream = self.stream or sys.stderr
-        stream.write("\r" + line + " " * max(0, self.width - len(line)))
-        self.width = len(line)
-        stream.flush()
+        from tqdm.auto import tqdm
 
-    def finish(self) -> None:
-        """End the line (a newline), if anything was drawn."""
-        if self.drawn:
-            stream = self.stream or sys.stderr
-            stream.write("\n")
-            stream.flush()
-            self.drawn = False
+        self.bar = tqdm(total=total, initial=done, unit=unit or "it", desc=name or None,
+                        file=stream, smoothing=0.0, mininterval=0.25, delay=0.5, dynamic_ncols=True, leave=True)
+
+    def restart(self) -> None:
+        """Count the rate (and the time left) from now on: the work so far was a warm-up (a compile)."""
+        if self.bar is not None:
+            self.bar.initial, self.bar.start_t = self.bar.n, self.bar._time()
+
+    def update_to(self, done: int, label: str = "") -> None:
+        """Move the bar to the count ``done``, with ``label`` after it."""
+        if self.bar is None:
+            return
+        if label:
+            self.bar.set_postfix_str(label, refresh=False)
+        self.bar.update(done - self.bar.n)
+
+    def close(self) -> None:
+        """End the bar (its last state stays on a terminal)."""
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import concurrent.futures
-import sys
 import time
 import warnings
 
@@ -17,7 +16,7 @@ from ..model.scene import Scene
 from ..provenance import provenance
 from .memory import memory_estimate, require_memory
 from .plan import first_kept, launch_frames, step_plan
-from .progress import ProgressLine
+from .progress import Progress
 from .stepper import DEFAULT_DT, Stepper, host_slices, host_threads
 from .tableaus import tableau
 from .trajectory import EnsembleFailureWarning, Status, Trajectory
@@ -62,7 +61,7 @@ def simulate(
     record_every: int = 1,
     device: str | None = None,
     threads: int | None = None,
-    progress: bool | None = None,
+    progress: bool | str | None = None,
     rtol: float | None = None,
     atol: float | None = None,
     h_min: float | None = None,
@@ -90,7 +89,10 @@ def simulate(
         recorded every ``record_every * dt``.
     integrator : str, default "rk4"
         A method of :mod:`warp_vortex.engine.tableaus`: fixed-step
-        ``"euler"``, ``"rk4"``; adaptive ``"rk23"``, ``"rk45"``, ``"ros2"``.
+        ``"euler"``, ``"rk4"``; adaptive ``"rk23"``, ``"rk45"``, ``"ros2"``.  The default is the paper's
+        fixed-step RK4: the cheapest for rings that stay apart and the same steps on every device.  Near
+        contact (the drafting limit cycle, gaps ~1e-4 a) a fixed step of one degree can step spheres into
+        each other; use ``"rk45"`` there, as ``warp-vortex cycle`` does (the failure warning says so).
     record_every : int, default 1
         Steps between recorded frames; frame 0 is ``initial``.
     device : str or None, default None
@@ -98,8 +100,9 @@ def simulate(
     threads : int or None, default None
         On the CPU, ensembles are split over this many host threads
         (None: the number of cores); ignored on CUDA devices.
-    progress : bool or None, default None
-        Show a progress bar on stderr (None: when stderr is a tty).
+    progress : bool, "always" or None, default None
+        A progress bar (tqdm) where someone watches: stderr is a terminal or the code runs in Jupyter (True
+        or None); False: none; ``"always"``: also into a file (:mod:`warp_vortex.engine.progress`).
     rtol : float or None, default None
         Adaptive methods only: relative tolerance of the local error (None: 1e-6).
     atol : float or None, default None
@@ -210,7 +213,7 @@ def simulate(
     if skipped == 0:
         out[0, ..., :2] = xy
     out[..., 2] = 0.0
-    bar = ProgressLine(frames, sys.stderr.isatty() if progress is None else progress, "frames", interval=0.25)
+    bar = Progress(frames, progress, "frames")
     start = time.perf_counter()
 
     def advance(ws, count: int, steps_done: int, wanted: slice) -> np.ndarray:
@@ -219,6 +222,7 @@ def simulate(
         return view[wanted].numpy() if wanted.start < wanted.stop else None
 
     stepper.preload(largest)
+    bar.restart()
     done = 0
     with concurrent.futures.ThreadPoolExecutor(max_workers=threads) as pool:
         while done < frames:
@@ -229,8 +233,8 @@ def simulate(
                 if chunk is not None:
                     out[1 + done + wanted.start - skipped:1 + done + count - skipped, s, :, :2] = chunk
             done += count
-            bar.draw(done)
-    bar.finish()
+            bar.update_to(done)
+    bar.close()
     wall = time.perf_counter() - start
 
     def gather(name, dtype=None):
@@ -265,6 +269,27 @@ def simulate(
     failed = traj.failures()
     if failed:
         summary = ", ".join(f"{count} {name}" for name, count in failed.items())
-        warnings.warn(f"{sum(failed.values())} of {e_total} ensembles failed and were frozen: {summary}",
-                      EnsembleFailureWarning, stacklevel=2)
+        warnings.warn(f"{sum(failed.values())} of {e_total} ensembles failed and were frozen: {summary}"
+                      + _remedy(traj, controlled, dtau, rtol), EnsembleFailureWarning,
+                      stacklevel=2)
     return traj
+
+
+def _remedy(traj: Trajectory, controlled: bool, dtau: float, rtol: float | None) -> str:
+    """What would have kept the failed ensembles of ``traj`` running, as the end of the failure warning."""
+    failed = traj.status != Status.OK
+    at_start = failed & (traj.fail_time == 0.0) & np.isin(traj.status, (Status.OVERLAP, Status.NONFINITE))
+    if not (failed & ~at_start).any():
+        return " at tau = 0 (starting positions overlap)"
+    codes = set(traj.status[failed & ~at_start].tolist())
+    if codes & {int(Status.OVERLAP), int(Status.NONFINITE)}:
+        if controlled:
+            return (f"; the spheres came into contact: a tighter rtol than {rtol:g} (or integrator='ros2') "
+                    "resolves the contact")
+        return (f"; a fixed step of {dtau:.4g} tau stepped spheres into each other near contact: "
+                "integrator='rk45' (adaptive, as `warp-vortex cycle` runs) resolves the contact")
+    if int(Status.STEP_TOO_SMALL) in codes:
+        return "; the stiff contact forced steps below h_min: integrator='ros2' (implicit) takes larger ones"
+    if int(Status.MAX_STEPS) in codes:
+        return "; raise max_steps, or run in segments (simulate_in_segments)"
+    return ""

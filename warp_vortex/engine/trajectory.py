@@ -48,7 +48,7 @@ class EnsembleFailureWarning(RuntimeWarning):
     ...     warnings.simplefilter("always")
     ...     traj = wv.simulate(scene, x, 1.0, record_every=10)
     >>> [str(w.message) for w in caught if w.category is wv.EnsembleFailureWarning]
-    ['1 of 2 ensembles failed and were frozen: 1 OVERLAP']
+    ['1 of 2 ensembles failed and were frozen: 1 OVERLAP at tau = 0 (starting positions overlap)']
     """
 
 

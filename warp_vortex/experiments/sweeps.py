@@ -93,7 +93,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..engine.memory import memory_estimate, require_memory
-from ..engine.progress import ProgressLine
+from ..engine.progress import Progress
 from ..engine.simulate import Status, simulate
 from ..io.toml_input import check_keys
 from ..model.scene import Scene, perturbed_clusters
@@ -766,8 +766,8 @@ def run_sweep(path_or_text: str | os.PathLike | Sweep, output: str | os.PathLike
         The results file (:mod:`warp_vortex.io.results`), created or resumed.
     device : str or None, default None
         Warp device name; overrides ``[run] device``.
-    progress : bool, default True
-        Draw a progress line on stderr.
+    progress : bool or "always", default True
+        A progress bar over the points where someone watches (:mod:`warp_vortex.engine.progress`).
 
     Returns
     -------
@@ -848,11 +848,11 @@ def _run_points(sweep: Sweep, store, todo: list[int], dev: str, report: SweepRep
     """Compute the points ``todo`` of ``sweep`` one at a time, each written into ``store`` as it finishes."""
     from ..io.results import str_array, write_point
 
-    bar = ProgressLine(report.total, progress, "points", name="sweep", done=report.skipped)
+    bar = Progress(report.total, progress, "points", name="sweep", done=report.skipped)
     finished = report.skipped
     try:
         for i in todo:
-            bar.draw(finished, "running " + _point_label(sweep, i))
+            bar.update_to(finished, "running " + _point_label(sweep, i))
             scene = sweep.scenes[i]
             t0 = time.perf_counter()
             initial = sweep.ensembles.initial(scene)
@@ -888,9 +888,11 @@ def _run_points(sweep: Sweep, store, todo: list[int], dev: str, report: SweepRep
 
                 remove_checkpoint(store.checkpoint(i))
             finished += 1
-            bar.draw(finished, "done " + _point_label(sweep, i))
+            bar.update_to(finished, "done " + _point_label(sweep, i))
+            if i == todo[0]:
+                bar.restart()   # the first point compiled the kernels
     finally:
-        bar.finish()
+        bar.close()
 
 
 def unfinished_points(output) -> list[str]:
