@@ -67,7 +67,8 @@ def test_stability_map_steps_and_phase_errors_are_confirmed_by_direct_runs(tmp_p
     assert (tmp_path / "map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with h5py.File(path) as f:
         for name, ds in f.items():
-            assert "units" in ds.attrs and "description" in ds.attrs, name
+            # CF: numbers carry units ("1" if dimensionless); strings (labels) carry none
+            assert ("units" in ds.attrs) == (ds.dtype.kind not in "SO") and "description" in ds.attrs, name
         np.testing.assert_array_equal(f["largest_stable_dt"][()], result["largest"])
         np.testing.assert_array_equal(f["largest_accurate_dt"][()], result["accurate"])
         assert f.attrs["phase_tolerance"] == 1e-6 and f["phase_error"].attrs["units"] == "rad"

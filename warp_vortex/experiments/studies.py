@@ -377,6 +377,57 @@ def pareto(cost: np.ndarray, error: np.ndarray) -> np.ndarray:
     return front
 
 
+_AXES = {
+    "stability_map": {3: ("model", "method", "contact_gap"), 2: ("model", "contact_gap")},
+    "model_accuracy": {"triplet_reference": ("triplet_gap", "front_middle"),
+                       "triplet_speed": ("model", "triplet_gap", "triplet_sphere"),
+                       "triplet_error": ("model", "triplet_gap", "front_middle"),
+                       "doublet_speed": ("model",), "doublet_error": ("model",),
+                       "ring_frequency": ("model", "ring_n"), "ring_error": ("model", "ring_n"),
+                       "cost_ensembles": ("device",), "cost": ("model", "device", "cost_n")},
+}
+"""The axes of each study's datasets by the names of their dimension scales (by dataset or by rank)."""
+
+
+def _scale_axes(f, kind: str, labels: dict) -> None:
+    """Give every axis of every root dataset of a study file a dimension scale, so that netCDF tools and xarray
+    open it: the scales of :data:`_AXES` (``labels``: name -> coordinate values, else the existing dataset of
+    that name, else an index), and an index scale ``<dataset>_axis<k>`` for an axis that none fits."""
+    import h5py
+
+    axes = _AXES.get(kind, {})
+    names = [k for k, v in f.items() if isinstance(v, h5py.Dataset)]
+
+    def scale(name: str, length: int):
+        if name not in f:
+            values = labels.get(name)
+            if values is None or len(values) != length:
+                values = np.arange(length)
+            data = np.array([str(v) for v in values], dtype=h5py.string_dtype()) \
+                if any(isinstance(v, str) for v in values) else np.asarray(values)
+            annotate(f.create_dataset(name, data=data), "none", f"coordinate {name}")
+        ds = f[name]
+        if ds.shape != (length,):
+            return None
+        if not ds.is_scale:
+            ds.make_scale(name)
+        return ds
+
+    for name in {n for want in axes.values() for n in want if n in f and f[n].ndim == 1}:
+        scale(name, f[name].shape[0])   # coordinates that are datasets of their own first
+    for name in names:
+        ds = f[name]
+        if ds.is_scale or ds.ndim == 0:
+            continue
+        wanted = axes.get(name, axes.get(ds.ndim, ("row",) if kind not in _AXES else ()))
+        for k in range(ds.ndim):
+            sc = scale(wanted[k], ds.shape[k]) if k < len(wanted) else None
+            if sc is None or sc == ds:
+                sc = scale(f"{name}_axis{k}", ds.shape[k])
+            ds.dims[k].attach_scale(sc)
+            ds.dims[k].label = sc.name.rsplit("/", 1)[-1]
+
+
 def write(result: dict, kind: str, study_text: str, path: str, cases: dict | None = None) -> None:
     """Store a study's result in HDF5 (needs h5py), with ``complete = True``, and the ``cases`` it came from
     (:attr:`Cases.done`, JSON each, as attributes of ``/cases``).
@@ -471,6 +522,9 @@ def write(result: dict, kind: str, study_text: str, path: str, cases: dict | Non
             annotate(f.create_dataset("reference_error", data=np.array([r["reference_error"] for r in rows])),
                       "Omega_1", "reference (rtol_ref) minus a run at rtol_ref/10: <Omega>, omega*")
             f.attrs["rtol_ref"] = result["rtol_ref"]
+        _scale_axes(f, kind, {"model": result.get("models") or [r.get("model") for r in result.get("rows", [])],
+                              "method": result.get("methods"), "device": result.get("devices"),
+                              "front_middle": ["front", "middle"]})
 
 
 def plot(result: dict, kind: str, png: str, title: str = "") -> None:
