@@ -435,7 +435,71 @@ def format_row(row: dict) -> str:
     return text
 
 
+HDF5_SUFFIXES = (".h5", ".hdf5", ".nc")
+"""A bench record goes to HDF5 (netCDF-4 compatible, :func:`write_record_h5`) where ``-o`` ends so; else JSON."""
+
+
+def _row_units(key: str) -> str:
+    """UDUNITS units of a bench row column by its name: rates per second, seconds, else dimensionless."""
+    if key.endswith("_per_s") or key.endswith(("rk4_min", "rk4_max", "velocity_min", "velocity_max")):
+        return "s-1"
+    if key.endswith("_gflops"):
+        return "1e9 s-1"
+    if key.endswith(("_s", "_time", "_seconds")):
+        return "s"
+    return "1"
+
+
+def write_record_h5(record: dict, f) -> None:
+    """Fill the new HDF5 file ``f`` with a bench record: scalar entries as root attributes (others as JSON),
+    each row column as a dataset over the dimension ``row`` (a dimension scale, so that xarray opens it as a
+    Dataset); numbers carry UDUNITS ``units`` (``s-1``, ``s``, ``1``), strings none; a value a row lacks is
+    NaN, -1 or ``""``."""
+    import h5py
+
+    from ..io.attributes import annotate
+
+    rows = list(record.get("rows", []))
+    for key, value in record.items():
+        if key == "rows":
+            continue
+        if isinstance(value, (bool, int, float, str, np.generic)):
+            f.attrs[key] = value
+        else:
+            f.attrs[key] = json.dumps(value)
+    f.attrs["record_format"] = "warp_vortex bench record: the JSON record's rows as columns over dimension row"
+    row = annotate(f.create_dataset("row", data=np.arange(len(rows), dtype=np.int64)), "1",
+                   "index of the measured row (one configuration: N, E, precision, model, layout, threads)")
+    row.make_scale("row")
+    keys: list[str] = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    for key in keys:
+        values = [r.get(key) for r in rows]
+        present = [v for v in values if v is not None]
+        if all(isinstance(v, bool) for v in present):
+            data = np.array([bool(v) for v in values])
+        elif all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in present):
+            data = np.array([-1 if v is None else int(v) for v in values], dtype=np.int64)
+        elif all(isinstance(v, (int, float, np.number)) and not isinstance(v, bool) for v in present):
+            data = np.array([np.nan if v is None else float(v) for v in values], dtype=np.float64)
+        else:
+            data = np.array(["" if v is None else (v if isinstance(v, str) else json.dumps(v)) for v in values],
+                            dtype=h5py.string_dtype())
+        units = "none" if data.dtype.kind == "O" else _row_units(key)
+        ds = annotate(f.create_dataset(key, data=data), units, f"bench row column {key} (see format_row)")
+        ds.dims[0].attach_scale(row)
+        ds.dims[0].label = "row"
+
+
 def write_record(record: dict, path: str) -> None:
-    """Write ``record`` as JSON to ``path`` (beside it first, then renamed: a reader never sees half a file)."""
+    """Write ``record`` to ``path`` (beside it first, then renamed: a reader never sees half a file): HDF5
+    (:func:`write_record_h5`) where ``path`` ends in one of :data:`HDF5_SUFFIXES`, else JSON."""
+    if str(path).lower().endswith(HDF5_SUFFIXES):
+        from ..io.durable import written_h5
+
+        with written_h5(path, track_order=True) as f:
+            write_record_h5(record, f)
+        return
     with written_beside(path) as partial, open(partial, "w") as fh:
         json.dump(record, fh, indent=1)

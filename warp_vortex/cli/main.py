@@ -458,7 +458,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="TOML file with a [bench] table (n, ensembles, precision, mobility, repeats, layout, "
                             "jax, cupy, numpy: true or false), e.g. sweeps/bench.toml; options given on the "
                             "command line win over it, and --jax, --cupy, --no-numpy over its peer switches")
-    bench.add_argument("-o", "--output", default=None, help="write the JSON record here")
+    bench.add_argument("-o", "--output", default=None, help="write the record (HDF5 for .h5, .hdf5, .nc; else JSON)")
     bench.set_defaults(func=_bench)
     return parser
 
