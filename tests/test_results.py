@@ -106,15 +106,23 @@ def test_every_dataset_is_self_describing_with_plain_h5py(written):
         def check(name, obj):
             if isinstance(obj, h5py.Dataset):
                 obj[()]  # readable without this package
-                assert obj.attrs.get("units") is not None, name
+                # CF: numbers carry units ("1" if dimensionless) unless flags; strings (labels) carry none
+                labelled = obj.dtype.kind in "SO" or "flag_values" in obj.attrs
+                assert (obj.attrs.get("units") is None) == labelled, name
                 assert len(obj.attrs.get("description", "")) > 10, name
                 seen.append(name.rsplit("/", 1)[-1])
         f.visititems(check)
         g = f["points/000001"]
         pos, t = g["positions"], g["t"]
-        assert pos.attrs["units"] == "a (sphere radius)" and t.attrs["units"] == "tau = Omega_1 t"
+        assert pos.attrs["units"] == "1" and pos.attrs["reduced_units"] == "a" and "sphere radius" in \
+            pos.attrs["description"]
+        assert t.attrs["units"] == "1" and t.attrs["reduced_units"] == "tau"
         assert pos.compression == "gzip" and pos.chunks is not None
         assert pos.dims[0][0] == t and t.is_scale and [d.label for d in pos.dims] == ["t", "ensemble", "sphere", "xyz"]
+        assert [d[0].name.rsplit("/", 1)[-1] for d in pos.dims] == ["t", "ensemble", "sphere", "xyz"]
+        assert list(g["ensemble"][()]) == list(range(pos.shape[1])) and list(g["sphere"][()]) == [0, 1, 2]
+        assert list(g["status"].attrs["flag_values"]) == [int(s) for s in Status]
+        assert g["status"].attrs["flag_meanings"].split() == [s.name for s in Status]
         assert g["status"].dtype == np.int32
         assert dict(zip(g["status"].attrs["codes"], g["status"].attrs["names"])) == {int(s): s.name for s in Status}
         assert g["stability/types"].dtype.kind == "S" and g["stability/eigenvalues"].dtype == np.complex128
@@ -219,7 +227,8 @@ def test_summaries_need_metadata_and_one_value_per_ensemble(tmp_path):
     results.write_point(path, 0, SCENE, traj, {"my_field": results.Summary(np.ones(3), "tau", "my own summary")})
     with h5py.File(path, "r") as f:
         ds = f["points/000000/summary/my_field"]
-        assert ds.attrs["units"] == "tau" and ds.attrs["description"] == "my own summary"
+        assert ds.attrs["units"] == "1" and ds.attrs["reduced_units"] == "tau"   # CF: tau is no UDUNITS unit
+        assert ds.attrs["description"].startswith("my own summary; in units of 1/Omega_1")
 
 
 @pytest.mark.parametrize("change, message", [

@@ -267,7 +267,9 @@ def test_sweep_round_trip(reference, sweep_file):
         def check(name, obj):
             if isinstance(obj, h5py.Dataset):
                 obj[()]
-                assert "units" in obj.attrs and "description" in obj.attrs, name
+                # CF: numbers carry units ("1" if dimensionless) unless flags; strings (labels) carry none
+                labelled = obj.dtype.kind in "SO" or "flag_values" in obj.attrs
+                assert ("units" in obj.attrs) != labelled and "description" in obj.attrs, name
         f.visititems(check)
 
 
@@ -452,7 +454,7 @@ def test_show_prints_the_tree_with_shapes_units_and_a_summary(reference, capsys)
     with h5py.File(reference, "r") as f:
         shape = f["points/000000/positions"].shape
     assert str(shape) in out and "float64" in out
-    assert "[a (sphere radius)]" in out and "[tau = Omega_1 t]" in out and "[Omega_1]" in out
+    assert "[a]" in out and "[tau]" in out and "[Omega_1]" in out   # reduced units (units = "1" since layout 2)
     assert "3 of 3 points complete" in out and "summary (6 rows" in out and "mean_frequency" in out
     with h5py.File(reference, "r") as f:
         assert f"@source_sha256 = {f.attrs['source_sha256']}" in out
@@ -488,7 +490,7 @@ def test_module_entry_point(reference):
     res = subprocess.run([sys.executable, "-m", "warp_vortex.cli.sweep_commands", "show", str(reference)], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
-    assert "positions" in res.stdout and "[a (sphere radius)]" in res.stdout
+    assert "positions" in res.stdout and "[a]" in res.stdout   # reduced units since layout 2
     res = subprocess.run([sys.executable, "-m", "warp_vortex.cli.sweep_commands", "sweep", "--help"], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0 and "resumes" in res.stdout

@@ -13,7 +13,8 @@ import numpy as np
 
 from ..checks import at_least
 
-_SKIP_ATTRS = {"DIMENSION_LIST", "REFERENCE_LIST", "DIMENSION_LABELS", "CLASS", "NAME", "description", "units"}
+_SKIP_ATTRS = {"DIMENSION_LIST", "REFERENCE_LIST", "DIMENSION_LABELS", "CLASS", "NAME", "description", "units",
+              "reduced_units", "flag_values", "flag_meanings"}
 
 
 def _sweep(args) -> int:
@@ -47,7 +48,7 @@ def _fmt(value) -> str:
 
 def _dataset_line(name: str, ds, indent: str, descriptions: bool) -> list[str]:
     parts = [f"{indent}{name:<18} {str(ds.shape):<16} {str(ds.dtype):<12}"]
-    units = ds.attrs.get("units")
+    units = ds.attrs.get("reduced_units", ds.attrs.get("units"))   # layout 2: a, tau, Omega_1 are reduced units
     if units is not None:
         parts.append(f"[{units}]")
     if ds.attrs.get("CLASS") == b"DIMENSION_SCALE":

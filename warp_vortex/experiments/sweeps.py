@@ -662,14 +662,15 @@ def _point_label(sweep: Sweep, i: int) -> str:
     return f"point {i}" + (f" ({', '.join(parts)})" if parts else "")
 
 
-def _check_existing(attrs: dict, where: str, sweep: Sweep) -> None:
-    """Refuse to go on from results (root attributes ``attrs``, kept in ``where``) of another sweep."""
-    from ..io.results import CREATOR, LAYOUT_VERSION
+def _check_existing(attrs: dict, where: str, sweep: Sweep, complete: bool = False) -> None:
+    """Refuse to go on from results (root attributes ``attrs``, kept in ``where``) of another sweep, or to add
+    points to a file of an older layout (a ``complete`` one of the same sweep is accepted as it is)."""
+    from ..io.results import CREATOR, LAYOUT_VERSION, READABLE_LAYOUTS
 
     if attrs.get("creator") != CREATOR or "sweep_text" not in attrs:
         raise SweepError(f"{where} exists and is not a warp_vortex sweep results file; refusing to touch it")
     version = int(attrs.get("layout_version", -1))
-    if version != LAYOUT_VERSION:
+    if version not in READABLE_LAYOUTS:
         raise SweepError(f"{where} has layout_version {version}; this version writes {LAYOUT_VERSION}; "
                          "use a new output file")
     stored = attrs["sweep_text"]
@@ -680,6 +681,10 @@ def _check_existing(attrs: dict, where: str, sweep: Sweep) -> None:
         shown = "\n".join(diff[:12]) + ("\n..." if len(diff) > 12 else "")
         raise OtherSweepError(f"{where} was made by a different sweep text; refusing to resume or overwrite it "
                               f"(use another output file, or the sweep file it was made from):\n{shown}")
+    if version != LAYOUT_VERSION and not complete:
+        raise SweepError(f"{where} is an unfinished sweep of layout_version {version}; this version writes "
+                         f"layout_version {LAYOUT_VERSION} and does not add points to an older file: use a new output "
+                         "file (the finished points stay readable with open_results)")
 
 
 def _root_attributes(path: pathlib.Path) -> dict:
@@ -707,9 +712,10 @@ def _open_store(output: pathlib.Path, sweep: Sweep, dev: str):
         done = set(store.finished())
     elif output.exists():
         attrs = _root_attributes(output)
-        _check_existing(attrs, str(output), sweep)
-        store.remove()   # a leftover of a sweep that was packed
+        _check_existing(attrs, str(output), sweep, complete=True)
         done = set(_whole_file_points(output))
+        _check_existing(attrs, str(output), sweep, complete=not set(range(len(sweep))) - done)
+        store.remove()   # a leftover of a sweep that was packed
         if set(range(len(sweep))) - done:
             store.adopt()
     else:

@@ -1,18 +1,32 @@
 """Sweep results in HDF5: one file per sweep, one group per grid point, readable without this package.
 
-Every dataset carries ``units`` and ``description`` attributes, so a file
-can be understood with plain ``h5py`` (or ``h5dump``) alone.  Units follow
-the package: lengths in the sphere radius ``a``, reduced time
-``tau = Omega_1 t``, frequencies in ``Omega_1`` (the angular velocity of a
-lone sphere, ``1/R``); ``"1"`` marks a dimensionless number, ``"none"`` a
-label.  Groups and attributes keep their creation order.
+Every dataset carries a ``description`` and, unless it is a label, ``units``, so a file can be understood
+with plain ``h5py`` (or ``h5dump``) alone, and every axis of every dataset has an HDF5 dimension scale, so
+netCDF-4 tools, ``xarray.open_dataset(path, engine="h5netcdf", group="points/000017")`` and h5web open it.
+Groups and attributes keep their creation order.
 
-Layout (``layout_version = 1``)
+Units (CF conventions, layout 2).  ``units`` is a UDUNITS string: ``"1"`` for a dimensionless number,
+``"rad"`` for angles, ``"s"`` for wall times.  The package's scaled units are not UDUNITS units: lengths in
+the sphere radius ``a``, reduced time ``tau = Omega_1 t`` and frequencies in ``Omega_1`` (the angular
+velocity of a lone sphere, ``1/R``) are stored as ``units = "1"``, with the scale's short name in
+``reduced_units`` (``"a"``, ``"tau"``, ``"Omega_1"``, see :data:`~.attributes.REDUCED_UNITS`) and named at
+the end of ``description`` ("; in units of a (sphere radius)").  Labels (strings) carry no ``units``;
+``status`` is a CF flag variable (``flag_values``, ``flag_meanings``).  :meth:`Results.summary_units` gives
+the reduced units in both layouts.
+
+Layout version 1 (files before this change) differs only in its attributes and scales: ``units`` was free
+text (``"a (sphere radius)"``, ``"tau = Omega_1 t"``, ``"Omega_1"``, ``"radians"``, ``"none"`` for labels),
+only ``t`` and ``omega`` were dimension scales, and there were no ``ensemble``, ``sphere``, ``xyz``,
+``mode``, ``coordinate``, ``rate`` or root grid-axis datasets.  :func:`open_results` and ``warp-vortex show``
+read both; a sweep accepts a complete version-1 file of its text (computing nothing) and refuses to add
+points to an unfinished one.
+
+Layout (``layout_version = 2``)
 -------------------------------
 ::
 
     /                                 root attributes: provenance
-        layout_version       int      1 (this layout)
+        layout_version       int      2 (this layout; 1: see above)
         creator              str      "warp_vortex.results"
         warp_vortex_version  str      package version that created the file
         warp_version         str      NVIDIA Warp version
@@ -30,6 +44,8 @@ Layout (``layout_version = 1``)
         grid_shape           int[]    length of every axis (empty: a single point)
         sessions             str      JSON list, one entry per run that computed points: started,
                                       first_point, versions, device, device_name, git_revision
+    /radius, /stiffness, ...          (G_k,) one dataset per grid axis, named by its Scene field: its values,
+                                      a dimension scale (not attached to the points' datasets)
     /points                           group; attributes points_total, description
     /points/000017                    one grid point: flat row-major index over grid_axes, 6+ digits
         attributes                    (and description)
@@ -50,11 +66,14 @@ Layout (``layout_version = 1``)
                                       volatile: when and how long (VOLATILE_ATTRIBUTES)
           complete = True             written LAST, after every dataset below; a group without it is
                                       unfinished: readers skip it, a resumed sweep deletes and redoes it
-        t             (T,) float64          "tau = Omega_1 t"; HDF5 dimension scale named "tau"
-        positions     (T, E, N, 3) float64  "a (sphere radius)"; chunked, gzip level 4 + shuffle;
-                                            dims labelled t / ensemble / sphere / xyz, axis 0 scaled
-                                            by t; frame 0 is the initial state
-        status        (E,) int32            Status codes; attributes codes int[], names str[], meaning
+        t             (T,) float64          tau; dimension scale (HDF5 scale name "tau", netCDF dimension t)
+        ensemble      (E,) int64            0 .. E-1; dimension scale of every per-ensemble axis below
+        sphere        (N,) int64            0 .. N-1; dimension scale
+        xyz           (3,) str              "x", "y", "z"; dimension scale
+        positions     (T, E, N, 3) float64  a; chunked, gzip level 4 + shuffle; scaled (and labelled) by
+                                            t / ensemble / sphere / xyz; frame 0 is the initial state
+        status        (E,) int32            Status codes, a CF flag variable: flag_values, flag_meanings;
+                                            also codes int[], names str[], meaning
         fail_time     (E,) float64          tau of the failing step, NaN where OK
         min_distance  (E,) float64          smallest centre distance reached, a
         steps, rejected (E,) int64          steps taken / rejected per ensemble (if the engine says)
@@ -78,12 +97,15 @@ Layout (``layout_version = 1``)
             passings          int64    1        order changes along the ring ("passings")
         stability/    ("stability") the regular cluster of this scene; attributes method, tolerance,
                       count_i .. count_v, max_growth_rate (largest Re lambda but type i, Omega_1)
-            eigenvalues (2N,) complex128    Omega_1  sorted by type, then real and imaginary part
-            types       (2N,) S3            none     "i".."v" (Reichert & Stark's table)
-            modes       (2N, 2N) complex128 1        unit eigenvectors as columns, rows (delta rho, delta phi)
-            jacobian    (2N, 2N) float64    Omega_1
+            mode        (2N,) int64                  dimension scale: index of the eigenvalue
+            coordinate  (2N,) str                    dimension scale: "delta rho_1" .. "delta phi_N"
+            rate        (2N,) str                    dimension scale: "d delta rho_1/d tau" .. (Jacobian rows)
+            eigenvalues (mode,) complex128           Omega_1  sorted by type, then real and imaginary part
+            types       (mode,) S3                   label    "i".."v" (Reichert & Stark's table)
+            modes       (coordinate, mode) complex128  1      unit eigenvectors as columns
+            jacobian    (rate, coordinate) float64   Omega_1
         spectrum/     ("spectrum") of phi_p(tau) - <Omega> tau; attributes particle, window
-            omega (F,) float64 Omega_1 (dimension scale "omega"); a, b (F, E) float64 radians
+            omega (F,) float64 Omega_1 (dimension scale "omega"); a, b (omega, ensemble) float64 rad
 
 Writing: :func:`create_results` writes the root attributes into a new file; :func:`write_point` adds one
 finished point, setting ``complete`` last.  A sweep writes each point into a file of its own and keeps
@@ -100,6 +122,8 @@ Reading: :func:`open_results` gives a read-only :class:`Results` browser::
         traj = res.trajectory(3)       # lazy: traj.positions[:, 0] reads one ensemble
         res.trajectory(3).load()       # a warp_vortex.Trajectory in memory
         res.stability(3)               # dict: eigenvalues, types, modes, jacobian, counts
+        res.to_xarray()                # xarray.Dataset: (grid axes..., ensemble), grid values as coordinates
+        res.to_dataframe()             # pandas.DataFrame of summary(), units in df.attrs["units"]
 
 The browser opens the file without HDF5 file locking and never blocks a
 sweep that is still writing; it sees the points finished when it was opened
@@ -122,23 +146,27 @@ import numpy as np
 
 from ..checks import checked
 from ..provenance import provenance
-from .attributes import annotate, plain
+from .attributes import annotate, plain, reduced_units
 
 if TYPE_CHECKING:
     from ..analysis.linear_stability import Stability
     from ..engine.trajectory import Trajectory
     from ..model.scene import Scene
 
-LAYOUT_VERSION = 1
+LAYOUT_VERSION = 2
+READABLE_LAYOUTS = (1, 2)
+"""Layout versions :class:`Results` reads: 1 (free-text units, scales on t and omega only) and 2 (this one)."""
 CREATOR = "warp_vortex.results"
-"""The ``creator`` of every results file, layout version 1: a name of the format (files written before the
+"""The ``creator`` of every results file, every layout version: a name of the format (files written before the
 package moved into subpackages carry it too), not the path of this module."""
 POINTS = "points"
 INDEX_DIGITS = 6
 
-UNITS_TIME = "tau = Omega_1 t"
-UNITS_LENGTH = "a (sphere radius)"
+UNITS_TIME = "tau"
+UNITS_LENGTH = "a"
 UNITS_FREQUENCY = "Omega_1"
+"""The package's scaled units (:data:`~.attributes.REDUCED_UNITS`): stored as ``units = "1"`` with the scale in
+``reduced_units`` and ``description``."""
 
 VOLATILE_ATTRIBUTES = frozenset({"created", "sessions", "simulated_at", "written_at", "wall_time_s"})
 """Attributes that record when or how fast, not what: they differ between otherwise equal files."""
@@ -255,6 +283,40 @@ def str_array(values) -> np.ndarray:
     return np.array([str(v) for v in values], dtype=h5py.string_dtype())
 
 
+def _scale(g, name: str, data, units: str | None, description: str) -> h5py.Dataset:
+    """A coordinate dataset ``name`` in ``g`` made an HDF5 dimension scale (netCDF-4 dimension) of that name."""
+    ds = _dataset(g, name, data, units, description)
+    ds.make_scale(name)
+    return ds
+
+
+def _attach(ds: h5py.Dataset, *scales: h5py.Dataset) -> h5py.Dataset:
+    """Attach one scale per axis of ``ds`` and label the axis by the scale's name; returns ``ds``."""
+    if len(scales) != ds.ndim:
+        raise ValueError(f"{ds.name} has {ds.ndim} axes; {len(scales)} scales given")
+    for axis, scale in enumerate(scales):
+        if scale.shape != (ds.shape[axis],):
+            raise ValueError(f"scale {scale.name} {scale.shape} does not fit axis {axis} of {ds.name} {ds.shape}")
+        ds.dims[axis].attach_scale(scale)
+        ds.dims[axis].label = scale.name.rsplit("/", 1)[-1]
+    return ds
+
+
+def write_grid_axes(f: h5py.Group, grid_axes: Sequence) -> None:
+    """Write each grid axis ``(field, values)`` as a root dataset ``field`` made a dimension scale (layout 2)."""
+    from ..model.scene import Scene
+
+    units = {"radius": "a", "stiffness": "F_phi / R", "repulsion_strength": "F_phi a"}
+    known = {fld.name for fld in dataclasses.fields(Scene)}
+    for name, values in grid_axes:
+        if name not in known or name in f:
+            continue
+        values = list(values)
+        data = str_array(values) if any(isinstance(v, str) for v in values) else np.asarray(values)
+        _scale(f, name, data, units.get(name, "none" if data.dtype.kind in "OSU" else "1"),
+               f"grid axis {name}: the Scene field {name} of the points along this axis of grid_shape")
+
+
 def create_results(path: str | os.PathLike | h5py.File, sweep_text: str, *, device: str | None = None,
                    precision: str = "", integrator: str = "", grid_axes: Iterable[tuple[str, Sequence]] = (),
                    points_total: int = 1) -> None:
@@ -314,6 +376,7 @@ def create_results(path: str | os.PathLike | h5py.File, sweep_text: str, *, devi
     f.attrs["grid_axes"] = json.dumps(axes)
     f.attrs["grid_shape"] = np.array([len(v) for _, v in axes], dtype=np.int64)
     f.attrs["sessions"] = "[]"
+    write_grid_axes(f, axes)
     pts = f.create_group(POINTS, track_order=True)
     pts.attrs["points_total"] = int(points_total)
     pts.attrs["description"] = ("one group per grid point, named by its zero-padded index; a group is "
@@ -441,6 +504,9 @@ def write_point(file: h5py.File | str | os.PathLike, index: int, scene: Scene, t
     ts = _dataset(g, "t", t, UNITS_TIME, "reduced time tau = Omega_1 t of each frame "
                   "(Omega_1 = 1/R: angular velocity of a lone sphere)")
     ts.make_scale("tau")
+    ens = _scale(g, "ensemble", np.arange(e, dtype=np.int64), "1", "index of the ensemble (initial state)")
+    sph = _scale(g, "sphere", np.arange(scene.n, dtype=np.int64), "1", "index of the sphere")
+    xyz = _scale(g, "xyz", str_array("xyz"), None, "Cartesian component of a position")
     if compression == "gzip":
         comp = {"compression": "gzip", "compression_opts": 4, "shuffle": True}
     else:
@@ -449,14 +515,14 @@ def write_point(file: h5py.File | str | os.PathLike, index: int, scene: Scene, t
                   "sphere centres (x, y, z) of every frame, ensemble and sphere; axes (frame, ensemble, sphere, "
                   "xyz); z = 0; frame 0 is the initial state; a failed ensemble keeps its last valid state "
                   "from fail_time on", chunks=_positions_chunks(pos.shape), **comp)
-    ps.dims[0].attach_scale(ts)
-    for axis, label in enumerate(("t", "ensemble", "sphere", "xyz")):
-        ps.dims[axis].label = label
+    _attach(ps, ts, ens, sph, xyz)
     codes = list(Status)
     per_ensemble = [
-        ("status", np.asarray(traj.status, dtype=np.int32), "none",
-         "outcome of each ensemble as an int32 Status code (see attributes codes / names)",
-         {"codes": np.array([int(c) for c in codes], dtype=np.int32), "names": str_array(c.name for c in codes),
+        ("status", np.asarray(traj.status, dtype=np.int32), None,
+         "outcome of each ensemble as an int32 Status code (see attributes flag_values / flag_meanings)",
+         {"flag_values": np.array([int(c) for c in codes], dtype=np.int32),
+          "flag_meanings": " ".join(c.name for c in codes),
+          "codes": np.array([int(c) for c in codes], dtype=np.int32), "names": str_array(c.name for c in codes),
           "meaning": ", ".join(f"{int(c)} = {c.name}" for c in codes)}),
         ("fail_time", np.asarray(traj.fail_time, dtype=np.float64), "tau",
          "reduced time of the step at which the ensemble failed (see status); NaN where OK", None),
@@ -472,12 +538,12 @@ def write_point(file: h5py.File | str | os.PathLike, index: int, scene: Scene, t
                              "the adaptive controller's next trial step: simulate(..., first_step=next_step) "
                              "from the last frame continues the run as a longer one would have gone on", None))
     for key, data, units, desc, extra in per_ensemble:
-        _dataset(g, key, data, units, desc, extra).dims[0].label = "ensemble"
+        _attach(_dataset(g, key, data, units, desc, extra), ens)
 
     sg = g.create_group("summary", track_order=True)
     sg.attrs["description"] = "per-ensemble summaries, one (E,) dataset each, axis = ensemble"
     for key, (values, units, desc, extra) in stored.items():
-        _dataset(sg, key, values, units, desc, extra).dims[0].label = "ensemble"
+        _attach(_dataset(sg, key, values, units, desc, extra), ens)
 
     if stability is not None:
         _write_stability(g, stability)
@@ -509,18 +575,26 @@ def _write_stability(g, res) -> None:
     lam = np.asarray(res.eigenvalues, dtype=np.complex128)
     growth = lam.real[np.asarray(res.types) != "i"]
     sg.attrs["max_growth_rate"] = float(growth.max()) if growth.size else float("nan")
-    _dataset(sg, "eigenvalues", lam, UNITS_FREQUENCY,
-             "eigenvalues of the Jacobian (rates per unit tau), ordered by type (i..v), then by decreasing "
-             "real and imaginary part")
-    _dataset(sg, "types", np.asarray(res.types).astype("S3"), "none",
-             "mode type of each eigenvalue: i zero, ii real < 0, iii real > 0, iv complex Re < 0, v complex Re > 0",
-             {"allowed": str_array(TYPES)})
-    _dataset(sg, "modes", np.asarray(res.modes, dtype=np.complex128), "1",
-             "unit-norm eigenvectors as columns (same order as eigenvalues), rows (delta rho_1..N, "
-             "delta phi_1..N); largest component real and positive")
-    _dataset(sg, "jacobian", np.asarray(res.jacobian, dtype=np.float64), UNITS_FREQUENCY,
-             "Jacobian J[k, l] = d(rate_k)/d(coordinate_l) at the regular cluster, coordinates "
-             "(delta rho_1..N, delta phi_1..N)")
+    n2 = lam.size
+    mode = _scale(sg, "mode", np.arange(n2, dtype=np.int64), "1", "index of the eigenvalue (mode)")
+    half = n2 // 2
+    names = [f"rho_{i + 1}" for i in range(half)] + [f"phi_{i + 1}" for i in range(n2 - half)]
+    coord = _scale(sg, "coordinate", str_array(f"delta {c}" for c in names), None,
+                   "coordinate of the linearisation: delta rho_i = r_i/R - 1, delta phi_i")
+    rate = _scale(sg, "rate", str_array(f"d delta {c}/d tau" for c in names), None,
+                  "rate of change of each coordinate, d/dtau (rows of the Jacobian)")
+    _attach(_dataset(sg, "eigenvalues", lam, UNITS_FREQUENCY,
+                     "eigenvalues of the Jacobian (rates per unit tau), ordered by type (i..v), then by decreasing "
+                     "real and imaginary part"), mode)
+    _attach(_dataset(sg, "types", np.asarray(res.types).astype("S3"), "none",
+                     "mode type of each eigenvalue: i zero, ii real < 0, iii real > 0, iv complex Re < 0, "
+                     "v complex Re > 0", {"allowed": str_array(TYPES)}), mode)
+    _attach(_dataset(sg, "modes", np.asarray(res.modes, dtype=np.complex128), "1",
+                     "unit-norm eigenvectors as columns (same order as eigenvalues), rows (delta rho_1..N, "
+                     "delta phi_1..N); largest component real and positive"), coord, mode)
+    _attach(_dataset(sg, "jacobian", np.asarray(res.jacobian, dtype=np.float64), UNITS_FREQUENCY,
+                     "Jacobian J[k, l] = d(rate_k)/d(coordinate_l) at the regular cluster, coordinates "
+                     "(delta rho_1..N, delta phi_1..N)"), rate, coord)
 
 
 def _write_spectrum(g, omega, a, b, attrs=None) -> None:
@@ -533,11 +607,9 @@ def _write_spectrum(g, omega, a, b, attrs=None) -> None:
                   "angular frequency of each bin, per unit tau")
     om.make_scale("omega")
     for key, data, what in (("a", a, "cosine"), ("b", b, "sine")):
-        ds = _dataset(sg, key, np.asarray(data, dtype=np.float64), "radians",
-                      f"{what} coefficients per frequency bin and ensemble, axes (omega, ensemble)")
-        ds.dims[0].attach_scale(om)
-        ds.dims[0].label = "omega"
-        ds.dims[1].label = "ensemble"
+        _attach(_dataset(sg, key, np.asarray(data, dtype=np.float64), "rad",
+                         f"{what} coefficients per frequency bin and ensemble, axes (omega, ensemble)"),
+                om, g["ensemble"])
 
 
 # --------------------------------------------------------------------------- reading
@@ -902,7 +974,7 @@ class Results:
         units.update(radius="a", mobility="none", precision="none", repulsion_strength="F_phi a")
         for i in self.points()[:1]:
             for key, ds in self.group(i).get("summary", {}).items():
-                units[key] = plain(ds.attrs["units"])
+                units[key] = reduced_units(ds)
         return units
 
     def summary(self) -> np.ndarray:
@@ -975,6 +1047,157 @@ class Results:
                 out[k][sl] = v
             pos += size
         return out
+
+    # tables for pandas and xarray
+    def to_dataframe(self):
+        """Return :meth:`summary` as a pandas DataFrame, one row per (point, ensemble).
+
+        Needs pandas (``pip install "warp_vortex[xarray]"``).
+
+        Returns
+        -------
+        pandas.DataFrame
+            The columns of :meth:`summary` (strings as ``str``); ``df.attrs["units"]`` maps every column to
+            its units (:meth:`summary_units`), ``df.attrs["path"]`` is the file.
+
+        Examples
+        --------
+        >>> import warp_vortex as wv
+        >>> from warp_vortex.io.results import create_results, write_point
+        >>> scene = wv.Scene(3, 10.0, 10.0)
+        >>> traj = wv.simulate(scene, wv.perturbed_clusters(scene, 2, 0.01), 10.0, dt=0.05, record_every=20)
+        >>> create_results("out.h5", "a note in place of the sweep text")
+        >>> write_point("out.h5", 0, scene, traj, {"mean_frequency": wv.mean_frequency(traj)})
+        '000000'
+        >>> with wv.open_results("out.h5") as res:
+        ...     df = res.to_dataframe()
+        >>> list(df["ensemble"]), df.attrs["units"]["mean_frequency"]
+        ([0, 1], 'Omega_1')
+        """
+        pd = _optional("pandas")
+        table = self.summary()
+        df = pd.DataFrame({name: table[name] for name in table.dtype.names})
+        units = self.summary_units()
+        df.attrs["units"] = {name: units.get(name, "none") for name in table.dtype.names}
+        df.attrs["path"] = self.path
+        return df
+
+    def to_xarray(self, trajectories: bool = False):
+        """Return the whole sweep as one xarray Dataset over the grid axes and the ensembles.
+
+        Every per-ensemble dataset of the points (status, fail_time, min_distance, steps, rejected, the
+        summaries) becomes a variable of dimensions (grid axes..., ``ensemble``); the grid parameters are
+        coordinates (``point`` holds the flat index).  Points not finished, and ensembles a point lacks, are
+        NaN / -1 / False / ``""``; ``complete`` says which points are finished.  Units and descriptions are
+        the datasets' attributes (``units`` in UDUNITS, ``reduced_units`` naming the scale).  Needs xarray
+        (``pip install "warp_vortex[xarray]"``).
+
+        Parameters
+        ----------
+        trajectories : bool, default False
+            Also ``positions`` (grid axes..., t, ensemble, sphere, xyz), read into memory; only where every
+            finished point has the same frame times and N (a ValueError otherwise).
+
+        Returns
+        -------
+        xarray.Dataset
+            The sweep; the root attributes (provenance) as its attributes.
+
+        Examples
+        --------
+        >>> import warp_vortex as wv
+        >>> from warp_vortex.io.results import create_results, write_point
+        >>> scene = wv.Scene(3, 10.0, 10.0)
+        >>> traj = wv.simulate(scene, wv.perturbed_clusters(scene, 2, 0.01), 10.0, dt=0.05, record_every=20)
+        >>> create_results("out.h5", "a note in place of the sweep text", grid_axes=[("radius", [10.0])])
+        >>> write_point("out.h5", 0, scene, traj, {"mean_frequency": wv.mean_frequency(traj)}, grid_index=[0])
+        '000000'
+        >>> with wv.open_results("out.h5") as res:
+        ...     ds = res.to_xarray()
+        >>> ds["mean_frequency"].dims, ds["mean_frequency"].attrs["reduced_units"]
+        (('radius', 'ensemble'), 'Omega_1')
+        """
+        xr = _optional("xarray")
+        prov = self.provenance
+        axes = [(str(name), list(values)) for name, values in prov.get("grid_axes", [])]
+        shape = tuple(len(v) for _, v in axes)
+        dims = tuple(name for name, _ in axes)
+        done = self.points()
+        groups = {i: self.group(i) for i in done}
+        ens = max([g["status"].shape[0] for g in groups.values()] or [0])
+        fields: dict[str, tuple[h5py.Dataset, np.dtype]] = {}
+        for g in groups.values():
+            for key in ("status", "fail_time", "min_distance", "steps", "rejected", "next_step"):
+                if key in g and key not in fields:
+                    fields[key] = (g[key], g[key].dtype)
+            for key, ds in g.get("summary", {}).items():
+                if key not in fields:
+                    fields[key] = (ds, np.dtype(object) if ds.dtype.kind in "SO" else ds.dtype)
+        total = int(np.prod(shape)) if shape else 1
+
+        def empty(dtype, extra=()):
+            kind = dtype.kind
+            fill = np.nan if kind in "fc" else (-1 if kind in "iu" else (False if kind == "b" else ""))
+            return np.full((total, *extra), fill, dtype=dtype)
+
+        data = {key: empty(dtype, (ens,)) for key, (_, dtype) in fields.items()}
+        complete = np.zeros(total, dtype=bool)
+        for i, g in groups.items():
+            if i >= total:
+                continue
+            complete[i] = True
+            for key in data:
+                ds = g[key] if key in g and key in ("status", "fail_time", "min_distance", "steps", "rejected",
+                                                     "next_step") else g.get("summary", {}).get(key)
+                if ds is None:
+                    continue
+                v = ds[()]
+                if v.dtype.kind == "S":
+                    v = np.char.decode(v, "utf-8").astype(object)
+                data[key][i, :v.shape[0]] = v
+        out = xr.Dataset(coords={"ensemble": ("ensemble", np.arange(ens, dtype=np.int64),
+                                              {"units": "1", "description": "index of the ensemble"})})
+        for name, values in axes:
+            out.coords[name] = (name, np.asarray(values, dtype=object if any(isinstance(v, str) for v in values)
+                                                 else None), {"description": f"grid axis: the Scene field {name}"})
+        out.coords["point"] = (dims, np.arange(total, dtype=np.int64).reshape(shape),
+                               {"description": "flat row-major index of the grid point (its group name)"})
+        out["complete"] = (dims, complete.reshape(shape), {"description": "whether the point is finished"})
+        skip = {"DIMENSION_LIST", "REFERENCE_LIST", "DIMENSION_LABELS", "CLASS", "NAME"}
+        for key, (ds, _) in fields.items():
+            attrs = {k: plain(v) for k, v in ds.attrs.items() if k not in skip}
+            out[key] = ((*dims, "ensemble"), data[key].reshape(*shape, ens), attrs)
+        if trajectories and groups:
+            first = next(iter(groups.values()))
+            t = first["t"][()]
+            if any(g["t"].shape != t.shape or not np.array_equal(g["t"][()], t)
+                   or g["positions"].shape[2] != first["positions"].shape[2] for g in groups.values()):
+                raise ValueError(f"the points of {self.path} differ in frame times or N: read their "
+                                 "trajectories one by one (Results.trajectory)")
+            pos = np.full((total, t.size, ens, first["positions"].shape[2], 3), np.nan)
+            for i, g in groups.items():
+                if i < total:
+                    pos[i, :, :g["positions"].shape[1]] = g["positions"][()]
+            out.coords["t"] = ("t", t, {k: plain(v) for k, v in first["t"].attrs.items() if k not in skip})
+            out.coords["sphere"] = ("sphere", np.arange(pos.shape[3], dtype=np.int64), {"units": "1"})
+            out.coords["xyz"] = ("xyz", np.array(list("xyz"), dtype=object))
+            out["positions"] = ((*dims, "t", "ensemble", "sphere", "xyz"), pos.reshape(*shape, *pos.shape[1:]),
+                                {k: plain(v) for k, v in first["positions"].attrs.items() if k not in skip})
+        out.attrs.update({k: (json.dumps(v) if isinstance(v, (list, dict)) else v) for k, v in prov.items()
+                          if isinstance(v, (str, int, float, bool, list, dict))})
+        out.attrs["path"] = self.path
+        return out
+
+
+def _optional(module: str):
+    """Import an optional dependency, or an ImportError saying how to install it."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as err:
+        raise ImportError(f"{module} is needed for this (pip install \".[xarray]\" or "
+                          f"pip install xarray h5netcdf pandas): {err}") from None
 
 
 def open_results(path: str | os.PathLike) -> Results:

@@ -23,6 +23,7 @@ The writer holds ``OUT.h5``'s lock (:func:`~.durable.exclusive`) while it uses t
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import pathlib
 import shutil
@@ -31,7 +32,7 @@ from collections.abc import Callable
 import h5py
 
 from .durable import remove_partials, written_h5
-from .results import POINTS, is_complete, point_name
+from .results import POINTS, is_complete, point_name, write_grid_axes
 
 INDEX_ATTRIBUTE = "points_stored_in"
 """Root attribute of an index file: the directory (relative to the file) that holds its points."""
@@ -56,22 +57,30 @@ def copy_group(source: h5py.Group, parent: h5py.Group, name: str) -> h5py.Group:
     dimension scales included.
 
     HDF5's object copy keeps a dataset's ``DIMENSION_LIST`` as references into the source file, which dangle
-    in the copy; the scales and their attachments are made anew from the source's.
+    in the copy; the scales and their attachments are made anew from the source's.  A scale may sit anywhere in
+    the copied subtree (layout 2 attaches a point's ``ensemble`` to the datasets of its ``summary`` group); one
+    outside it is refused (``ValueError``), as the copy could not stand alone.
 
     Returns
     -------
     h5py.Group
         The copy.
     """
-    parent.copy(source, name)
-    copy = parent[name]
     datasets = []
     source.visititems(lambda key, item: datasets.append(key) if isinstance(item, h5py.Dataset) else None)
+    prefix = source.name.rstrip("/") + "/"
+    for key in datasets:
+        for axis, dim in enumerate(source[key].dims):
+            for scale in dim.values():
+                if not scale.name.startswith(prefix):
+                    raise ValueError(f"{source[key].name} axis {axis} is scaled by {scale.name}, outside the copied "
+                                     f"group {source.name}")
+    parent.copy(source, name)
+    copy = parent[name]
     for key in datasets:
         for attr in _DS_ATTRIBUTES:
             if attr in copy[key].attrs:
                 del copy[key].attrs[attr]
-    prefix = source.name.rstrip("/") + "/"
     for key in datasets:
         if h5py.h5ds.is_scale(source[key].id):
             copy[key].make_scale(h5py.h5ds.get_scale_name(source[key].id).decode())
@@ -190,6 +199,8 @@ class SweepStore:
     def _points_into(self, f: h5py.File, place: Callable[[h5py.Group, str, str, str], None]) -> None:
         with h5py.File(self.header, "r", locking=False) as src:
             f.attrs.update(dict(src.attrs))
+            if int(src.attrs.get("layout_version", 1)) >= 2:
+                write_grid_axes(f, json.loads(src.attrs.get("grid_axes", "[]")))
             group = f.create_group(POINTS, track_order=True)
             group.attrs.update(dict(src[POINTS].attrs))
         for index, (path, inside) in self.finished().items():
