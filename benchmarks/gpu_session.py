@@ -216,7 +216,51 @@ def readme(out: str) -> None:
         bench(out, *args)
 
 
+MEMORY_RUNS = ((3, 100_000, "rk4", "float64"), (3, 1_000_000, "rk4", "float32"), (8, 100_000, "rk45", "float64"),
+               (32, 20_000, "rk45", "float64"))
+"""(N, E, method, precision) of the device-memory check."""
+
+
+def memory(out: str) -> None:
+    """The device part of :func:`warp_vortex.engine.memory.memory_estimate` against the memory pool's high-water
+    mark of the same run (``wp.get_mempool_used_mem_high``), and E = 1e9 refused before any allocation."""
+    import warp as wp
+
+    from warp_vortex.engine.memory import InsufficientMemoryError, memory_estimate, require_memory
+
+    rows = []
+    for n, e, method, precision in MEMORY_RUNS:
+        scene = wv.Scene(n, 10.0 * n / 3, 10.0, precision=precision)
+        x0 = wv.perturbed_clusters(scene, e, 0.01, seed=0)
+        estimate = memory_estimate(scene, e, 2.0, None, method, 10, 0.0, DEVICE)
+        wp.synchronize()
+        base = wp.get_mempool_used_mem_current(DEVICE)
+        wp.set_mempool_release_threshold(DEVICE, 1 << 40)
+        before_high = wp.get_mempool_used_mem_high(DEVICE)
+        wv.simulate(scene, x0, 2.0, integrator=method, record_every=10, device=DEVICE)
+        wp.synchronize()
+        high = wp.get_mempool_used_mem_high(DEVICE)
+        rows.append({"n": n, "ensembles": e, "method": method, "precision": precision,
+                     "estimate_device_bytes": estimate.device_bytes, "pool_high_bytes": int(high),
+                     "pool_high_before": int(before_high), "pool_base": int(base),
+                     "ratio": estimate.device_bytes / max(1, high - base)})
+        print(json.dumps(rows[-1]), flush=True)
+    start = time.perf_counter()
+    try:
+        require_memory(memory_estimate(wv.Scene(3, 10.0, 10.0), 10**9, 20.0, None, "rk4", 10, 0.0, DEVICE))
+        refused = None
+    except InsufficientMemoryError as err:
+        refused = str(err)
+    rows.append({"refusal_1e9": refused, "refusal_s": time.perf_counter() - start,
+                 "free_bytes": int(wp.get_device(DEVICE).free_memory), "device": wp.get_device(DEVICE).name,
+                 **record_header(DEVICE, 1)})
+    print(json.dumps(rows[-1], default=str), flush=True)
+    with open(os.path.join(out, "memory.json"), "w") as f:
+        json.dump(rows, f, indent=1, default=str)
+
+
 if __name__ == "__main__":
     out, part = sys.argv[1], sys.argv[2]
-    parts = {"check": check, "accuracy": accuracy, "bench": bench, "ab": ab, "readme": readme, "split": split}
+    parts = {"check": check, "accuracy": accuracy, "bench": bench, "ab": ab, "readme": readme, "split": split,
+             "memory": memory}
     parts[part](out, *sys.argv[3:])

@@ -10,7 +10,7 @@ EXAMPLES = pathlib.Path(__file__).resolve().parents[1] / "examples"
 
 def test_every_example_is_here():
     assert sorted(p.name for p in EXAMPLES.glob("*.ipynb")) == [
-        "01_limit_cycle.ipynb", "03_linear_stability.ipynb"]
+        "01_limit_cycle.ipynb", "02_sweep_xarray.ipynb", "03_linear_stability.ipynb"]
 
 
 @pytest.mark.parametrize("name", sorted(p.name for p in EXAMPLES.glob("*.ipynb")))
