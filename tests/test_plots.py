@@ -130,14 +130,16 @@ def test_unknown_figure_names_the_allowed_ones(files, tmp_path):
 
 
 def test_missing_analysis_is_a_clear_error(files, tmp_path):
-    with pytest.raises(plots.PlotError, match="'spectrum'"):
+    with pytest.raises(plots.PlotError, match="'characteristic_frequency'"):
+        plots.plot(files["mode"], "omega-star", tmp_path / "x.png")
+    with pytest.raises(plots.PlotError, match="figure 'spectrum' needs at least 8 frames"):   # none stored: computed
         plots.plot(files["mode"], "spectrum", tmp_path / "x.png")
     with pytest.raises(plots.PlotError, match="no results file"):
         plots.plot(tmp_path / "none.h5", "spectrum", tmp_path / "x.png")
 
 
 @pytest.mark.parametrize("output, dpi, message", [("missing/x.png", 100, "directory .*missing does not exist"),
-                                                  ("x.txt", 100, "must end in .png"),
+                                                  ("x.txt", 100, r"must end in one of \.png, \.pdf, \.svg"),
                                                   ("x.png", 0, "dpi = 0 is invalid")])
 def test_bad_output_or_dpi_is_refused_before_anything_is_written(files, tmp_path, output, dpi, message):
     with pytest.raises(plots.PlotError, match=message):

@@ -430,6 +430,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sweep_commands.add_commands(sub)
     experiment_commands.add_plot(sub)
+    experiment_commands.add_animate(sub)
     experiment_commands.add_study(sub)
 
     bench = sub.add_parser("bench", help="measure ensemble-steps per second of the RK4 step and velocity kernel",

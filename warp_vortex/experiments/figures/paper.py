@@ -1,4 +1,4 @@
-"""Figures of Reichert & Stark (2004) drawn from sweep results files.
+"""Figures of Reichert & Stark (2004) drawn from results files (sweeps, ``run -o``, ``cycle -o``).
 
 Every figure is built from one HDF5 file written by :func:`warp_vortex.experiments.sweeps.run_sweep`
 (the sweep files ``sweeps/fig_*.toml`` make them; their headers give the commands)::
@@ -42,16 +42,10 @@ functions, and only its Agg canvas is used (no pyplot, no global state).
 from __future__ import annotations
 
 import math
-import os
-import pathlib
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..io.files import check_output
-
-if TYPE_CHECKING:
-    from matplotlib.figure import Figure
+from .common import DEFAULT_DPI, PlotError, choose_run, draw_ring, render, ring_angles, rotate
 
 TWO_PI = 2.0 * math.pi
 
@@ -64,12 +58,9 @@ DEFAULT_SIZES = {
     "cluster-frequencies": (1400, 600),
     "limit-cycle-velocity": (1000, 750),
     "four-spheres": (1800, None),   # height: 300 px per row + 60
+    "clusters": (1500, 380),
+    "drafting": (1800, 420),
 }
-DEFAULT_DPI = 100
-
-
-class PlotError(ValueError):
-    """A figure that cannot be drawn from the given file (unknown name, missing analysis, ...)."""
 
 
 # --------------------------------------------------------------------------- helpers
@@ -91,10 +82,8 @@ def _points(res, need: str | None = None, figure: str = "") -> list[tuple[int, o
     out = []
     for i in res.points():
         g = res.group(i)
-        if need is not None:
-            analyses = [a.decode() if isinstance(a, bytes) else str(a) for a in g.attrs.get("analyses", [])]
-            if need not in analyses:
-                continue
+        if need is not None and not _holds(g, need):
+            continue
         out.append((i, res.scene(i), g))
     if not out:
         what = f" with the analysis {need!r}" if need else ""
@@ -105,10 +94,23 @@ def _points(res, need: str | None = None, figure: str = "") -> list[tuple[int, o
     return out
 
 
+STORED_AS = {"stability": "stability", "spectrum": "spectrum", "limit_cycle": "summary/limit_cycle",
+             "mean_frequency": "summary/mean_frequency", "characteristic_frequency": "summary/omega_star"}
+"""Analysis -> what it stores in a point: a point holds the analysis where it lists it in its ``analyses``
+attribute or holds this (``cycle -o`` files store their numbers without listing analyses)."""
+
+
+def _holds(group, need: str) -> bool:
+    analyses = [a.decode() if isinstance(a, bytes) else str(a) for a in group.attrs.get("analyses", [])]
+    return need in analyses or (need in STORED_AS and STORED_AS[need] in group)
+
+
 def _analyses(res) -> str:
     names = set()
     for i in res.points():
-        for a in res.group(i).attrs.get("analyses", []):
+        g = res.group(i)
+        names |= {a for a in STORED_AS if _holds(g, a)}
+        for a in g.attrs.get("analyses", []):
             names.add(a.decode() if isinstance(a, bytes) else str(a))
     return ", ".join(sorted(names)) or "none"
 
@@ -254,7 +256,7 @@ def mode_theory(scene, eigenvalue, mode_vector, amplitude: float, phase: float, 
 
 
 def _fig_unstable_mode(res, fig):
-    from ..analysis.linear_stability import co_rotating_coordinates
+    from ...analysis.linear_stability import co_rotating_coordinates
 
     pts = [p for p in _points(res, "stability", "unstable-mode") if _attr(p[2], "perturbation") == "mode"]
     if not pts:
@@ -313,8 +315,8 @@ def _fig_unstable_mode(res, fig):
 # --------------------------------------------------------------------------- 3. dynamic transition
 
 def _transition_data(res, i, scene, g):
-    from ..analysis import angle
-    from ..device.evaluate import regular_frequency
+    from ...analysis import angle
+    from ...device.evaluate import regular_frequency
 
     e = _pick_ensemble(g, earliest=True)
     traj = res.trajectory(i).load()
@@ -416,9 +418,10 @@ def _fig_dynamic_transition(res, fig):
     axes[1, 1].legend(fontsize=8, loc="upper left")
     if stiff is weak:
         axes[1, 1].set_title(axes[1, 1].get_title() + " (the file holds one stiffness only)", fontsize=10)
+    amplitude = _attr(weak[2], "amplitude")
+    start = f", random start amplitude {float(amplitude):g}" if amplitude is not None else ""
     fig.suptitle("Dynamic transition from the unstable linear mode to the periodic limit cycle "
-                 f"(N = {weak[1].n}, sphere 0, random start amplitude {float(_attr(weak[2], 'amplitude')):g})",
-                 fontsize=12)
+                 f"(N = {weak[1].n}, sphere 0{start})", fontsize=12)
     return fig
 
 
@@ -517,7 +520,7 @@ def _fig_omega_star(res, fig):
 # --------------------------------------------------------------------------- 6. cluster frequencies
 
 def _fig_cluster_frequencies(res, fig):
-    from ..device.evaluate import regular_frequency
+    from ...device.evaluate import regular_frequency
 
     pts = _points(res, "mean_frequency", "cluster-frequencies")
     by_r = {}
@@ -567,7 +570,7 @@ def _fig_cluster_frequencies(res, fig):
 
 def velocity_table(res, pts):
     """Per point: (R, K, <Omega> mean, velocity min, velocity max, periodic ensembles) from the trajectories."""
-    from ..analysis import limit_cycle
+    from ...analysis import limit_cycle
 
     rows = []
     for i, scene, g in pts:
@@ -585,8 +588,8 @@ def velocity_table(res, pts):
 
 
 def _fig_limit_cycle_velocity(res, fig):
-    from ..device.evaluate import regular_frequency
-    from ..model.scene import Scene
+    from ...device.evaluate import regular_frequency
+    from ...model.scene import Scene
 
     pts = _points(res, "limit_cycle", "limit-cycle-velocity")
     rows = velocity_table(res, pts)
@@ -625,7 +628,7 @@ def _fig_limit_cycle_velocity(res, fig):
 # --------------------------------------------------------------------------- 8. four spheres
 
 def _snapshots(res, i, scene, g, count):
-    from ..analysis import angle, limit_cycle
+    from ...analysis import angle, limit_cycle
 
     traj = res.trajectory(i).load()
     t = traj.t
@@ -711,112 +714,220 @@ def _fig_four_spheres(res, fig, columns: int = 8):
     return fig
 
 
-# --------------------------------------------------------------------------- registry and API
+# --------------------------------------------------------------------------- fig. 2: regular clusters
 
-FIGURES = {
+CLUSTER_SIZES = (2, 3, 4, 5, 6)
+"""The N of the regular clusters drawn by default (fig:clusters)."""
+
+
+def _fig_clusters(res, fig, ns=CLUSTER_SIZES, radius: float | None = None, frequencies: bool = True):
+    from ...model.scene import Scene, regular_cluster
+
+    base = None
+    if res is not None:
+        pts = res.points()
+        if not pts:
+            raise PlotError(f"figure 'clusters' takes R/a and the mobility from a finished point of {res.path}; "
+                            "it holds none (or draw it without a file)")
+        base = res.scene(pts[0])
+    r = float(radius if radius is not None else (base.radius if base is not None else 10.0))
+    stiffness = base.stiffness if base is not None else 10.0
+    mobility = base.mobility if base is not None else "rpy"
+    axes = fig.subplots(1, len(ns), squeeze=False)[0]
+    for ax, n in zip(axes, ns):
+        scene = Scene(int(n), r, stiffness, mobility=mobility)
+        pos = regular_cluster(scene)
+        draw_ring(ax, scene, (pos[:, 0], pos[:, 1]))
+        for j in range(scene.n):   # the drive: every sphere moves along the ring (increasing phi)
+            ph = TWO_PI * j / scene.n
+            ax.annotate("", xy=(pos[j, 0] - 2.5 * math.sin(ph), pos[j, 1] + 2.5 * math.cos(ph)),
+                        xytext=(pos[j, 0], pos[j, 1]), arrowprops=dict(arrowstyle="->", color="0.3", lw=0.8))
+        title = f"N = {scene.n}"
+        if frequencies:
+            from ...device.evaluate import regular_frequency
+
+            title += f": $\\Omega_{{{scene.n}}}$ = {regular_frequency(scene):.4f} $\\Omega_1$"
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("x / a", fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[0].set_ylabel("y / a", fontsize=8)
+    fig.suptitle(f"Regular N-sphere clusters (fig. 2): equally spaced on the ring R/a = {r:g}, "
+                 f"r_i = R, $\\phi_i = 2\\pi i/N$; they rotate rigidly at $\\Omega_N$ ({mobility.upper()})",
+                 fontsize=11)
+    return fig
+
+
+def clusters_figure(results=None, ns=CLUSTER_SIZES, radius: float | None = None, frequencies: bool = True,
+                    width: int = 1500, height: int = 380, dpi: int = DEFAULT_DPI, style: str | None = None):
+    """Draw the paper's figure 2: the regular N-sphere clusters, to scale, on the ring.
+
+    Each panel shows ``warp_vortex.regular_cluster`` of one N (spheres of radius ``a`` at ``phi_i = 2 pi i / N``),
+    the trap circle and the direction of the drive.
+
+    Parameters
+    ----------
+    results : str, os.PathLike, Results or None, default None
+        A results file (or an open one) whose first point gives R/a, K and the mobility; None: R/a = 10, RPY.
+    ns : sequence of int, default CLUSTER_SIZES
+        The numbers of spheres, one panel each.
+    radius : float or None, default None
+        Ring radius R/a (None: the file's, else 10).
+    frequencies : bool, default True
+        Give Omega_N / Omega_1 (:func:`warp_vortex.regular_frequency`) in the titles.
+    width : int, default 1500
+        Pixels at ``dpi``.
+    height : int, default 380
+        Pixels at ``dpi``.
+    dpi : int, default DEFAULT_DPI
+        Dots per inch.
+    style : {None, "paper", "talk"}, default None
+        A preset of :data:`~warp_vortex.experiments.figures.STYLES`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes per N; each holds the N circles (``ax.patches``) of the spheres.
+
+    Examples
+    --------
+    >>> from warp_vortex.experiments.figures import clusters_figure
+    >>> fig = clusters_figure(ns=(2, 3), frequencies=False)
+    >>> [len(ax.patches) for ax in fig.axes]
+    [2, 3]
+    """
+    return render(_fig_clusters, results, (width, height), dpi, style, ns=tuple(ns), radius=radius,
+                  frequencies=frequencies)
+
+
+# --------------------------------------------------------------------------- fig. 5: drafting
+
+def _fig_drafting(res, fig, point=None, ensemble=None, count: int = 8):
+    from ...analysis import limit_cycle
+
+    if count < 2:
+        raise PlotError(f"count = {count!r} is invalid: the drafting figure needs at least 2 snapshots")
+    i, scene, g, e = choose_run(res, point, ensemble, "drafting")
+    t = g["t"][()]
+    pos = g["positions"][:, e]
+    period = _summary(g, "period")
+    freq = _summary(g, "cycle_frequency")
+    lc = _summary(g, "limit_cycle")
+    period = float(period[e]) if period is not None else float("nan")
+    freq = float(freq[e]) if freq is not None else float("nan")
+    periodic = bool(lc[e]) if lc is not None else False
+    source = "stored"
+    if not (periodic and np.isfinite(period) and np.isfinite(freq)):
+        traj = res.trajectory(i).load()
+        lo, hi = _window(g, "limit_cycle", t)
+        cyc = limit_cycle(traj, lo, hi, tolerance=_tolerance(g, default=1e-2))
+        periodic, period, freq = bool(cyc.periodic[e]), float(cyc.period[e]), float(cyc.mean_frequency[e])
+        source = "computed"
+    if not periodic or not np.isfinite(period):
+        raise PlotError(f"figure 'drafting' needs a periodic limit cycle: ensemble {e} of point {i} in {res.path} "
+                        "is not periodic (run `warp-vortex cycle -o` into the limit cycle)")
+    if t[-1] - t[0] < period:
+        raise PlotError(f"figure 'drafting' needs one period ({period:g} tau) of frames; point {i} of {res.path} "
+                        f"holds [{t[0]:g}, {t[-1]:g}]")
+    t0 = float(t[-1] - period)
+    times = t0 + period * np.arange(count) / count
+    idx = np.clip(np.searchsorted(t, times), 0, len(t) - 1)
+    phi = ring_angles(pos)
+    k0 = int(idx[0])
+    ref = float(np.mean(phi[k0]))
+    angles = 0.5 * math.pi - ref - freq * (t[idx] - t[k0])        # the co-moving frame: cluster at the top
+    x, y = rotate(pos[idx], angles)
+    spread = float(np.abs(np.arctan2(x, y)).max())        # angle from the top
+    if spread < 1.0:                                       # a compact cluster: zoom on it
+        half = max(4.0, float(np.abs(x).max()) + 1.5)
+        hy = max(3.0, float(np.abs(y - scene.radius).max()) + 1.5)
+        th = np.linspace(0.5 * math.pi - 1.3 * half / scene.radius, 0.5 * math.pi + 1.3 * half / scene.radius, 200)
+    else:                                                  # spread over the ring: all of it
+        half = hy = scene.radius + 2.0
+        th = np.linspace(0.0, TWO_PI, 400)
+    yc = scene.radius if spread < 1.0 else 0.0
+    axes = fig.subplots(1, count, squeeze=False)[0]
+    shades = ["#1f3b73", "#4f7cc4", "#c8873a", "#9dbbe8", "#f0c987", "#6b4c9a"]
+    for c, ax in enumerate(axes):
+        ax.plot(scene.radius * np.cos(th), scene.radius * np.sin(th), ":", color="0.5", lw=0.8)
+        from matplotlib.patches import Circle
+
+        for j in range(scene.n):
+            ax.add_patch(Circle((x[c, j], y[c, j]), 1.0, facecolor=shades[j % len(shades)], edgecolor="k", lw=0.8))
+            ax.text(x[c, j], y[c, j], str(j), ha="center", va="center", fontsize=8, color="w")
+        ax.annotate("", xy=(-half + 0.6, yc - hy + 0.8), xytext=(-half + 3.0, yc - hy + 0.8),
+                    arrowprops=dict(arrowstyle="->", color="0.3", lw=0.8))
+        ax.set_xlim(-half, half)
+        ax.set_ylim(yc - hy, yc + hy)
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_title(f"$\\tau_0$ + {c}/{count} P", fontsize=9)
+        ax.set_xlabel("x / a", fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[0].set_ylabel("y / a", fontsize=8)
+    fig.suptitle(f"Drafting mechanism of the limit cycle (fig. 5), {_scene_label(scene)}, ensemble {e}: one period "
+                 f"P = {period:.3f} $\\tau$ ({source}) in the frame co-moving at $\\langle\\Omega\\rangle$ = "
+                 f"{freq:.4f} $\\Omega_1$, $\\tau_0$ = {t0:.1f}\na close pair moves faster than a lone sphere, "
+                 "catches up with the third, forms a triplet, and the front two escape as a new pair "
+                 "(arrow: direction of motion at the top; mean angle at the top)", fontsize=10)
+    fig.snapshot_times = t[idx]
+    fig.frame_angles = angles
+    fig.run = (i, e)
+    return fig
+
+
+def drafting_figure(results, point: int | None = None, ensemble: int | None = None, count: int = 8,
+                    width: int = 1800, height: int = 420, dpi: int = DEFAULT_DPI, style: str | None = None):
+    """Draw the paper's figure 5: snapshots of one period of the limit cycle in the co-moving frame.
+
+    The frames are the last period ``P`` of the stored run (the stored ``period`` and ``cycle_frequency``
+    of a ``cycle -o`` file, else :func:`warp_vortex.limit_cycle` of the trajectory), each turned by
+    ``pi/2 - Phi(tau_0) - <Omega> (tau - tau_0)`` so that the cluster stays at the top of the ring.
+
+    Parameters
+    ----------
+    results : str, os.PathLike or Results
+        A results file with trajectories in the limit cycle (``warp-vortex cycle -o``, a sweep).
+    point : int or None, default None
+        The point (None: the first finished one).
+    ensemble : int or None, default None
+        The ensemble (None: the first periodic one).
+    count : int, default 8
+        Snapshots over the period, ``>= 2``.
+    width : int, default 1800
+        Pixels at ``dpi``.
+    height : int, default 420
+        Pixels at ``dpi``.
+    dpi : int, default DEFAULT_DPI
+        Dots per inch.
+    style : {None, "paper", "talk"}, default None
+        A preset of :data:`~warp_vortex.experiments.figures.STYLES`.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes per snapshot; ``fig.snapshot_times`` (tau of each) and ``fig.frame_angles`` (the turn of each,
+        radians) give what was drawn.
+    """
+    return render(_fig_drafting, results, (width, height), dpi, style, point=point, ensemble=ensemble, count=count)
+
+
+PAPER_FIGURES = {
+    "clusters": (_fig_clusters, "the regular N-sphere clusters on the ring (Fig. 2; no file needed)"),
     "mode-table": (_fig_mode_table, "mode counts (i)-(v) vs N against the paper's table"),
     "unstable-mode": (_fig_unstable_mode, "delta phi(tau) on an unstable eigenmode vs linear theory (Fig. 3)"),
     "dynamic-transition": (_fig_dynamic_transition, "phi - Omega_N tau through the transition (Fig. 4)"),
+    "drafting": (_fig_drafting, "one period of the limit cycle in the co-moving frame: the drafting mechanism "
+                                "(Fig. 5)"),
     "spectrum": (_fig_spectrum, "Fourier spectrum a(omega), b(omega) of the limit cycle (Fig. 6)"),
     "omega-star": (_fig_omega_star, "omega* vs R/a for several K (Fig. 7)"),
+    "four-spheres": (_fig_four_spheres, "N = 4 snapshots relative to the mean rotation (Fig. 8)"),
     "cluster-frequencies": (_fig_cluster_frequencies, "Omega_N/Omega_1 vs N and vs N/(2 pi R) (Fig. 9)"),
     "limit-cycle-velocity": (_fig_limit_cycle_velocity, "<Omega> in the limit cycle vs R/a (Fig. 10)"),
-    "four-spheres": (_fig_four_spheres, "N = 4 snapshots relative to the mean rotation (Fig. 8)"),
 }
-"""Figure name -> (builder, description)."""
+"""The paper's figures: name -> (builder(res, fig, **options), description)."""
+
+PAPER_OPTIONS = {"clusters": {"ns", "radius", "frequencies"}, "drafting": {"point", "ensemble", "count"}}
+"""Options a paper figure takes (the others draw every point of the file)."""
 
 
-def _check_name(figure: str) -> None:
-    if figure not in FIGURES:
-        raise PlotError(f"unknown figure {figure!r}; allowed: {', '.join(FIGURES)}")
-
-
-def _size(figure: str, res, width, height) -> tuple[int, int]:
-    w, h = DEFAULT_SIZES[figure]
-    if figure == "four-spheres" and h is None:
-        h = 300 * max(1, len(res.points())) + 60
-    return int(width or w), int(height or h)
-
-
-def make_figure(results_path: str | os.PathLike, figure: str, width: int | None = None,
-                height: int | None = None, dpi: int = DEFAULT_DPI) -> Figure:
-    """Draw a named figure from a results file into a matplotlib figure.
-
-    Raises :class:`PlotError` for an unknown name or a file that lacks what the figure needs.
-
-    Parameters
-    ----------
-    results_path : str or os.PathLike
-        A results file of a sweep (``sweeps/fig_*.toml`` make the inputs).
-    figure : str
-        A name of :data:`FIGURES`.
-    width : int or None, default None
-        Pixels at ``dpi`` (None: :data:`DEFAULT_SIZES`).
-    height : int or None, default None
-        Pixels at ``dpi`` (None: :data:`DEFAULT_SIZES`).
-    dpi : int, default DEFAULT_DPI
-        Dots per inch, ``>= 1``.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        The figure (with a ``pixel_size`` attribute, ``(width, height)``).
-    """
-    _check_name(figure)
-    if not (isinstance(dpi, int) and dpi >= 1):
-        raise PlotError(f"dpi = {dpi!r} is invalid: dots per inch must be an integer >= 1")
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    from ..io.results import open_results
-
-    path = pathlib.Path(results_path)
-    if not path.exists():
-        raise PlotError(f"no results file {path}")
-    try:
-        res = open_results(path)
-    except (OSError, ValueError) as err:
-        raise PlotError(f"{path} is not a readable warp_vortex results file ({err})") from None
-    with res:
-        w, h = _size(figure, res, width, height)
-        fig = Figure(figsize=(w / dpi, h / dpi), dpi=dpi, layout="constrained")
-        FigureCanvasAgg(fig)
-        FIGURES[figure][0](res, fig)
-    fig.pixel_size = (w, h)
-    return fig
-
-
-def plot(results_path: str | os.PathLike, figure: str, output_png: str | os.PathLike, width: int | None = None,
-         height: int | None = None, dpi: int = DEFAULT_DPI) -> Figure:
-    """Draw a named figure from a results file into a PNG file.
-
-    The PNG is exactly ``width x height`` pixels.
-
-    Parameters
-    ----------
-    results_path : str or os.PathLike
-        A results file of a sweep (``sweeps/fig_*.toml`` make the inputs).
-    figure : str
-        A name of :data:`FIGURES`.
-    output_png : str or os.PathLike
-        The PNG file to write (its folder must exist).
-    width : int or None, default None
-        Pixels (None: per figure, :data:`DEFAULT_SIZES`).
-    height : int or None, default None
-        Pixels (None: per figure, :data:`DEFAULT_SIZES`).
-    dpi : int, default DEFAULT_DPI
-        Dots per inch, ``>= 1``.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        The figure drawn (its axes can be inspected).
-    """
-    out = check_output(output_png, "output", suffix=".png", error=PlotError)
-    fig = make_figure(results_path, figure, width, height, dpi)
-    fig.savefig(out, dpi=dpi, format="png")
-    return fig
-
-
-__all__ = ["DEFAULT_SIZES", "FIGURES", "PlotError", "make_figure", "mode_theory",
-           "paper_mode_counts", "plot", "velocity_table"]
+__all__ = ["CLUSTER_SIZES", "DEFAULT_SIZES", "PAPER_FIGURES", "PAPER_OPTIONS", "clusters_figure", "drafting_figure",
+           "mode_theory", "paper_mode_counts", "velocity_table"]
