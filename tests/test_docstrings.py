@@ -69,6 +69,7 @@ EXTENSIONS = [
     "warp_vortex.analysis.HarmonicFit", "warp_vortex.analysis.LimitCycle",
     "warp_vortex.analysis.frames_in_window", "warp_vortex.analysis.radial_displacement",
     "warp_vortex.provenance.provenance", "warp_vortex.provenance.source_provenance",
+    "warp_vortex.display.compact_repr",
 ]
 """The interfaces an extension or a script builds on (the rest of ``warp_vortex.analysis.__all__`` is at the
 top level)."""

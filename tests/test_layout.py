@@ -9,7 +9,7 @@ import sys
 PACKAGE = pathlib.Path(__file__).resolve().parents[1] / "warp_vortex"
 
 LAYERS = {
-    "version": 0, "checks": 1, "provenance": 1,
+    "version": 0, "checks": 1, "provenance": 1, "display": 1,
     "model": 2,
     "device": 3,
     "engine": 4,

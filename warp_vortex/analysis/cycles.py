@@ -9,6 +9,7 @@ import math
 import numpy as np
 
 from ..checks import positive_integer, positive_real
+from ..display import compact_repr
 from ..engine.trajectory import Trajectory
 from . import frames
 from .frames import (
@@ -80,6 +81,8 @@ class LimitCycle:
     tolerance : float
         The tolerance used.
     """
+
+    __repr__ = compact_repr
 
     periodic: np.ndarray
     regular: np.ndarray

@@ -30,6 +30,7 @@ from ..checks import checked
 from ..device import runtime as _warp
 from ..device.binding import model_table, scene_kernels
 from ..device.evaluate import regular_frequency
+from ..display import compact_repr
 from ..model.scene import Scene
 
 TYPES = ("i", "ii", "iii", "iv", "v")
@@ -215,6 +216,8 @@ class Stability:
     >>> st.counts
     {'i': 1, 'ii': 1, 'iii': 0, 'iv': 2, 'v': 2}
     """
+
+    __repr__ = compact_repr
 
     scene: Scene
     method: str

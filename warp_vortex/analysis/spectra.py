@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..checks import positive_integer, positive_real
+from ..display import compact_repr
 from ..engine.trajectory import Trajectory
 from .frames import (
     TWO_PI,
@@ -157,6 +158,8 @@ class HarmonicFit:
     stop : float
         Reduced time tau of the window's last frame.
     """
+
+    __repr__ = compact_repr
 
     omega: np.ndarray
     a: np.ndarray

@@ -38,6 +38,7 @@ from .. import analysis
 from ..analysis.linear_stability import stability
 from ..checks import positive_real
 from ..device.evaluate import regular_frequency
+from ..display import compact_repr
 from ..engine.continuation import compacted, extended, frames_done, kept_from, resumable, simulate_in_segments
 from ..engine.memory import memory_estimate, require_memory
 from ..engine.simulate import DEFAULT_DT, Trajectory, simulate, step_plan
@@ -102,6 +103,8 @@ class CycleRun:
     ...     res.point_summary(0)["cycle_type"].tolist()
     ['drafting', 'drafting']
     """
+
+    __repr__ = compact_repr
 
     traj: Trajectory
     start: float

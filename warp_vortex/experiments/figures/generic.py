@@ -51,15 +51,17 @@ def _fig_angles(res, fig, point=None, ensemble=None, start=None, stop=None):
     t, pos = load_run(g, e, start, stop)
     phi = ring_angles(pos)
     omega = mean_rotation(t, phi)
+    relative = phi - omega * t[:, None]
+    relative -= 2.0 * np.pi * np.round(relative.mean() / (2.0 * np.pi))   # whole turns: near 0, same picture
     ax = fig.add_subplot(1, 1, 1)
     for j in range(scene.n):
-        ax.plot(t, phi[:, j] - omega * t, "-", lw=1.0, color=f"C{j % 10}", label=f"sphere {j}")
+        ax.plot(t, relative[:, j], "-", lw=1.0, color=f"C{j % 10}", label=f"sphere {j}")
     ax.set_xlabel(r"reduced time $\tau = \Omega_1 t$")
-    ax.set_ylabel(r"$\phi_i(\tau) - \langle\Omega\rangle\tau$ (rad)")
+    ax.set_ylabel(r"$\phi_i(\tau) - \langle\Omega\rangle\tau$ (rad, modulo whole turns)")
     ax.grid(alpha=0.3)
     if scene.n <= 12:
         ax.legend(fontsize=8, loc="best")
-    ax.set_title(f"Angles relative to the mean rotation: {_label(scene, i, e)}; "
+    ax.set_title(f"Angles relative to the mean rotation: {_label(scene, i, e)};\n"
                  f"$\\langle\\Omega\\rangle$ = {omega:.6f} $\\Omega_1$ (slope of the mean angle over "
                  f"[{t[0]:g}, {t[-1]:g}] $\\tau$)", fontsize=10)
     fig.mean_rotation = omega
