@@ -23,7 +23,8 @@ from warp_vortex import analysis
 
 TOP_LEVEL = [
     "warp_vortex.CycleRun", "warp_vortex.limit_cycle_run", "warp_vortex.EnsembleFailureWarning",
-    "warp_vortex.Scene", "warp_vortex.TwoBodyWarning", "warp_vortex.Status", "warp_vortex.Tableau",
+    "warp_vortex.Scene", "warp_vortex.SceneBatch", "warp_vortex.TwoBodyWarning", "warp_vortex.Status",
+    "warp_vortex.Tableau",
     "warp_vortex.Trajectory", "warp_vortex.default_repulsion_strength", "warp_vortex.mobility_matrix",
     "warp_vortex.mobility_models", "warp_vortex.perturbed_clusters", "warp_vortex.regular_cluster",
     "warp_vortex.regular_frequency", "warp_vortex.simulate", "warp_vortex.velocities",
@@ -55,6 +56,7 @@ EXTENSIONS = [
     "warp_vortex.engine.continuation.extended", "warp_vortex.engine.continuation.simulate_in_segments",
     "warp_vortex.experiments.sweeps.run_sweep", "warp_vortex.experiments.sweeps.parse_sweep",
     "warp_vortex.experiments.sweeps.load_sweep",
+    "warp_vortex.engine.simulate.batch_launch_frames", "warp_vortex.model.batch.as_batch",
     "warp_vortex.io.results.open_results", "warp_vortex.io.results.Results",
     "warp_vortex.io.results.create_results", "warp_vortex.io.results.write_point",
     "warp_vortex.io.resumable.Cases", "warp_vortex.io.resumable.other_code",

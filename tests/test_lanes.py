@@ -60,12 +60,12 @@ def run(scene, xy, layout, dtau=DTAU, steps_per_frame=STEPS_PER_FRAME, frames=FR
     dev = _warp.device("cpu")
     k = scene_kernels(scene)
     ws = workspace(scene, xy, frames)
-    args = scene_arguments(scene, k, dev)
-    dt = k.scalar(dtau * scene.radius)
+    args = scene_arguments(scene, k, dev, len(xy))
+    dt = float(dtau)  # the kernels take reduced times and scale them by each ensemble's R
     per = frames // launches
     for part in range(launches):
         view = ws.frames[part * per:(part + 1) * per]
-        start = k.scalar(part * per * steps_per_frame * dtau * scene.radius)
+        start = float(part * per * steps_per_frame * dtau)
         if layout == "lanes":
             lanes.launch_lanes(lane_kernel(scene, split), ws.q, dt, steps_per_frame, start, view, ws.status,
                                ws.fail_time, ws.min_distance, args, dev)
@@ -243,9 +243,8 @@ def test_masked_lanes_touch_nothing_outside_the_batch(n, split):
     min_distance = wp.full(E + 3, 7.0, dtype=k.scalar, device=dev)
     min_distance.assign(np.r_[np.full(E, 1e30), np.full(3, 7.0)])
     assert info.blocks(E) * info.ensembles_per_block > E
-    lanes.launch_lanes(info, q[:E], k.scalar(DTAU * scene.radius), STEPS_PER_FRAME, k.scalar(0.0),
-                       frames[:, :E], status[:E], fail_time[:E], min_distance[:E], scene_arguments(scene, k, dev),
-                       dev)
+    lanes.launch_lanes(info, q[:E], DTAU, STEPS_PER_FRAME, 0.0, frames[:, :E], status[:E], fail_time[:E],
+                       min_distance[:E], scene_arguments(scene, k, dev, E), dev)
     np.testing.assert_array_equal(q.numpy()[E:], xy[E:])
     assert np.all(frames.numpy()[:, E:] == 7.0)
     assert np.all(status.numpy()[E:] == 5) and np.all(fail_time.numpy()[E:] == 7.0)
@@ -304,8 +303,8 @@ def test_wrong_n_is_refused():
     ws = workspace(make_scene(5, "rpy"), initial(make_scene(5, "rpy")))
     k, dev = scene_kernels(scene), _warp.device("cpu")
     with pytest.raises(ValueError, match="N = 5"):
-        lanes.launch_lanes(lane_kernel(scene), ws.q, k.scalar(0.1), 1, k.scalar(0.0), ws.frames, ws.status,
-                           ws.fail_time, ws.min_distance, scene_arguments(scene, k, dev), dev)
+        lanes.launch_lanes(lane_kernel(scene), ws.q, 0.01, 1, 0.0, ws.frames, ws.status,
+                           ws.fail_time, ws.min_distance, scene_arguments(scene, k, dev, ws.q.shape[0]), dev)
 
 
 def test_cpu_blocks_setting_is_restored():
@@ -324,12 +323,12 @@ def test_launches_from_several_host_threads_equal_one_launch():
     scene = make_scene(3, "rpy")
     xy = initial(scene, count=2 * E)
     k, dev = scene_kernels(scene), _warp.device("cpu")
-    args = scene_arguments(scene, k, dev)
+    args = scene_arguments(scene, k, dev, E)
     halves = [workspace(scene, xy[:E]), workspace(scene, xy[E:])]
 
     def go(ws):
-        lanes.launch_lanes(lane_kernel(scene), ws.q, k.scalar(DTAU * scene.radius), STEPS_PER_FRAME,
-                           k.scalar(0.0), ws.frames, ws.status, ws.fail_time, ws.min_distance, args, dev)
+        lanes.launch_lanes(lane_kernel(scene), ws.q, DTAU, STEPS_PER_FRAME, 0.0, ws.frames, ws.status,
+                           ws.fail_time, ws.min_distance, args, dev)
 
     with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
         for _ in range(3):

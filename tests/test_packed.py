@@ -28,9 +28,8 @@ def integrate(scene, xy, layout, frames=6, steps_per_frame=40, dtau=0.02):
         kernel = packed.packed_rk4(scene.precision, scene.mobility, repulsion, scene.n, scene.repulsion_exponent)
     else:
         kernel = register_rk4(scene.precision, scene.mobility, repulsion, scene.n, scene.repulsion_exponent)
-    args = scene_arguments(scene, k, dev)
-    choice.LAYOUTS[layout].launch(kernel, ws, None, None, k.scalar(dtau * scene.radius), steps_per_frame,
-                                  k.scalar(0.0), ws.frames, args, dev)
+    args = scene_arguments(scene, k, dev, len(xy))
+    choice.LAYOUTS[layout].launch(kernel, ws, None, None, float(dtau), steps_per_frame, 0.0, ws.frames, args, dev)
     return result(ws)
 
 

@@ -29,12 +29,14 @@ from .device.evaluate import mobility_matrix, regular_frequency, velocities
 from .engine.simulate import DEFAULT_DT, EnsembleFailureWarning, Status, Trajectory, simulate
 from .engine.tableaus import TABLEAUS, Tableau
 from .experiments.cycle_runs import CycleRun, limit_cycle_run
+from .model.batch import SceneBatch
 from .model.mobility import mobility_models
 from .model.scene import Scene, TwoBodyWarning, default_repulsion_strength, perturbed_clusters, regular_cluster
 from .version import __version__
 
 __all__ = [
-    "__version__", "CycleRun", "limit_cycle_run", "DEFAULT_DT", "EnsembleFailureWarning", "Scene", "TwoBodyWarning",
+    "__version__", "CycleRun", "limit_cycle_run", "DEFAULT_DT", "EnsembleFailureWarning", "Scene", "SceneBatch",
+    "TwoBodyWarning",
     "Status", "TABLEAUS", "Tableau", "Trajectory",
     "default_repulsion_strength", "mobility_matrix", "mobility_models", "perturbed_clusters",
     "regular_cluster", "regular_frequency", "simulate", "velocities",

@@ -43,7 +43,7 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
     base = kernels(precision, model, repulsion)
     scalar, vec2, SceneArguments = base.scalar, base.vec2, base.SceneArguments
     velocity_into, check_state, pair_mobility = base.velocity_into, base.check_state, base.pair_mobility
-    rk_stages = base.rk_stages
+    rk_stages, physical_time = base.rk_stages, base.physical_time
     hydro = base.hydro
 
     @wp.func
@@ -208,18 +208,21 @@ def adaptive_kernels(precision: str, model: str, repulsion: bool):
             k: wp.array3d(dtype=vec2), work: wp.array2d(dtype=vec2), mat: wp.array3d(dtype=scalar),
             piv: wp.array2d(dtype=wp.int32), a: wp.array2d(dtype=scalar), b: wp.array(dtype=scalar),
             b_err: wp.array(dtype=scalar), gamma: scalar, error_exponent: scalar,
-            frame_time: scalar, start_time: scalar, step: wp.array(dtype=scalar),
+            frame_tau: wp.float64, start_tau: wp.float64, step: wp.array(dtype=scalar),
             frames: wp.array3d(dtype=vec2), status: wp.array(dtype=wp.int32),
             fail_time: wp.array(dtype=scalar), min_distance: wp.array(dtype=scalar),
             accepted: wp.array(dtype=wp.int32), rejected: wp.array(dtype=wp.int32),
-            rtol: scalar, atol: scalar, h_min: scalar, max_steps: int, fixed: int,
+            rtol: scalar, atol: scalar, h_min_tau: wp.float64, max_steps: int, fixed: int,
             scene: SceneArguments, table: wp.array(dtype=scalar),
         ):
             e = wp.tid()
-            ring_radius = scene.ring_radius
-            trap_constant = scene.trap_constant
-            strength = scene.strength
+            ring_radius = scene.ring_radius[e]
+            trap_constant = scene.trap_constant[e]
+            strength = scene.strength[e]
             exponent = scene.exponent
+            frame_time = physical_time(frame_tau, scene, e)
+            start_time = physical_time(start_tau, scene, e)
+            h_min = physical_time(h_min_tau, scene, e)
             n = q.shape[1]
             for frame in range(frames.shape[0]):
                 t = scalar(0.0)

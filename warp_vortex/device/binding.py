@@ -8,6 +8,7 @@ import functools
 import numpy as np
 import warp as wp
 
+from ..model.batch import SceneBatch
 from ..model.mobility import MODELS
 from ..model.scene import CLUSTER_BLOCK, Scene, min_pair_distance
 from . import runtime as _warp
@@ -85,17 +86,32 @@ def model_table(model: str, precision: str, device_name: str):
                     device=device_name)
 
 
-def scene_arguments(scene: Scene, k, dev) -> list:
-    """Kernel arguments ``[scene, table]`` of a scene: its ``k.SceneArguments`` (R, K_r and W in the kernel's
-    scalar type, the exponent m) and the model's coefficient table on ``dev``."""
+def scene_arguments(scene: Scene | SceneBatch, k, dev, ensembles: int | None = None,
+                    part: slice = slice(None)) -> list:
+    """Kernel arguments ``[scene, table]``: a ``k.SceneArguments`` of per-ensemble arrays on ``dev`` (R, K_r
+    and W in the kernel's scalar type, R as the float64 time scale; the exponent m) and the model's
+    coefficient table.  ``scene``: a Scene (its values repeated for ``ensembles`` ensembles, default 1) or a
+    SceneBatch (its ensembles ``part``)."""
+    if isinstance(scene, SceneBatch):
+        radius, trap, strength = (scene.per_ensemble(f)[part] for f in ("radius", "trap_constant",
+                                                                          "repulsion_strength"))
+        template = scene.template
+    else:
+        e = 1 if ensembles is None else int(ensembles)
+        radius, trap, strength = (np.full(e, float(v)) for v in (scene.radius, scene.trap_constant,
+                                                                  scene.repulsion_strength))
+        template = scene
+    dtype = _warp.numpy_dtype(template.precision)
     args = k.SceneArguments()
-    args.ring_radius = k.scalar(scene.radius)
-    args.trap_constant = k.scalar(scene.trap_constant)
-    args.strength = k.scalar(scene.repulsion_strength)
-    args.exponent = int(scene.repulsion_exponent)
-    return [args, model_table(scene.mobility, scene.precision, str(dev))]
+    args.ring_radius = wp.array(radius.astype(dtype), dtype=k.scalar, device=dev)
+    args.trap_constant = wp.array(trap.astype(dtype), dtype=k.scalar, device=dev)
+    args.strength = wp.array(strength.astype(dtype), dtype=k.scalar, device=dev)
+    args.time_scale = wp.array(radius, dtype=wp.float64, device=dev)
+    args.exponent = int(template.repulsion_exponent)
+    return [args, model_table(template.mobility, template.precision, str(dev))]
 
 
-def scene_kernels(scene: Scene):
+def scene_kernels(scene: Scene | SceneBatch):
     """The cached kernel family of ``scene``'s precision, mobility model and repulsion (on or off)."""
+    scene = scene.template if isinstance(scene, SceneBatch) else scene
     return kernels(scene.precision, scene.mobility, scene.repulsion_strength > 0.0)

@@ -72,7 +72,7 @@ def velocities(scene: Scene, positions: ArrayLike, device: str | None = None) ->
     q = wp.array(xy.astype(_warp.numpy_dtype(scene.precision)), dtype=k.vec2, device=dev)
     force = wp.empty((e, k.force_columns(n)), dtype=k.vec2, device=dev)
     out = wp.empty((1, e, n), dtype=k.vec2, device=dev)
-    wp.launch(k.velocity, dim=e, inputs=[q, force, out, *scene_arguments(scene, k, dev)], device=dev)
+    wp.launch(k.velocity, dim=e, inputs=[q, force, out, *scene_arguments(scene, k, dev, e)], device=dev)
     v = np.zeros((e, n, 3))
     v[..., :2] = out.numpy()[0]
     return v[0] if single else v

@@ -42,7 +42,9 @@ def kernels(precision: str, model: str, repulsion: bool):
     ``pair_repulsion(d, W, m)``, ``pair_velocities(d, r, inv_r, f_i, f_j, table)``, with
     ``(r, inv_r) = physics.separation(d)``); the types ``scalar``, ``vec2``, ``vec3``, ``mat33`` and the struct
     ``SceneArguments``.  Every kernel that evaluates velocities takes the scene as ``(scene, table)``,
-    ``scene`` a ``SceneArguments`` of (R, K_r, W, m) (:func:`warp_vortex.device.binding.scene_arguments`).
+    ``scene`` a ``SceneArguments`` of (R, K_r, W, R as the time scale) per ensemble and the shared m
+    (:func:`warp_vortex.device.binding.scene_arguments`); the fused kernels take their step and start time
+    in reduced time (float64) and convert them per ensemble with :func:`physical_time`.
     """
     scalar = scalar_type(precision)
     vec2 = wp.types.vector(2, dtype=scalar)
@@ -56,11 +58,14 @@ def kernels(precision: str, model: str, repulsion: bool):
 
     @wp.struct
     class SceneArguments:
-        """The scene's scalars that every velocity-evaluating kernel takes (scene_arguments)."""
+        """The scene parameters that every velocity-evaluating kernel takes (scene_arguments): per ensemble
+        e of the launch R (``ring_radius[e]``), K_r, W in the kernel's scalar type and the physical time per
+        reduced time (``time_scale[e]`` = R, float64); the repulsion exponent m, shared."""
 
-        ring_radius: scalar
-        trap_constant: scalar
-        strength: scalar
+        ring_radius: wp.array(dtype=scalar)
+        trap_constant: wp.array(dtype=scalar)
+        strength: wp.array(dtype=scalar)
+        time_scale: wp.array(dtype=wp.float64)
         exponent: int
 
     def force_columns(n: int) -> int:
@@ -145,6 +150,12 @@ def kernels(precision: str, model: str, repulsion: bool):
             velocity_into(stage_q, force, k, st, e, ring_radius, trap_constant, strength, exponent, table)
 
     @wp.func
+    def physical_time(tau: wp.float64, scene: SceneArguments, e: int):
+        """The reduced time ``tau`` of ensemble e in physical time ``R tau``, in the kernel's scalar type (the
+        product in float64, rounded once: the host's ``scalar(tau * R)``)."""
+        return scalar(tau * scene.time_scale[e])
+
+    @wp.func
     def check_state(q: wp.array2d(dtype=vec2), e: int):
         """(status code, smallest centre distance) of ensemble e."""
         n = q.shape[1]
@@ -171,9 +182,9 @@ def kernels(precision: str, model: str, repulsion: bool):
         table: wp.array(dtype=scalar),
     ):
         e = wp.tid()
-        ring_radius = scene.ring_radius
-        trap_constant = scene.trap_constant
-        strength = scene.strength
+        ring_radius = scene.ring_radius[e]
+        trap_constant = scene.trap_constant[e]
+        strength = scene.strength[e]
         exponent = scene.exponent
         velocity_into(q, force, out, 0, e, ring_radius, trap_constant, strength, exponent, table)
 
@@ -233,6 +244,7 @@ def kernels(precision: str, model: str, repulsion: bool):
     ns.scalar, ns.vec2, ns.vec3, ns.mat33, ns.SceneArguments = scalar, vec2, vec3, mat33, SceneArguments
     ns.velocity_into, ns.check_state, ns.pair_mobility = velocity_into, check_state, pair_mobility
     ns.pair_repulsion, ns.pair_velocities, ns.rk_stages = pair_repulsion, pair_velocities, rk_stages
+    ns.physical_time = physical_time
     ns.hydro, ns.manybody, ns.force_columns = hydro, manybody, force_columns
     ns.velocity, ns.velocity_varying, ns.initial_check, ns.mobility_blocks = (
         velocity, velocity_varying, initial_check, mobility_blocks)

@@ -140,7 +140,8 @@ def _workspace(scene: Scene, method, scratch: bool, ensembles: int, frames_per_l
 def memory_estimate(scene: Scene, ensembles: int, t_end: float, dt: float | None = None, integrator: str = "rk4",
                     record_every: int = 1, record_from: float = 0.0, device: str | None = None,
                     threads: int | None = None, adaptive: bool | None = None, kernel_layout: str = "auto",
-                    analyses: Sequence[str] = (), segment_time: float | None = None) -> MemoryEstimate:
+                    analyses: Sequence[str] = (), segment_time: float | None = None,
+                    frames_per_launch: int | None = None) -> MemoryEstimate:
     """Estimate the peak host and device memory of a run of ``simulate`` and the analyses after it.
 
     Nothing large is allocated and nothing is compiled: the run is planned as
@@ -177,6 +178,9 @@ def memory_estimate(scene: Scene, ensembles: int, t_end: float, dt: float | None
     segment_time : float or None, default None
         The run goes in segments of this reduced time, joined on the host (checkpoints, the extensions of a
         limit-cycle run): a join copies the kept frames once more.
+    frames_per_launch : int or None, default None
+        Frames one launch records (None: as ``simulate`` plans them for E ensembles of one scene; a
+        batch of scenes passes its own, :func:`~warp_vortex.engine.simulate.batch_launch_frames`).
 
     Returns
     -------
@@ -199,7 +203,8 @@ def memory_estimate(scene: Scene, ensembles: int, t_end: float, dt: float | None
     kept = frames + 1 - first_kept(record_from, dtau * record_every, frames, t_end)
     dev = runtime.device(device)
     threads = host_threads(threads, e, dev)
-    per_launch = launch_frames(frames, n, record_every, e, threads)
+    per_launch = launch_frames(frames, n, record_every, e, threads) if frames_per_launch is None \
+        else int(frames_per_launch)
     slices = host_slices(e, threads, dev)
     largest = max(s.stop - s.start for s in slices)
     scratch = method.adaptive or choose(scene, method, n, kernel_layout, dev, largest).scratch

@@ -8,11 +8,13 @@ import time
 import warnings
 
 import numpy as np
+import warp as wp
 from numpy.typing import ArrayLike
 
 from ..checks import positive_integer, positive_real
 from ..device import runtime
 from ..device.binding import planar
+from ..model.batch import SceneBatch, as_batch
 from ..model.scene import Scene
 from ..provenance import provenance
 from .memory import memory_estimate, require_memory
@@ -53,8 +55,38 @@ def _first_steps(first_step, ensembles: int) -> np.ndarray:
     return np.broadcast_to(steps, (ensembles,)).copy()
 
 
+def batch_launch_frames(batch: SceneBatch, frames: int, record_every: int, threads: int | None,
+                        dev: wp.context.Device) -> int:
+    """Count the frames one launch of a batch records.
+
+    The fewest that any of its scenes would launch alone (:func:`launch_frames` of its count of ensembles),
+    so that a batch of scenes with equal counts (a sweep's points) launches as each of them alone: the
+    failure times, counted from a launch's start, are the same bit for bit.
+
+    Parameters
+    ----------
+    batch : SceneBatch
+        The scenes and their counts of ensembles (a single scene: the batch of one).
+    frames : int
+        Frames of the run after the first (:func:`step_plan`).
+    record_every : int
+        Steps between frames.
+    threads : int or None
+        CPU host threads asked for (None: every core).
+    dev : warp.context.Device
+        The Warp device.
+
+    Returns
+    -------
+    int
+        Frames a launch records, at least one.
+    """
+    n = batch.template.n
+    return min(launch_frames(frames, n, record_every, c, host_threads(threads, c, dev)) for c in set(batch.counts))
+
+
 def simulate(
-    scene: Scene,
+    scene: Scene | SceneBatch,
     initial: ArrayLike,
     t_end: float,
     dt: float | None = None,
@@ -76,10 +108,15 @@ def simulate(
 
     Parameters
     ----------
-    scene : Scene
-        The ring: N spheres, ``R / a``, ``K``, the mobility model and the precision.
+    scene : Scene or SceneBatch
+        The ring: N spheres, ``R / a``, ``K``, the mobility model and the precision.  A
+        :class:`~warp_vortex.model.batch.SceneBatch` runs several rings that share N, the model, the
+        precision and the repulsion exponent in one launch, ``counts[i]`` ensembles of ``scenes[i]``
+        after each other; :meth:`Trajectory.split` gives each ring's trajectory, bit for bit the one of a
+        run of that ring alone (on the CPU; on CUDA where the kernel layout is the same).
     initial : array_like
-        (E, N, 3) or (N, 3) starting positions in units of ``a``, z = 0.
+        (E, N, 3) or (N, 3) starting positions in units of ``a``, z = 0 (a batch: E = ``batch.ensembles``,
+        each scene's ensembles in the batch's order).
     t_end : float
         Reduced end time ``tau = Omega_1 t``.
     dt : float or None, default None
@@ -179,15 +216,23 @@ def simulate(
     if kernel_layout not in KERNEL_LAYOUTS:
         raise ValueError(f"kernel_layout = {kernel_layout!r} is invalid: allowed are "
                          + ", ".join(repr(k) for k in KERNEL_LAYOUTS))
+    given = scene
+    template = scene.template if isinstance(scene, SceneBatch) else scene
     p = np.asarray(initial, dtype=np.float64)
     if p.ndim not in (2, 3) or p.shape[0] == 0:
-        raise ValueError(f"initial has shape {p.shape}; expected (E, {scene.n}, 3) with E >= 1, or ({scene.n}, 3)")
+        raise ValueError(f"initial has shape {p.shape}; expected (E, {template.n}, 3) with E >= 1, "
+                         f"or ({template.n}, 3)")
+    batch = as_batch(scene, p.shape[0] if p.ndim == 3 else 1)
+    scene = template
     frames, dtau = step_plan(t_end, dt, record_every)
     skipped = first_kept(record_from, dtau * record_every, frames, t_end)
     for name, value in (("rtol", rtol), ("atol", atol)):
         positive_real(name, value)
+    dev = runtime.device(device)
+    frames_per_launch = batch_launch_frames(batch, frames, record_every, threads, dev)
     estimate = memory_estimate(scene, p.shape[0] if p.ndim == 3 else 1, t_end, dt, integrator, record_every,
-                               record_from, device, threads, adaptive, kernel_layout)
+                               record_from, device, threads, adaptive, kernel_layout,
+                               frames_per_launch=frames_per_launch)
     require_memory(estimate, "simulate", allocated=estimate.parts["initial positions"])
     xy = planar(p, scene.n)
     xy = xy[None] if p.ndim == 2 else xy
@@ -195,14 +240,12 @@ def simulate(
     warn_shortened(dt, dtau, frames, record_every, t_end, controlled, stacklevel=3)
     kept = frames + 1 - skipped
     e_total, n = xy.shape[:2]
-    dev = runtime.device(device)
     threads = host_threads(threads, e_total, dev)
-    frames_per_launch = launch_frames(frames, n, record_every, e_total, threads)
     slices = host_slices(e_total, threads, dev)
     largest = max(s.stop - s.start for s in slices)
-    stepper = Stepper(scene, method, dev, kernel_layout, largest, fixed=fixed, rtol=rtol, atol=atol, h_min=h_min,
+    stepper = Stepper(batch, method, dev, kernel_layout, largest, fixed=fixed, rtol=rtol, atol=atol, h_min=h_min,
                       max_steps=max_steps)
-    spaces = [stepper.state(xy[s], frames_per_launch, first_step[s]) for s in slices]
+    spaces = [stepper.state(xy[s], frames_per_launch, first_step[s], part=s) for s in slices]
     for ws in spaces:
         stepper.check(ws)
 
@@ -234,11 +277,13 @@ def simulate(
     wall = time.perf_counter() - start
 
     def gather(name, dtype=None):
-        arr = np.concatenate([getattr(ws, name).numpy() for ws in spaces])
+        arr = np.concatenate([np.asarray(a if isinstance(a := getattr(ws, name), np.ndarray) else a.numpy())
+                              for ws in spaces])
         return arr if dtype is None else arr.astype(dtype)
 
     status = gather("status")
-    fail_time = np.where(status != Status.OK, gather("fail_time", np.float64) / stepper.time_scale, np.nan)
+    time_scale = gather("time_scale")  # each ensemble's R: physical time per reduced time
+    fail_time = np.where(status != Status.OK, gather("fail_time", np.float64) / time_scale, np.nan)
     if controlled:
         steps, rejected = gather("accepted", np.int64), gather("rejected", np.int64)
     else:
@@ -246,7 +291,7 @@ def simulate(
                          np.nan_to_num(np.round(fail_time / dtau), nan=0)).astype(np.int64)
         rejected = np.zeros(e_total, dtype=np.int64)
     traj = Trajectory(
-        scene=scene,
+        scene=given,
         t=np.arange(skipped, frames + 1) * (dtau * record_every),
         positions=out,
         status=status,
@@ -260,7 +305,7 @@ def simulate(
                               rtol=rtol if controlled else None, atol=atol if controlled else None),
         steps=steps,
         rejected=rejected,
-        next_step=gather("step", np.float64) / stepper.time_scale if controlled else None,
+        next_step=gather("step", np.float64) / time_scale if controlled else None,
     )
     failed = traj.failures()
     if failed:

@@ -29,6 +29,7 @@ from ..checks import checked
 from ..device import runtime
 from ..device.binding import scene_arguments, scene_kernels
 from ..device.layouts.choice import choose
+from ..model.batch import SceneBatch
 from ..model.scene import Scene
 from .tableaus import Tableau, tableau
 
@@ -57,6 +58,9 @@ class EnsembleState:
         Adaptive: the first trial step in physical time ``t = R tau``, a number or (E,).
     scratch : bool, default True
         Allocate the stage arrays (always for adaptive methods).
+    arguments : list or None, default None
+        The kernel arguments ``[scene, table]`` of these ensembles (:func:`~warp_vortex.device.binding.scene_arguments`:
+        their R, K_r, W per ensemble); :meth:`Stepper.state` passes them.
 
     Attributes
     ----------
@@ -74,6 +78,10 @@ class EnsembleState:
     step, accepted, rejected, work, mat, piv : wp.array
         Adaptive methods only: the next trial step (physical time), step counts and the Rosenbrock solver's
         scratch.
+    arguments : list or None
+        The kernel arguments of these ensembles.
+    time_scale : numpy.ndarray or None
+        (E,) physical time per reduced time (each ensemble's R), with ``arguments``.
 
     See Also
     --------
@@ -82,8 +90,10 @@ class EnsembleState:
 
     def __init__(self, k: Any, xy: np.ndarray, method: Tableau, frames_per_launch: int,
                  dev: wp.context.Device, np_dtype: np.dtype | type, first_step: float | ArrayLike = 0.0,
-                 scratch: bool = True):
+                 scratch: bool = True, arguments: list | None = None):
         e, n = xy.shape[:2]
+        self.arguments = arguments
+        self.time_scale = None if arguments is None else arguments[0].time_scale.numpy()
         self.precision = np.dtype(np_dtype).name
         self.q = wp.array(xy.astype(np_dtype), dtype=k.vec2, device=dev)
         self.stage_q = self.force = self.k = None
@@ -120,8 +130,10 @@ class Stepper:
 
     Parameters
     ----------
-    scene : Scene
-        The ring: its precision, mobility model and repulsion pick the kernels.
+    scene : Scene or SceneBatch
+        The ring: its precision, mobility model and repulsion pick the kernels.  A
+        :class:`~warp_vortex.model.batch.SceneBatch`: several rings that share those, their ensembles in the
+        batch's order (a state takes its part of them, :meth:`state`).
     integrator : str or Tableau, default "rk4"
         A method of :data:`warp_vortex.engine.tableaus.TABLEAUS`.
     device : str or None, default None
@@ -168,17 +180,18 @@ class Stepper:
     ((1, 2, 3, 2), [0, 0])
     """
 
-    def __init__(self, scene: Scene, integrator: str | Tableau = "rk4", device: str | None = None,
+    def __init__(self, scene: Scene | SceneBatch, integrator: str | Tableau = "rk4", device: str | None = None,
                  kernel_layout: str = "auto",
                  ensembles: int = 1, fixed: bool = False, rtol: float = 1e-6, atol: float = 1e-9,
                  h_min: float | None = None, max_steps: int = 2**31 - 1):
+        self.batch = scene if isinstance(scene, SceneBatch) else None
+        scene = scene.template if self.batch is not None else scene
         self.scene = scene
         self.method = integrator if isinstance(integrator, Tableau) else tableau(integrator)
         self.dev = runtime.device(device)
         self.family = scene_kernels(scene)
         self.fixed = bool(fixed)
         self.rtol, self.atol, self.h_min, self.max_steps = rtol, atol, h_min, max_steps
-        self.time_scale = scene.radius  # physical time per unit tau
         k = self.family
         self.np_dtype = runtime.numpy_dtype(scene.precision)
         if self.method.adaptive:
@@ -196,7 +209,6 @@ class Stepper:
         self.b = wp.array(self.method.b.astype(self.np_dtype), dtype=k.scalar, device=self.dev)
         self.b_err = (wp.array(self.method.b_err.astype(self.np_dtype), dtype=k.scalar, device=self.dev)
                       if self.method.adaptive else None)
-        self.args = scene_arguments(scene, k, self.dev)
 
     @property
     def scratch(self) -> bool:
@@ -204,7 +216,7 @@ class Stepper:
         return self._layout is None or self._layout.scratch
 
     def state(self, xy: np.ndarray, frames_per_launch: int = 1, first_step: float | ArrayLike | None = None,
-              scratch: bool | None = None) -> EnsembleState:
+              scratch: bool | None = None, part: slice | None = None) -> EnsembleState:
         """Allocate a new device state of ensembles.
 
         Parameters
@@ -217,15 +229,23 @@ class Stepper:
             Adaptive: the first reduced trial step, a number or (E,).
         scratch : bool or None, default None
             Allocate the stage arrays (None: where the kernel needs them; True also for :meth:`velocities`).
+        part : slice or None, default None
+            A batch's ensembles that ``xy`` holds (None: all of them); ignored for a single scene.
 
         Returns
         -------
         EnsembleState
             The arrays on the stepper's device.
         """
-        first = 0.0 if first_step is None else np.asarray(first_step) * self.time_scale
+        if self.batch is not None:
+            arguments = scene_arguments(self.batch, self.family, self.dev, part=slice(None) if part is None else part)
+        else:
+            arguments = scene_arguments(self.scene, self.family, self.dev, len(xy))
+        if arguments[0].time_scale.shape[0] != len(xy):
+            raise ValueError(f"xy has {len(xy)} ensembles, the part of the batch {arguments[0].time_scale.shape[0]}")
+        first = 0.0 if first_step is None else np.asarray(first_step) * arguments[0].time_scale.numpy()
         return EnsembleState(self.family, xy, self.method, frames_per_launch, self.dev, self.np_dtype, first,
-                             scratch=self.scratch if scratch is None else scratch)
+                             scratch=self.scratch if scratch is None else scratch, arguments=arguments)
 
     def check(self, state: EnsembleState) -> None:
         """Flag the ensembles that start overlapping or non-finite, and set their smallest distance.
@@ -267,21 +287,21 @@ class Stepper:
             stamps of failures.
         """
         k, dev = self.family, self.dev
-        start = k.scalar(steps_done * dt * self.time_scale)
+        start = float(steps_done * dt)  # reduced times: each ensemble's kernel thread scales them by its R
         if self.method.adaptive:
             m = self.method
-            h_min = k.scalar((1e-10 * dt if self.h_min is None else self.h_min) * self.time_scale)
-            frame_time = k.scalar(dt * steps_per_frame * self.time_scale)
+            h_min = float(1e-10 * dt if self.h_min is None else self.h_min)
+            frame_time = float(dt * steps_per_frame)
             e = state.ensembles
             wp.launch(self.kernel, dim=e, device=dev, block_dim=runtime.ensemble_block_dim(e, dev), inputs=[
                 state.q, state.stage_q, state.force, state.k, state.work, state.mat, state.piv, self.a, self.b,
                 self.b_err, k.scalar(m.gamma), k.scalar(-1.0 / (m.error_order + 1)), frame_time, start,
                 state.step, frames, state.status, state.fail_time, state.min_distance, state.accepted,
                 state.rejected, k.scalar(self.rtol), k.scalar(self.atol), h_min,
-                int(min(self.max_steps, 2**31 - 1)), int(self.fixed), *self.args])
+                int(min(self.max_steps, 2**31 - 1)), int(self.fixed), *state.arguments])
         else:
-            self._layout.launch(self.kernel, state, self.a, self.b, k.scalar(dt * self.time_scale), steps_per_frame,
-                                start, frames, self.args, dev)
+            self._layout.launch(self.kernel, state, self.a, self.b, float(dt), steps_per_frame, start, frames,
+                                state.arguments, dev)
 
     def velocities(self, state: EnsembleState) -> None:
         """Evaluate the velocities of every ensemble once, into ``state.k[0]``.
@@ -294,7 +314,7 @@ class Stepper:
             A state with stage arrays (``self.state(xy, scratch=True)``).
         """
         wp.launch(self.family.velocity, dim=state.ensembles, device=self.dev,
-                  inputs=[state.q, state.force, state.k, *self.args])
+                  inputs=[state.q, state.force, state.k, *state.arguments])
 
 
 def _slices(count: int, parts: int) -> list[slice]:

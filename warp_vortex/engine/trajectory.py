@@ -8,6 +8,7 @@ import enum
 import numpy as np
 
 from ..device import kernels as kmod
+from ..model.batch import SceneBatch
 from ..model.scene import Scene
 
 
@@ -62,8 +63,8 @@ class Trajectory:
 
     Parameters
     ----------
-    scene : Scene
-        The ring that was integrated.
+    scene : Scene or SceneBatch
+        The ring that was integrated (a batch of rings: :meth:`split` gives each its trajectory).
     t : numpy.ndarray
         (T,) reduced times ``tau = Omega_1 t`` of the frames; ``t[0] = 0`` (the initial state) unless
         ``simulate(..., record_from=...)`` dropped the first frames.
@@ -102,7 +103,7 @@ class Trajectory:
     ((13, 2, 3, 3), [True, True], {})
     """
 
-    scene: Scene
+    scene: Scene | SceneBatch
     t: np.ndarray
     positions: np.ndarray
     status: np.ndarray
@@ -117,13 +118,47 @@ class Trajectory:
 
     def __repr__(self) -> str:
         s = self.scene
-        scene = f"Scene(n={s.n}, R/a={s.radius:g}, K={s.stiffness:g}, {s.mobility}, {s.precision})"
+        if isinstance(s, SceneBatch):
+            scene = repr(s)
+        else:
+            scene = f"Scene(n={s.n}, R/a={s.radius:g}, K={s.stiffness:g}, {s.mobility}, {s.precision})"
         t = np.asarray(self.t)
         span = f"tau {t[0]:g}..{t[-1]:g}" if t.size else "no frames"
         ok = int(np.count_nonzero(np.asarray(self.status) == Status.OK))
         outcome = ", ".join([f"{ok} OK"] + [f"{count} {name}" for name, count in self.failures().items()])
         return (f"Trajectory(scene={scene}, ensembles={np.shape(self.status)[0]}, frames={t.size}, {span}, "
                 f"{self.integrator}, {outcome})")
+
+    def split(self) -> list[Trajectory]:
+        """Split a batch's trajectory into one trajectory a scene.
+
+        Each part holds its scene's ensembles (views of this trajectory's arrays) and the provenance of the
+        batch, with its own step count and at most as many host threads as it has ensembles; it equals a run
+        of that scene alone bit for bit (on the CPU, where the counts of the batch's scenes are equal).
+
+        Returns
+        -------
+        list of Trajectory
+            One a scene of the batch, in its order; ``[self]`` for the trajectory of one scene.
+        """
+        batch = self.scene
+        if not isinstance(batch, SceneBatch):
+            return [self]
+        parts = []
+        for scene, part, count in zip(batch.scenes, batch.slices, batch.counts):
+            steps = None if self.steps is None else self.steps[part]
+            prov = dict(self.provenance)
+            if steps is not None and "steps" in prov:
+                prov["steps"] = int(steps.sum())
+            if isinstance(prov.get("threads"), int):
+                prov["threads"] = min(prov["threads"], count)
+            parts.append(Trajectory(
+                scene=scene, t=self.t, positions=self.positions[:, part], status=self.status[part],
+                fail_time=self.fail_time[part], min_distance=self.min_distance[part], dt=self.dt,
+                integrator=self.integrator, provenance=prov, steps=steps,
+                rejected=None if self.rejected is None else self.rejected[part],
+                next_step=None if self.next_step is None else self.next_step[part]))
+        return parts
 
     @property
     def ok(self) -> np.ndarray:

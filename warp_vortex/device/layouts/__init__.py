@@ -34,9 +34,11 @@ class KernelLayout:
         ``build(scene, method, n, dev, ensembles) -> kernel``: the kernel advancing ``n`` spheres of
         ``scene`` with the tableau ``method`` on ``dev`` in launches of ``ensembles`` ensembles.
     launch : callable
-        ``launch(kernel, state, a, b, dt, steps_per_frame, start_time, frames, args, dev)``: advance the
-        ensembles of ``state`` by ``frames.shape[0] * steps_per_frame`` steps of the physical step ``dt``,
-        writing each frame; ``a``, ``b`` are the tableau on the device, ``args`` the scene's kernel arguments.
+        ``launch(kernel, state, a, b, dtau, steps_per_frame, start_tau, frames, args, dev)``: advance the
+        ensembles of ``state`` by ``frames.shape[0] * steps_per_frame`` steps of the reduced step ``dtau``
+        (float; each ensemble steps by its physical ``R dtau``), the first at the reduced time ``start_tau``,
+        writing each frame; ``a``, ``b`` are the tableau on the device, ``args`` the kernel arguments of the
+        state's ensembles (``state.arguments``: R, K_r, W per ensemble).
     preload : callable
         ``preload(kernel, dev, ensembles)``: compile or load the kernel before host threads launch it.
     """

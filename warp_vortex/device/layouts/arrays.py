@@ -18,7 +18,8 @@ def tableau_kernel(precision: str, model: str, repulsion: bool):
     """The fused explicit Runge-Kutta kernel of one (precision, model, repulsion) choice, driven by a Butcher
     tableau ``(a, b)`` on the device; its stages live in the scratch arrays ``stage_q``, ``force`` and ``k``."""
     f = kernels(precision, model, repulsion)
-    scalar, vec2, rk_stages, check_state = f.scalar, f.vec2, f.rk_stages, f.check_state
+    scalar, vec2, rk_stages, check_state, physical_time = (f.scalar, f.vec2, f.rk_stages, f.check_state,
+                                                             f.physical_time)
     SceneArguments = f.SceneArguments
 
     @wp.kernel(enable_backward=False, module="unique")
@@ -29,9 +30,9 @@ def tableau_kernel(precision: str, model: str, repulsion: bool):
         k: wp.array3d(dtype=vec2),
         a: wp.array2d(dtype=scalar),
         b: wp.array(dtype=scalar),
-        dt: scalar,
+        dtau: wp.float64,
         steps_per_frame: int,
-        start_time: scalar,
+        start_tau: wp.float64,
         frames: wp.array3d(dtype=vec2),
         status: wp.array(dtype=wp.int32),
         fail_time: wp.array(dtype=scalar),
@@ -39,7 +40,8 @@ def tableau_kernel(precision: str, model: str, repulsion: bool):
         scene: SceneArguments,
         table: wp.array(dtype=scalar),
     ):
-        """Advance ensemble e by frames.shape[0] * steps_per_frame steps of size dt.
+        """Advance ensemble e by frames.shape[0] * steps_per_frame steps of reduced size dtau (physical
+        ``dt = R_e dtau``), the first at reduced time ``start_tau``.
 
         Writes the state after each ``steps_per_frame`` steps to ``frames``.
         A step whose result overlaps or is not finite is not taken: the
@@ -47,10 +49,12 @@ def tableau_kernel(precision: str, model: str, repulsion: bool):
         time of the failing step are set, and it stays frozen.
         """
         e = wp.tid()
-        ring_radius = scene.ring_radius
-        trap_constant = scene.trap_constant
-        strength = scene.strength
+        ring_radius = scene.ring_radius[e]
+        trap_constant = scene.trap_constant[e]
+        strength = scene.strength[e]
         exponent = scene.exponent
+        dt = physical_time(dtau, scene, e)
+        start_time = physical_time(start_tau, scene, e)
         n = q.shape[1]
         stages = b.shape[0]
         for frame in range(frames.shape[0]):
@@ -82,11 +86,11 @@ def build(scene, method, n: int, dev, ensembles: int):
     return tableau_kernel(scene.precision, scene.mobility, scene.repulsion_strength > 0.0)
 
 
-def launch(kernel, state, a, b, dt, steps_per_frame: int, start_time, frames, args: list, dev) -> None:
+def launch(kernel, state, a, b, dtau, steps_per_frame: int, start_tau, frames, args: list, dev) -> None:
     """One thread an ensemble of ``state``; the stages in its scratch arrays."""
     e = state.q.shape[0]
     wp.launch(kernel, dim=e, device=dev, block_dim=runtime.ensemble_block_dim(e, dev),
-              inputs=[state.q, state.stage_q, state.force, state.k, a, b, dt, steps_per_frame, start_time, frames,
+              inputs=[state.q, state.stage_q, state.force, state.k, a, b, dtau, steps_per_frame, start_tau, frames,
                       state.status, state.fail_time, state.min_distance, *args])
 
 

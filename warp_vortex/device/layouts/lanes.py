@@ -310,7 +310,7 @@ def split_for(n: int, ensembles: int, sm_count: int) -> int:
 def lanes_rk4(precision: str, model: str, repulsion: bool, n: int, split: int = 1) -> LaneKernel:
     """The lane-parallel fused RK4 kernel for static N = ``n``, ``split`` lanes per sphere.
 
-    Kernel arguments: ``(q_io, dt, steps_per_frame, start_time, frames,
+    Kernel arguments: ``(q_io, dtau, steps_per_frame, start_tau, frames,
     status, fail_time, min_distance, scene, table)``, as
     :func:`warp_vortex.device.layouts.registers.register_rk4`.  ``split`` > 1 (a power of two):
     each sphere's ``split`` lanes take every ``split``-th of its partners
@@ -320,6 +320,7 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int, split: int = 
     block, per_block = block_geometry(n * split)
     base_ns = kernels(precision, model, repulsion)
     scalar, vec2, SceneArguments = base_ns.scalar, base_ns.vec2, base_ns.SceneArguments
+    physical_time = base_ns.physical_time
     vec4 = wp.types.vector(length=4, dtype=scalar)
     pair_repulsion, pair_mobility, hydro = base_ns.pair_repulsion, base_ns.pair_mobility, base_ns.hydro
     self_terms = MODELS[model].has_self
@@ -496,9 +497,9 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int, split: int = 
                launch_bounds=BLOCK if BLOCK > FREE_REGISTER_BLOCK else None)
     def rk4(
         q_io: wp.array2d(dtype=vec2),
-        dt: scalar,
+        dtau: wp.float64,
         steps_per_frame: int,
-        start_time: scalar,
+        start_tau: wp.float64,
         frames: wp.array3d(dtype=vec2),
         status: wp.array(dtype=wp.int32),
         fail_time: wp.array(dtype=scalar),
@@ -507,9 +508,6 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int, split: int = 
         table: wp.array(dtype=scalar),
     ):
         blk, lane = wp.tid()
-        ring_radius = scene.ring_radius
-        trap_constant = scene.trap_constant
-        strength = scene.strength
         exponent = scene.exponent
         g = lane // wp.static(N * K)
         i = (lane - g * wp.static(N * K)) // wp.static(K)
@@ -518,6 +516,12 @@ def lanes_rk4(precision: str, model: str, repulsion: bool, n: int, split: int = 
         e = blk * wp.static(G) + g
         grouped = g < wp.static(G)
         valid = grouped and e < q_io.shape[0]
+        own = wp.min(e, q_io.shape[0] - 1)  # masked lanes read the last ensemble's parameters, store nothing
+        ring_radius = scene.ring_radius[own]
+        trap_constant = scene.trap_constant[own]
+        strength = scene.strength[own]
+        dt = physical_time(dtau, scene, own)
+        start_time = physical_time(start_tau, scene, own)
         slot = lane
         writer = valid
         if wp.static(K > 1):
@@ -625,12 +629,12 @@ def preload_lanes(info: LaneKernel, device) -> None:
         wp.load_module(info.kernel.module, device=dev, block_dim=info.block_dim)
 
 
-def launch_lanes(info: LaneKernel, q, dt, steps_per_frame: int, start_time, frames, status, fail_time,
+def launch_lanes(info: LaneKernel, q, dtau, steps_per_frame: int, start_tau, frames, status, fail_time,
                  min_distance, args: list, device) -> None:
     """Advance the ensembles of ``q`` (E, N) by ``frames.shape[0] * steps_per_frame`` RK4 steps.
 
-    Same arrays and semantics as :func:`warp_vortex.device.layouts.registers.register_rk4`;
-    ``args`` is ``[scene, table]`` of
+    Same arrays and semantics as :func:`warp_vortex.device.layouts.registers.register_rk4` (``dtau`` and
+    ``start_tau`` reduced times, float64); ``args`` is ``[scene, table]`` of
     :func:`warp_vortex.device.binding.scene_arguments`.  Any E works: the last
     block is partly masked.
     """
@@ -640,7 +644,7 @@ def launch_lanes(info: LaneKernel, q, dt, steps_per_frame: int, start_time, fram
     if e == 0:
         return
     dev = wp.get_device(device)
-    inputs = [q, dt, steps_per_frame, start_time, frames, status, fail_time, min_distance, *args]
+    inputs = [q, dtau, steps_per_frame, start_tau, frames, status, fail_time, min_distance, *args]
     if dev.is_cpu:
         # CPU tile kernels keep their shared-memory arena behind a process-wide static pointer (Warp's
         # tile.h: no thread-local storage under its LLVM JIT), so two host threads must not run one at a
@@ -657,9 +661,9 @@ def build(scene, method, n: int, dev, ensembles: int) -> LaneKernel:
     return lanes_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0.0, n, split)
 
 
-def launch(kernel, state, a, b, dt, steps_per_frame: int, start_time, frames, args: list, dev) -> None:
+def launch(kernel, state, a, b, dtau, steps_per_frame: int, start_tau, frames, args: list, dev) -> None:
     """:func:`launch_lanes` on the arrays of ``state`` (``a``, ``b`` unused: RK4 is compiled in)."""
-    launch_lanes(kernel, state.q, dt, steps_per_frame, start_time, frames, state.status, state.fail_time,
+    launch_lanes(kernel, state.q, dtau, steps_per_frame, start_tau, frames, state.status, state.fail_time,
                  state.min_distance, args, dev)
 
 

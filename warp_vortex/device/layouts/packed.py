@@ -64,7 +64,8 @@ def packed_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: in
         raise ValueError(f"model = {model!r} has no packed kernel; those of {', '.join(MODELS)} have")
     f = ensemble_functions(precision, model, repulsion, n, exponent)
     scalar, vec2, repel, hydro = f.scalar, f.vec2, f.repel, f.hydro
-    SceneArguments = kernels(precision, model, repulsion).SceneArguments
+    family = kernels(precision, model, repulsion)
+    SceneArguments, physical_time = family.SceneArguments, family.physical_time
     pair_velocities = _pair_velocities(f, model)
     pack = PACK[precision]
     coords = 2 * n
@@ -74,12 +75,13 @@ def packed_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: in
     lane_scalars = wp.types.vector(length=pack, dtype=scalar)
 
     @wp.func
-    def velocity(q: lanes, ring_radius: scalar, trap_constant: scalar, strength: scalar, exponent: int,
-                 table: wp.array(dtype=scalar)):
+    def velocity(q: lanes, ring_radius: lane_scalars, trap_constant: lane_scalars, strength: lane_scalars,
+                 exponent: int, table: wp.array(dtype=scalar)):
+        """The velocities of the P lanes, each with its ensemble's R, K_r and W."""
         force = lanes()
         for i in range(n):
             for l in range(pack):
-                fi = physics.trap_force(vec2(q[2 * i, l], q[2 * i + 1, l]), ring_radius, trap_constant)
+                fi = physics.trap_force(vec2(q[2 * i, l], q[2 * i + 1, l]), ring_radius[l], trap_constant[l])
                 force[2 * i, l] = fi[0]
                 force[2 * i + 1, l] = fi[1]
         if wp.static(repulsion):
@@ -87,8 +89,8 @@ def packed_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: in
                 for j in range(n):
                     if j > i:
                         for l in range(pack):
-                            fr = repel(vec2(q[2 * i, l] - q[2 * j, l], q[2 * i + 1, l] - q[2 * j + 1, l]), strength,
-                                       exponent)
+                            fr = repel(vec2(q[2 * i, l] - q[2 * j, l], q[2 * i + 1, l] - q[2 * j + 1, l]),
+                                       strength[l], exponent)
                             force[2 * i, l] = force[2 * i, l] + fr[0]
                             force[2 * i + 1, l] = force[2 * i + 1, l] + fr[1]
                             force[2 * j, l] = force[2 * j, l] - fr[0]
@@ -114,9 +116,9 @@ def packed_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: in
                                "max_unroll": loop_unroll_limit(precision)})
     def rk4(
         q_io: wp.array2d(dtype=vec2),
-        dt: scalar,
+        dtau: wp.float64,
         steps_per_frame: int,
-        start_time: scalar,
+        start_tau: wp.float64,
         frames: wp.array3d(dtype=vec2),
         status: wp.array(dtype=wp.int32),
         fail_time: wp.array(dtype=scalar),
@@ -125,17 +127,28 @@ def packed_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: in
         table: wp.array(dtype=scalar),
     ):
         t = wp.tid()
-        ring_radius = scene.ring_radius
-        trap_constant = scene.trap_constant
-        strength = scene.strength
         exponent = scene.exponent
         count = q_io.shape[0]
         q = lanes()
         code = lane_ints()
         closest = lane_scalars()
         fail_step = lane_ints()
+        ring_radius = lane_scalars()
+        trap_constant = lane_scalars()
+        strength = lane_scalars()
+        dt = lanes()  # each lane's physical step (and its half and sixth) in every coordinate
+        half = lanes()
+        sixth = lanes()
         for l in range(pack):
             e = wp.min(t * pack + l, count - 1)  # lanes past the last ensemble repeat it and write nothing
+            ring_radius[l] = scene.ring_radius[e]
+            trap_constant[l] = scene.trap_constant[e]
+            strength[l] = scene.strength[e]
+            step = physical_time(dtau, scene, e)
+            for c in range(coords):
+                dt[c, l] = step
+                half[c, l] = step * scalar(0.5)
+                sixth[c, l] = step / scalar(6.0)
             for i in range(n):
                 p = q_io[e, i]
                 q[2 * i, l] = p[0]
@@ -143,18 +156,16 @@ def packed_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: in
             code[l] = status[e]
             closest[l] = min_distance[e]
             fail_step[l] = -1
-        half = dt * scalar(0.5)
-        sixth = dt / scalar(6.0)
         for frame in range(frames.shape[0]):
             for s in range(steps_per_frame):
                 k = velocity(q, ring_radius, trap_constant, strength, exponent, table)
                 total = k
-                k = velocity(q + half * k, ring_radius, trap_constant, strength, exponent, table)
+                k = velocity(q + wp.cw_mul(half, k), ring_radius, trap_constant, strength, exponent, table)
                 total = total + scalar(2.0) * k
-                k = velocity(q + half * k, ring_radius, trap_constant, strength, exponent, table)
+                k = velocity(q + wp.cw_mul(half, k), ring_radius, trap_constant, strength, exponent, table)
                 total = total + scalar(2.0) * k
-                k = velocity(q + dt * k, ring_radius, trap_constant, strength, exponent, table)
-                trial = q + sixth * (total + k)
+                k = velocity(q + wp.cw_mul(dt, k), ring_radius, trap_constant, strength, exponent, table)
+                trial = q + wp.cw_mul(sixth, total + k)
                 # fast.register_rk4's check, as selects, lanes innermost
                 bad = lane_ints()
                 for c in range(coords):
@@ -196,7 +207,7 @@ def packed_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: in
                 status[e] = code[l]
                 min_distance[e] = closest[l]
                 if fail_step[l] >= 0:
-                    fail_time[e] = start_time + scalar(fail_step[l]) * dt
+                    fail_time[e] = physical_time(start_tau, scene, e) + scalar(fail_step[l]) * dt[0, l]
 
     return rk4
 
@@ -214,11 +225,11 @@ def build(scene, method, n: int, dev, ensembles: int):
     return packed_rk4(scene.precision, scene.mobility, scene.repulsion_strength > 0.0, n, scene.repulsion_exponent)
 
 
-def launch(kernel, state, a, b, dt, steps_per_frame: int, start_time, frames, args: list, dev) -> None:
+def launch(kernel, state, a, b, dtau, steps_per_frame: int, start_tau, frames, args: list, dev) -> None:
     """:data:`PACK` ensembles of ``state`` a thread; the arguments of the register kernel."""
     e = state.q.shape[0]
     wp.launch(kernel, dim=launch_dim(e, state.precision), device=dev, block_dim=_warp.ensemble_block_dim(e, dev),
-              inputs=[state.q, dt, steps_per_frame, start_time, frames, state.status, state.fail_time,
+              inputs=[state.q, dtau, steps_per_frame, start_tau, frames, state.status, state.fail_time,
                       state.min_distance, *args])
 
 

@@ -117,15 +117,16 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: 
     """
     f = ensemble_functions(precision, model, repulsion, n, exponent)
     scalar, vec2, state, velocity, check = f.scalar, f.vec2, f.state, f.velocity, f.check
-    SceneArguments = kernels(precision, model, repulsion).SceneArguments
+    family = kernels(precision, model, repulsion)
+    SceneArguments, physical_time = family.SceneArguments, family.physical_time
 
     @wp.kernel(enable_backward=False, module="unique",
                module_options={"cpu_compiler_flags": _warp.cpu_flags_without_slp_cap()})
     def rk4(
         q_io: wp.array2d(dtype=vec2),
-        dt: scalar,
+        dtau: wp.float64,
         steps_per_frame: int,
-        start_time: scalar,
+        start_tau: wp.float64,
         frames: wp.array3d(dtype=vec2),
         status: wp.array(dtype=wp.int32),
         fail_time: wp.array(dtype=scalar),
@@ -134,10 +135,12 @@ def register_rk4(precision: str, model: str, repulsion: bool, n: int, exponent: 
         table: wp.array(dtype=scalar),
     ):
         e = wp.tid()
-        ring_radius = scene.ring_radius
-        trap_constant = scene.trap_constant
-        strength = scene.strength
+        ring_radius = scene.ring_radius[e]
+        trap_constant = scene.trap_constant[e]
+        strength = scene.strength[e]
         exponent = scene.exponent
+        dt = physical_time(dtau, scene, e)
+        start_time = physical_time(start_tau, scene, e)
         q = state()
         for i in range(wp.static(n)):
             p = q_io[e, i]
@@ -195,11 +198,11 @@ def build(scene, method, n: int, dev, ensembles: int):
                         scene.repulsion_exponent if compiled_in else None)
 
 
-def launch(kernel, state, a, b, dt, steps_per_frame: int, start_time, frames, args: list, dev) -> None:
+def launch(kernel, state, a, b, dtau, steps_per_frame: int, start_tau, frames, args: list, dev) -> None:
     """One thread an ensemble of ``state``; no scratch (``a``, ``b`` unused: RK4 is compiled in)."""
     e = state.q.shape[0]
     wp.launch(kernel, dim=e, device=dev, block_dim=_warp.ensemble_block_dim(e, dev),
-              inputs=[state.q, dt, steps_per_frame, start_time, frames, state.status, state.fail_time,
+              inputs=[state.q, dtau, steps_per_frame, start_tau, frames, state.status, state.fail_time,
                       state.min_distance, *args])
 
 
