@@ -1,7 +1,8 @@
 """Crashes injected into a sweep from outside the package: after k points, or while a point is written.
 
 ``install(monkeypatch, after, mode)`` patches the sweep's calls (the package carries no test hooks):
-``raise`` / ``kill`` stop before the point after the first ``after`` written ones, ``raise-mid-write`` /
+``raise`` / ``kill`` stop before the point after the first ``after`` written ones (before its simulation,
+or before it is written where it was simulated in a batch with them), ``raise-mid-write`` /
 ``kill-mid-write`` while writing that point, after its datasets and before its ``complete`` flag
 (:func:`warp_vortex.io.results.mark_complete`).  ``delay`` sleeps before each point instead, so that a
 run can be killed from outside at an arbitrary moment.  Run as a script, it runs a sweep command with
@@ -47,6 +48,8 @@ def install(patch, after: float, mode: str = "raise") -> None:
         return real_simulate(*args, **kwargs)
 
     def write_point(*args, **kwargs):
+        if mode in ("raise", "kill") and written[0] >= after:  # a batch's points are simulated together
+            _crash(mode)
         name = real_write(*args, **kwargs)
         written[0] += 1
         return name

@@ -1,5 +1,6 @@
 """Scenes batched into one launch (SceneBatch): each scene's part of the run equals the scene run alone, bit
-for bit, for the fixed-step and adaptive kernels, with the scenes differing in R, K and W."""
+for bit, for the fixed-step and adaptive kernels, with the scenes differing in R, K and W; a sweep run in
+batches writes the file that one point a launch writes."""
 
 import warnings
 
@@ -7,6 +8,10 @@ import numpy as np
 import pytest
 
 import warp_vortex as wv
+from warp_vortex.experiments import sweeps
+from warp_vortex.experiments.sweeps import run_sweep
+
+from .test_sweep import assert_same_contents
 
 SCENES = [wv.Scene(3, 10.0, 10.0), wv.Scene(3, 20.0, 30.0), wv.Scene(3, 14.0, 100.0, repulsion_strength=1e-7)]
 FIELDS = ("t", "positions", "status", "fail_time", "min_distance", "steps", "rejected", "next_step")
@@ -78,3 +83,37 @@ def test_a_single_scene_is_the_batch_of_one():
     assert whole.split() == [whole]
     part, = wv.simulate(wv.SceneBatch([scene], 3), x0, 2.0, record_every=10, progress=False).split()
     assert_same_run(whole, part)
+
+
+GRID = """\
+[scene]
+n = 3
+radius = [10.0, 14.0, 20.0]
+stiffness = [10.0, 100.0]
+mobility = ["rpy", "oseen"]
+[ensembles]
+count = 2
+amplitude = 0.05
+seed = 1
+[run]
+t_end = 6.0
+integrator = "{integrator}"
+record_every = 10
+[analysis]
+compute = ["mean_frequency", "limit_cycle", "characteristic_frequency"]
+start = 2.0
+"""
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "ros2"])
+def test_a_batched_sweep_writes_the_file_of_one_point_a_launch(tmp_path, integrator):
+    text = GRID.format(integrator=integrator)
+    sweep = sweeps.parse_sweep(text)
+    chunks = sweeps.batches(sweep, list(range(len(sweep))), "cpu")
+    assert sorted(i for c in chunks for i in c) == list(range(len(sweep))) and len(chunks) == 2  # rpy, oseen
+    assert all(len({sweep.scenes[i].mobility for i in c}) == 1 for c in chunks)
+    assert [len(c) for c in sweeps.batches(sweep, list(range(len(sweep))), "cpu", max_ensembles=5)] == [2, 2, 2] * 2
+    batched, alone = tmp_path / "batched.h5", tmp_path / "alone.h5"
+    run_sweep(text, batched, progress=False)
+    run_sweep(text, alone, progress=False, batched=False)
+    assert_same_contents(batched, alone)

@@ -55,7 +55,7 @@ EXTENSIONS = [
     "warp_vortex.engine.continuation.kept_from", "warp_vortex.engine.continuation.compacted",
     "warp_vortex.engine.continuation.extended", "warp_vortex.engine.continuation.simulate_in_segments",
     "warp_vortex.experiments.sweeps.run_sweep", "warp_vortex.experiments.sweeps.parse_sweep",
-    "warp_vortex.experiments.sweeps.load_sweep",
+    "warp_vortex.experiments.sweeps.load_sweep", "warp_vortex.experiments.sweeps.batches",
     "warp_vortex.engine.simulate.batch_launch_frames", "warp_vortex.model.batch.as_batch",
     "warp_vortex.io.results.open_results", "warp_vortex.io.results.Results",
     "warp_vortex.io.results.create_results", "warp_vortex.io.results.write_point",

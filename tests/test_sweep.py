@@ -115,8 +115,8 @@ def count_simulate(monkeypatch):
     calls = []
     real = sweep.simulate
 
-    def counting(scene, *args, **kwargs):
-        calls.append(scene)
+    def counting(scene, *args, **kwargs):  # the scenes of each call (a batch of points: all of them)
+        calls.append(list(scene.scenes) if isinstance(scene, wv.SceneBatch) else [scene])
         return real(scene, *args, **kwargs)
 
     monkeypatch.setattr(sweep, "simulate", counting)
@@ -291,12 +291,12 @@ def test_resume_after_an_exception_skips_finished_points(tmp_path, sweep_file, r
         crashes.install(crash.setattr, 1, "raise")
         with pytest.raises(InjectedCrash):
             run_sweep(sweep_file, out, progress=False)
-    assert complete_points(out) == [0] and len(count_simulate) == 1
+    assert complete_points(out) == [0] and len(count_simulate) == 1   # the three points in one batch
     with results.open_results(out) as res:
         stamp = res.group(0).attrs["written_at"]
     report = run_sweep(sweep_file, out, progress=False)
     assert report.computed == [1, 2] and report.skipped == 1
-    assert [s.radius for s in count_simulate] == [10.0, 15.0, 20.0]   # point 0 was not recomputed
+    assert [s.radius for s in count_simulate[-1]] == [15.0, 20.0]   # point 0 was not recomputed
     with results.open_results(out) as res:
         assert res.group(0).attrs["written_at"] == stamp
         assert len(res.provenance["sessions"]) == 2

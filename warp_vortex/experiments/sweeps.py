@@ -749,13 +749,14 @@ def _write_failed(err: OSError, what: str, output, finished: int | None) -> Swee
 
 
 def run_sweep(path_or_text: str | os.PathLike | Sweep, output: str | os.PathLike, device: str | None = None,
-              progress: bool = True) -> SweepReport:
+              progress: bool = True, batched: bool = True) -> SweepReport:
     """Run (or resume) a sweep into an HDF5 results file.
 
     Everything is validated before any work: a bad sweep, an unavailable device or an output made from a
-    different sweep raise :class:`SweepError` and leave the output as it was.  Points are computed in
-    index order; each is written and flushed, ``complete`` last, before the next starts, so the same call
-    resumes an interrupted sweep.
+    different sweep raise :class:`SweepError` and leave the output as it was.  Points that share what the
+    kernels compile in run together in launches of many points (:func:`batches`), one batch after the other;
+    then each point is analysed, written and flushed, ``complete`` last, in index order, so the same call
+    resumes an interrupted sweep (an interruption loses the batch's points not yet written).
 
     Parameters
     ----------
@@ -768,6 +769,10 @@ def run_sweep(path_or_text: str | os.PathLike | Sweep, output: str | os.PathLike
         Warp device name; overrides ``[run] device``.
     progress : bool, default True
         Draw a progress line on stderr.
+    batched : bool, default True
+        Run the points that share N, the model, the precision and the repulsion exponent in launches of many
+        points (:func:`batches`; the results are bit for bit those of one point a launch, on the CPU); False:
+        one point a launch.  A checkpointed sweep always runs one point at a time.
 
     Returns
     -------
@@ -832,7 +837,7 @@ def run_sweep(path_or_text: str | os.PathLike | Sweep, output: str | os.PathLike
             raise _write_failed(err, f"starting the sweep into {output}", output, None) from None
         report = SweepReport(str(output), total, [], total - len(todo), 0, 0.0)
         if todo:
-            _run_points(sweep, store, todo, dev, report, progress)
+            _run_points(sweep, store, todo, dev, report, progress, batched)
         if store.running:
             try:
                 store.pack()
@@ -844,51 +849,119 @@ def run_sweep(path_or_text: str | os.PathLike | Sweep, output: str | os.PathLike
     return report
 
 
-def _run_points(sweep: Sweep, store, todo: list[int], dev: str, report: SweepReport, progress: bool) -> None:
-    """Compute the points ``todo`` of ``sweep`` one at a time, each written into ``store`` as it finishes."""
+MAX_BATCH_ENSEMBLES = 65536
+"""Most ensembles of one batched launch of a sweep's points (their memory bounds it further)."""
+
+
+def batches(sweep: Sweep, todo: list[int], dev: str, max_ensembles: int = MAX_BATCH_ENSEMBLES) -> list[list[int]]:
+    """Cut the points ``todo`` of ``sweep`` into the batches that run as one launch each.
+
+    Points go together where their scenes share what the kernels compile in
+    (:func:`warp_vortex.model.batch.shared_key`: N, the mobility model, the precision, the repulsion exponent
+    m and whether the repulsion is on; a sweep's integrator settings are every point's), in groups in the
+    order of their first point and each group's points in index order, cut into chunks of at most
+    ``max_ensembles`` ensembles whose memory estimate fits what is free now.  A checkpointed sweep
+    (``checkpoint_every``) runs its points one at a time.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The sweep.
+    todo : list of int
+        The indices of the points to run.
+    dev : str
+        Warp device name.
+    max_ensembles : int, default MAX_BATCH_ENSEMBLES
+        Most ensembles in one launch.
+
+    Returns
+    -------
+    list of list of int
+        The point indices of each launch, every point of ``todo`` once.
+    """
+    from ..engine.memory import InsufficientMemoryError
+    from ..model.batch import shared_key
+
+    run, count = sweep.run, sweep.ensembles.count
+    if run.checkpoint_every is not None:
+        return [[i] for i in todo]
+    groups: dict[tuple, list[int]] = {}
+    for i in todo:
+        groups.setdefault(shared_key(sweep.scenes[i]), []).append(i)
+    per_launch = max(1, int(max_ensembles) // count)
+    out = []
+    for points in groups.values():
+        size = min(per_launch, len(points))
+        while size > 1:  # the largest chunk whose memory fits (a lone point was checked before the sweep began)
+            try:
+                require_memory(memory_estimate(sweep.scenes[points[0]], size * count, run.t_end, run.dt,
+                                               run.integrator, run.record_every, run.record_from, dev,
+                                               adaptive=dict(run.engine_options).get("adaptive"),
+                                               analyses=sweep.analysis.compute))
+                break
+            except InsufficientMemoryError:
+                size = max(1, size // 2)
+        out.extend(points[lo:lo + size] for lo in range(0, len(points), size))
+    return out
+
+
+def _run_points(sweep: Sweep, store, todo: list[int], dev: str, report: SweepReport, progress: bool,
+                batched: bool = True) -> None:
+    """Compute the points ``todo`` of ``sweep``, each written into ``store`` as it finishes: the points of one
+    :func:`batches` chunk in one launch (``batched``; else one at a time), then analysed and written one by
+    one in index order."""
     from ..io.results import str_array, write_point
+    from ..model.batch import SceneBatch
 
     bar = ProgressLine(report.total, progress, "points", name="sweep", done=report.skipped)
     finished = report.skipped
+    options = dict(dt=sweep.run.dt, integrator=sweep.run.integrator, record_every=sweep.run.record_every,
+                   device=dev, progress=False, record_from=sweep.run.record_from, **dict(sweep.run.engine_options))
     try:
-        for i in todo:
-            bar.draw(finished, "running " + _point_label(sweep, i))
-            scene = sweep.scenes[i]
+        for chunk in (batches(sweep, todo, dev) if batched else [[i] for i in todo]):
+            first = _point_label(sweep, chunk[0])
+            bar.draw(finished, "running " + (first if len(chunk) == 1 else f"{first} and {len(chunk) - 1} more"))
             t0 = time.perf_counter()
-            initial = sweep.ensembles.initial(scene)
+            scenes = [sweep.scenes[i] for i in chunk]
+            initials = [sweep.ensembles.initial(scene) for scene in scenes]
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", category=_failure_warning())
-                options = dict(dt=sweep.run.dt, integrator=sweep.run.integrator, record_every=sweep.run.record_every,
-                               device=dev, progress=False, record_from=sweep.run.record_from,
-                               **dict(sweep.run.engine_options))
-                if sweep.run.checkpoint_every is None:
-                    traj = simulate(scene, initial, sweep.run.t_end, **options)
+                if sweep.run.checkpoint_every is not None:
+                    trajs = [_checkpointed_point(sweep, store, chunk[0], scenes[0], initials[0], options)]
+                elif len(chunk) == 1:
+                    trajs = [simulate(scenes[0], initials[0], sweep.run.t_end, **options)]
                 else:
-                    traj = _checkpointed_point(sweep, store, i, scene, initial, options)
-            try:
-                summaries, stab, spec = analyse_point(sweep, traj, device=dev)
-            except Exception as err:
-                raise SweepError(f"{_point_label(sweep, i)}: an analysis failed ({type(err).__name__}: {err}); "
-                                 f"the {finished} finished points are kept in {store.output}") from err
-            traj.provenance["wall_time"] = time.perf_counter() - t0
-            attrs = {"t_end": sweep.run.t_end, "record_every": sweep.run.record_every,
-                     **({"record_from": sweep.run.record_from} if sweep.run.record_from else {}),
-                     "analyses": str_array(sweep.analysis.compute), **dict(sweep.run.engine_options),
-                     **sweep.ensembles.attrs()}
-            try:
-                store.write_point(i, lambda f: write_point(f, i, scene, traj, summaries, stab, spectrum=spec,
-                                                           attrs=attrs, grid_index=sweep.grid_indices[i]))
-            except OSError as err:
-                raise _write_failed(err, f"writing {_point_label(sweep, i)} to {store.point_file(i)}",
-                                    store.output, finished) from None
-            report.computed.append(i)
-            report.failed_ensembles += int(np.sum(traj.status != Status.OK))
-            if sweep.run.checkpoint_every is not None:
-                from ..io.checkpoints import remove_checkpoint
+                    batch = SceneBatch(scenes, [len(x) for x in initials])
+                    trajs = simulate(batch, np.concatenate(initials), sweep.run.t_end, **options).split()
+            simulated = (time.perf_counter() - t0) / len(chunk)  # a batch's wall time shared by its points
+            for i, scene, traj in zip(chunk, scenes, trajs):
+                t1 = time.perf_counter()
+                try:
+                    summaries, stab, spec = analyse_point(sweep, traj, device=dev)
+                except Exception as err:
+                    raise SweepError(f"{_point_label(sweep, i)}: an analysis failed ({type(err).__name__}: {err}); "
+                                     f"the {finished} finished points are kept in {store.output}") from err
+                traj.provenance["wall_time"] = simulated + time.perf_counter() - t1
+                attrs = {"t_end": sweep.run.t_end, "record_every": sweep.run.record_every,
+                         **({"record_from": sweep.run.record_from} if sweep.run.record_from else {}),
+                         "analyses": str_array(sweep.analysis.compute), **dict(sweep.run.engine_options),
+                         **sweep.ensembles.attrs()}
+                try:
+                    store.write_point(i, lambda f, i=i, scene=scene, traj=traj, summaries=summaries, stab=stab,
+                                      spec=spec, attrs=attrs: write_point(
+                                          f, i, scene, traj, summaries, stab, spectrum=spec, attrs=attrs,
+                                          grid_index=sweep.grid_indices[i]))
+                except OSError as err:
+                    raise _write_failed(err, f"writing {_point_label(sweep, i)} to {store.point_file(i)}",
+                                        store.output, finished) from None
+                report.computed.append(i)
+                report.failed_ensembles += int(np.sum(traj.status != Status.OK))
+                if sweep.run.checkpoint_every is not None:
+                    from ..io.checkpoints import remove_checkpoint
 
-                remove_checkpoint(store.checkpoint(i))
-            finished += 1
-            bar.draw(finished, "done " + _point_label(sweep, i))
+                    remove_checkpoint(store.checkpoint(i))
+                finished += 1
+                bar.draw(finished, "done " + _point_label(sweep, i))
     finally:
         bar.finish()
 
