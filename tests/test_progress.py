@@ -92,3 +92,15 @@ def test_the_commands_write_no_redraws_into_a_log(tmp_path, command):
     res = subprocess.run([sys.executable, "-m", "warp_vortex", *args], capture_output=True, text=True, cwd=ROOT)
     assert res.returncode == 0, res.stderr
     assert "\r" not in res.stderr and "frames" not in res.stderr and "points" not in res.stderr
+
+
+def test_a_bar_drawn_before_a_restart_ends_with_its_line(clock):
+    stream = Terminal()
+    bar = progress.Progress(2, True, "points", stream=stream)
+    clock[0] += 5.0
+    bar.update_to(2, "done")
+    clock[0] += 1.0
+    bar.restart()
+    clock[0] += 1.0
+    bar.close()
+    assert stream.getvalue().endswith("\n")

@@ -72,7 +72,10 @@ class Progress:
     def restart(self) -> None:
         """Count the rate (and the time left) from now on: the work so far was a warm-up (a compile)."""
         if self.bar is not None:
+            drawn = self.bar.last_print_t >= self.bar.start_t + self.bar.delay
             self.bar.initial, self.bar.start_t = self.bar.n, self.bar._time()
+            if drawn:   # tqdm would take a bar drawn before now for one never drawn, and end it without a newline
+                self.bar.delay, self.bar.last_print_t = 0.0, self.bar.start_t
 
     def update_to(self, done: int, label: str = "") -> None:
         """Move the bar to the count ``done``, with ``label`` after it."""
