@@ -4,8 +4,9 @@
 ``raise`` / ``kill`` stop before the point after the first ``after`` written ones (before its simulation,
 or before it is written where it was simulated in a batch with them), ``raise-mid-write`` /
 ``kill-mid-write`` while writing that point, after its datasets and before its ``complete`` flag
-(:func:`warp_vortex.io.results.mark_complete`).  ``delay`` sleeps before each point instead, so that a
-run can be killed from outside at an arbitrary moment.  Run as a script, it runs a sweep command with
+(:func:`warp_vortex.io.results.mark_complete`).  ``delay`` sleeps before each point instead (before its
+simulation, and before writing each point after the first), so that a run can be killed from outside at
+an arbitrary moment.  Run as a script, it runs a sweep command with
 the crash of ``WARP_VORTEX_TEST_CRASH`` (``after:mode`` or ``delay:seconds``) in a fresh process::
 
     python tests/crashes.py sweep FILE.toml -o OUT.h5
@@ -48,7 +49,9 @@ def install(patch, after: float, mode: str = "raise") -> None:
         return real_simulate(*args, **kwargs)
 
     def write_point(*args, **kwargs):
-        if mode in ("raise", "kill") and written[0] >= after:  # a batch's points are simulated together
+        if mode == "delay" and written[0] > 0:  # a batch's points are simulated together: a pause between writes
+            time.sleep(after)
+        elif mode in ("raise", "kill") and written[0] >= after:
             _crash(mode)
         name = real_write(*args, **kwargs)
         written[0] += 1

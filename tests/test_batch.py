@@ -117,3 +117,22 @@ def test_a_batched_sweep_writes_the_file_of_one_point_a_launch(tmp_path, integra
     run_sweep(text, batched, progress=False)
     run_sweep(text, alone, progress=False, batched=False)
     assert_same_contents(batched, alone)
+
+
+def test_a_batch_picks_the_layout_of_its_scenes_run_alone(monkeypatch):
+    """On CUDA the layout and the lanes' split depend on E: a batch asks for them with the ensembles of one
+    scene's largest host slice alone, so that each scene runs in the kernel it would run in alone."""
+    from warp_vortex.engine import stepper
+
+    asked = []
+    real = stepper.Stepper.__init__
+
+    def spy(self, scene, integrator, device, kernel_layout, ensembles, **kwargs):
+        asked.append(int(ensembles))
+        real(self, scene, integrator, device, kernel_layout, ensembles, **kwargs)
+
+    monkeypatch.setattr(stepper.Stepper, "__init__", spy)
+    scenes = SCENES[:2]
+    wv.simulate(wv.SceneBatch(scenes, 16), initial(scenes, 16), 0.5, threads=2, progress=False)
+    wv.simulate(scenes[0], initial(scenes[:1], 16), 0.5, threads=2, progress=False)
+    assert asked == [2, 2]  # 16 ensembles in 2 x 4 slices alone; the batch's 32 would give 4

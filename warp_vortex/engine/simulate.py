@@ -240,10 +240,15 @@ def simulate(
     warn_shortened(dt, dtau, frames, record_every, t_end, controlled, stacklevel=3)
     kept = frames + 1 - skipped
     e_total, n = xy.shape[:2]
+    given_threads = threads
     threads = host_threads(threads, e_total, dev)
     slices = host_slices(e_total, threads, dev)
     largest = max(s.stop - s.start for s in slices)
-    stepper = Stepper(batch, method, dev, kernel_layout, largest, fixed=fixed, rtol=rtol, atol=atol, h_min=h_min,
+    # the layout (and the lanes' split) of the scenes run alone: on CUDA it depends on E, and another kernel
+    # would give other roundings; for one scene this is ``largest``
+    alone = min(max(s.stop - s.start for s in host_slices(c, host_threads(given_threads, c, dev), dev))
+                for c in set(batch.counts))
+    stepper = Stepper(batch, method, dev, kernel_layout, alone, fixed=fixed, rtol=rtol, atol=atol, h_min=h_min,
                       max_steps=max_steps)
     spaces = [stepper.state(xy[s], frames_per_launch, first_step[s], part=s) for s in slices]
     for ws in spaces:

@@ -142,7 +142,8 @@ class Stepper:
         A fixed-step method's layout request (:func:`warp_vortex.device.layouts.choice.choose`); adaptive
         methods run in their own kernels.
     ensembles : int, default 1
-        The most ensembles one state will hold (picks the layout and the lanes' split).
+        The most ensembles one state will hold (picks the layout and the lanes' split; ``simulate`` passes a
+        batch the number of its scenes run alone, so that each runs in the kernel it would run in alone).
     fixed : bool, default False
         Run an adaptive method at a fixed step (no error control).
     rtol : float, default 1e-6
