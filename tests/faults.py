@@ -57,10 +57,33 @@ class _File(h5py.File):
     """An h5py file on a :class:`_Disk`, closing the OS file with it."""
 
     def close(self):
+        super().close()   # a failed close leaves the file open in the library, and its OS file with it
+        self._raw.close()
+
+
+def in_child(work, *args):
+    """Run ``work(*args)`` in a forked process and return what it raised, as ``(type name, message)`` (or
+    None): after a failed write the HDF5 library is not fit for more work in its process (it can crash when
+    the process exits), so a failing disk is only ever put under a child that ends without that shutdown."""
+    import multiprocessing
+
+    context = multiprocessing.get_context("fork")
+    parent, child = context.Pipe(duplex=False)
+
+    def run():
         try:
-            super().close()
-        finally:
-            self._raw.close()
+            work(*args)
+            child.send(None)
+        except BaseException as err:
+            child.send((type(err).__name__, str(err)))
+        os._exit(0)
+
+    process = context.Process(target=run)
+    process.start()
+    result = parent.recv()
+    process.join()
+    assert process.exitcode == 0, process.exitcode
+    return result
 
 
 class FullDisk:

@@ -20,12 +20,12 @@ import pytest
 import warp_vortex as wv
 from warp_vortex.cli.sweep_commands import main as sweep_main
 from warp_vortex.engine.continuation import simulate_in_segments
-from warp_vortex.experiments.sweeps import SweepError, run_sweep
+from warp_vortex.experiments.sweeps import run_sweep
 from warp_vortex.io import checkpoints, durable
 from warp_vortex.io.resumable import Cases
 from warp_vortex.io.sweep_store import work_directory
 
-from .faults import FullDisk
+from .faults import FullDisk, in_child
 from .test_sweep import assert_same_contents
 
 SWEEP = """\
@@ -76,17 +76,21 @@ def trials():
     return [(code, float(f)) for code in CODES for f in rng.uniform(0.0, 1.05, TRIALS)]
 
 
+def _fill_disk_then(free, code, work, *args):
+    """``work(*args)`` (in a child: :func:`tests.faults.in_child`) with ``free`` bytes of disk left."""
+    durable.create_h5 = FullDisk(free, code).create
+    work(*args)
+
+
 @pytest.mark.parametrize("code, fraction", trials())
 def test_a_sweep_on_a_failing_disk_keeps_its_finished_points_and_resumes_to_the_healthy_file(
-        tmp_path, monkeypatch, reference, code, fraction):
+        tmp_path, reference, code, fraction):
     ref, written = reference
     out = tmp_path / "out.h5"
-    disk = FullDisk(int(fraction * written), code).install(monkeypatch)
-    try:
-        run_sweep(SWEEP, out, progress=False)
-    except SweepError as err:
-        assert disk.failures > 0 and os.strerror(code) in str(err) and "run the same command again" in str(err)
-    monkeypatch.undo()
+    raised = in_child(_fill_disk_then, int(fraction * written), code, run_sweep, SWEEP, out)
+    if raised is not None:
+        kind, message = raised
+        assert kind == "SweepError" and os.strerror(code) in message and "run the same command again" in message
     if out.exists():
         with wv.open_results(out) as kept, wv.open_results(ref) as healthy:
             points = kept.points()
@@ -97,6 +101,7 @@ def test_a_sweep_on_a_failing_disk_keeps_its_finished_points_and_resumes_to_the_
                 for key in want:
                     np.testing.assert_equal(got[key], want[key], err_msg=f"point {i} {key}")
     report = run_sweep(SWEEP, out, progress=False)
+    assert raised is None or report.computed or "packing" in raised[1]   # what failed is done again
     assert report.skipped + len(report.computed) == 4
     assert_same_contents(out, ref)
     assert not work_directory(out).exists() and not list(tmp_path.glob("*.writing*"))
@@ -125,17 +130,13 @@ def segmented(path=None, resume=None):
 @pytest.mark.parametrize("code", CODES)
 @pytest.mark.parametrize("free", [0, 3000, 9000, 20000, 40000, 80000])
 def test_a_checkpointed_run_on_a_failing_disk_keeps_its_last_checkpoint_and_resumes_bit_for_bit(
-        tmp_path, monkeypatch, code, free):
+        tmp_path, code, free):
     whole = segmented()
     path = str(tmp_path / "cycle.h5.unfinished")
-    disk = FullDisk(free, code).install(monkeypatch)
-    try:
-        segmented(path)
-        failed = False
-    except ValueError as err:
-        failed = True
-        assert disk.failures and path in str(err) and os.strerror(code) in str(err)
-    monkeypatch.undo()
+    raised = in_child(_fill_disk_then, free, code, segmented, path)
+    failed = raised is not None
+    if failed:
+        assert raised[0] == "ValueError" and path in raised[1] and os.strerror(code) in raised[1]
     kept = checkpoints.load_checkpoint(path, "the run", SCENE)
     if kept is not None:   # the frames of the last checkpoint that was written whole
         k = len(kept.t)
@@ -150,17 +151,21 @@ def test_a_checkpointed_run_on_a_failing_disk_keeps_its_last_checkpoint_and_resu
 
 @pytest.mark.parametrize("code", CODES)
 @pytest.mark.parametrize("free", [0, 1500, 4000, 9000, 16000])
-def test_a_study_on_a_failing_disk_keeps_every_case_it_finished(tmp_path, monkeypatch, code, free):
+def test_a_study_on_a_failing_disk_keeps_every_case_it_finished(tmp_path, code, free):
     output = str(tmp_path / "study.h5")
     values = {f"case {k}": {"gap": 10.0 ** -k, "steps": [k, k + 1]} for k in range(6)}
-    cases = Cases(output, "[study]", "stability_map")
-    FullDisk(free, code).install(monkeypatch)
-    finished = []
-    with contextlib.suppress(OSError):
-        for key, value in values.items():
-            cases.case(key, lambda: value)
-            finished.append(key)
-    monkeypatch.undo()
+    kept = tmp_path / "finished.txt"
+
+    def compute_cases():
+        cases = Cases(output, "[study]", "stability_map")
+        with contextlib.suppress(OSError):
+            for key, value in values.items():
+                cases.case(key, lambda: value)
+                with open(kept, "a") as f:
+                    f.write(key + "\n")
+
+    assert in_child(_fill_disk_then, free, code, compute_cases) is None
+    finished = kept.read_text().splitlines() if kept.exists() else []
     again = Cases(output, "[study]", "stability_map", progress=None)
     assert list(again.done) == finished
     computed = []

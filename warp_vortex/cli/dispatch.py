@@ -3,9 +3,22 @@
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 import warnings
+
+
+def _leave(code: int) -> int:
+    """``code``; but after a failed HDF5 write, end the process here with it: the HDF5 library can crash
+    while it shuts down at exit after such a write (everything finished is on the disk already)."""
+    from ..io import durable
+
+    if durable.failed_writes:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
 
 
 def dispatch(parser: argparse.ArgumentParser, argv=None) -> int:
@@ -24,11 +37,11 @@ def dispatch(parser: argparse.ArgumentParser, argv=None) -> int:
         return args.func(args)
     except ValueError as err:
         print(f"{parser.prog}: error: {err}", file=sys.stderr)
-        return 2
+        return _leave(2)
     except OSError as err:   # a failure of the system (a file, the disk) that no command turned into its message
         where = f"{err.filename}: " if err.filename else ""
         print(f"{parser.prog}: error: {where}{err.strerror or err}", file=sys.stderr)
-        return 1
+        return _leave(1)
     except KeyboardInterrupt:
         print(f"\n{parser.prog}: interrupted", file=sys.stderr)
         return 130

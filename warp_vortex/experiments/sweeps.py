@@ -561,7 +561,10 @@ def _mean_frequency(traj, s, device):
 
 
 def _limit_cycle(traj, s, device):
-    lc = _analysis_module().limit_cycle(traj, s.start, s.stop, tolerance=s.tolerance)
+    from ..device.evaluate import regular_frequency
+
+    omega_n = regular_frequency(traj.scene, device=device)   # the sweep's device: a GPU host may lack a CPU compiler
+    lc = _analysis_module().limit_cycle(traj, s.start, s.stop, tolerance=s.tolerance, omega_n=omega_n)
     return {"limit_cycle": lc.periodic, "regular": lc.regular, "period": lc.period,
             "cycle_frequency": lc.mean_frequency, "transition_time": lc.transition_time, "onset": lc.onset}
 

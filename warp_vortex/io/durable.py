@@ -153,11 +153,23 @@ def written_h5(path: str | os.PathLike, **kwargs):
             hook, sys.unraisablehook = sys.unraisablehook, lambda _: None
             try:
                 traceback.clear_frames(err.__traceback__)
-                with contextlib.suppress(Exception):
-                    f.close()
+                _release(f)
             finally:
                 sys.unraisablehook = hook
             raise
+        f.close()
+
+
+failed_writes = 0
+"""HDF5 writes that failed in this process: after one, the HDF5 library may crash when it shuts down at exit,
+so a command that reports the failure leaves without that shutdown (:func:`warp_vortex.cli.dispatch.dispatch`)."""
+
+
+def _release(f) -> None:
+    """Close ``f`` after a failed write, as far as the library can."""
+    global failed_writes
+    failed_writes += 1
+    with contextlib.suppress(Exception):
         f.close()
 
 
@@ -176,7 +188,7 @@ def _holder_text(path: str) -> str:
     except (OSError, ValueError):
         holder = {}
     if not holder:
-        return "a process that has not said who it is"
+        return "process ? (it has just started and not yet written who it is)"
     return (f"process {holder.get('pid', '?')} on {holder.get('host', '?')} since {holder.get('since', '?')}"
             + (f" ({holder['command']})" if holder.get("command") else ""))
 
