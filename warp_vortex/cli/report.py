@@ -8,28 +8,24 @@ import math
 import sys
 from typing import Any
 
-import numpy as np
+from ..io.attributes import plain
 
 
-def plain(value: Any) -> Any:
-    """``value`` as JSON can hold it: NumPy scalars and arrays as numbers and lists, NaN and inf as null,
-    complex numbers as ``[real, imag]``."""
+def jsonable(value: Any) -> Any:
+    """``value`` as JSON can hold it: :func:`~warp_vortex.io.attributes.plain` (NumPy scalars and arrays as
+    numbers and lists), then NaN and inf as null and complex numbers as ``[real, imag]``."""
+    return _finite(plain(value))
+
+
+def _finite(value: Any) -> Any:
     if isinstance(value, dict):
-        return {str(k): plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return plain(value.tolist())
-    if isinstance(value, (np.bool_, bool)):
-        return bool(value)
-    if isinstance(value, (np.integer, int)):
-        return int(value)
-    if isinstance(value, (complex, np.complexfloating)):
-        return [plain(value.real), plain(value.imag)]
-    if isinstance(value, (np.floating, float)):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.str_):
-        return str(value)
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    if isinstance(value, complex):
+        return [_finite(value.real), _finite(value.imag)]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
     return value
 
 
@@ -57,4 +53,4 @@ class Report:
     def finish(self) -> None:
         """Print the JSON object (JSON mode)."""
         if self.as_json:
-            print(json.dumps(plain(self.data), allow_nan=False))
+            print(json.dumps(jsonable(self.data), allow_nan=False))

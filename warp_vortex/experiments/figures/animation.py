@@ -14,6 +14,7 @@ from .common import (
     DEFAULT_DPI,
     PlotError,
     check_dpi,
+    check_figure_output,
     check_size,
     choose_run,
     corotating_angle,
@@ -141,13 +142,7 @@ def check_movie_output(path) -> tuple[pathlib.Path, str]:
     """(path, writer name) of an animation file: GIF or MP4 from the suffix; MP4 only where ffmpeg is found."""
     from matplotlib.animation import writers
 
-    p = pathlib.Path(path)
-    writer = MOVIE_FORMATS.get(p.suffix.lower())
-    if writer is None:
-        raise PlotError(f"output {path} is invalid: an animation is written as {' or '.join(MOVIE_FORMATS)} "
-                        "(the format follows the suffix)")
-    if not p.parent.is_dir():
-        raise PlotError(f"output {path} is invalid: its directory {p.parent} does not exist")
+    p, writer = check_figure_output(path, MOVIE_FORMATS)
     if writer == "ffmpeg" and not writers.is_available("ffmpeg"):
         raise PlotError(f"output {path}: writing MP4 needs ffmpeg, which is not on PATH; install it or write a "
                         ".gif (Pillow) instead")
